@@ -1,0 +1,415 @@
+//! Column tables and their file formats. A `Table` is plain Rust data (named, typed columns);
+//! polars is used only to encode and decode Parquet, and rust_xlsxwriter for XLSX. CSV is read
+//! by hand so that a bad cell is reported by file, line and column.
+
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use polars::prelude::{
+    DataFrame, DataType, NamedFrom, ParquetCompression, ParquetReader, ParquetWriter, SerReader,
+    Series,
+};
+
+use super::write_atomic;
+use crate::error::{Error, Result};
+
+/// One typed column.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Column {
+    F64(Vec<f64>),
+    I64(Vec<i64>),
+    Bool(Vec<bool>),
+    Str(Vec<String>),
+}
+
+impl Column {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        match self {
+            Column::F64(v) => v.len(),
+            Column::I64(v) => v.len(),
+            Column::Bool(v) => v.len(),
+            Column::Str(v) => v.len(),
+        }
+    }
+
+    /// True when the column has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn cell_text(&self, row: usize) -> String {
+        match self {
+            Column::F64(v) => format_float(v[row]),
+            Column::I64(v) => v[row].to_string(),
+            Column::Bool(v) => v[row].to_string(),
+            Column::Str(v) => quote_csv(&v[row]),
+        }
+    }
+}
+
+/// Shortest text that reads back to the same f64.
+fn format_float(value: f64) -> String {
+    if value.is_finite() {
+        format!("{value:?}")
+    } else {
+        String::new()
+    }
+}
+
+fn quote_csv(text: &str) -> String {
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// Named columns of equal length.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    names: Vec<String>,
+    columns: Vec<Column>,
+}
+
+impl Table {
+    /// An empty table.
+    pub fn new() -> Self {
+        Table::default()
+    }
+
+    /// Adds a column (builder form).
+    pub fn with(mut self, name: impl Into<String>, column: Column) -> Self {
+        self.push(name, column);
+        self
+    }
+
+    /// Adds a column. Panics if its length differs from the existing columns: that is a
+    /// programming error, not an input error.
+    pub fn push(&mut self, name: impl Into<String>, column: Column) {
+        let name = name.into();
+        if let Some(first) = self.columns.first() {
+            assert_eq!(
+                first.len(),
+                column.len(),
+                "column {name} has a different length"
+            );
+        }
+        self.names.push(name);
+        self.columns.push(column);
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, Column::len)
+    }
+
+    /// Column names in order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Columns in order.
+    pub fn columns(&self) -> &[Column] {
+        &self.columns
+    }
+
+    /// The column called `name`.
+    pub fn get(&self, name: &str) -> Option<&Column> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| &self.columns[i])
+    }
+
+    /// The f64 column called `name`, if it exists with that type.
+    pub fn f64s(&self, name: &str) -> Option<&[f64]> {
+        match self.get(name) {
+            Some(Column::F64(values)) => Some(values),
+            _ => None,
+        }
+    }
+
+    fn to_frame(&self) -> Result<DataFrame> {
+        let series: Vec<polars::prelude::Column> = self
+            .names
+            .iter()
+            .zip(&self.columns)
+            .map(|(name, column)| {
+                let name = name.as_str().into();
+                match column {
+                    Column::F64(v) => Series::new(name, v),
+                    Column::I64(v) => Series::new(name, v),
+                    Column::Bool(v) => Series::new(name, v),
+                    Column::Str(v) => Series::new(name, v),
+                }
+                .into()
+            })
+            .collect();
+        DataFrame::new(self.rows(), series).map_err(|e| Error::Format(e.to_string()))
+    }
+
+    fn from_frame(frame: &DataFrame, path: &Path) -> Result<Table> {
+        let mut table = Table::new();
+        for column in frame.columns() {
+            let name = column.name().to_string();
+            let unsupported = |e: polars::prelude::PolarsError| {
+                Error::Format(format!("{}: column {name}: {e}", path.display()))
+            };
+            let series = column.as_materialized_series();
+            let data = match series.dtype() {
+                DataType::Float64 | DataType::Float32 => {
+                    let cast = series.cast(&DataType::Float64).map_err(unsupported)?;
+                    Column::F64(
+                        cast.f64()
+                            .map_err(unsupported)?
+                            .iter()
+                            .map(|v| v.unwrap_or(f64::NAN))
+                            .collect(),
+                    )
+                }
+                DataType::Boolean => Column::Bool(
+                    series
+                        .bool()
+                        .map_err(unsupported)?
+                        .iter()
+                        .map(|v| v.unwrap_or(false))
+                        .collect(),
+                ),
+                DataType::String => Column::Str(
+                    series
+                        .str()
+                        .map_err(unsupported)?
+                        .iter()
+                        .map(|v| v.unwrap_or_default().to_string())
+                        .collect(),
+                ),
+                dtype if dtype.is_integer() => {
+                    let cast = series.cast(&DataType::Int64).map_err(unsupported)?;
+                    Column::I64(
+                        cast.i64()
+                            .map_err(unsupported)?
+                            .iter()
+                            .map(|v| v.unwrap_or_default())
+                            .collect(),
+                    )
+                }
+                other => {
+                    return Err(Error::Format(format!(
+                        "{}: column {name} has unsupported type {other}",
+                        path.display()
+                    )));
+                }
+            };
+            table.push(name, data);
+        }
+        Ok(table)
+    }
+}
+
+/// File formats a table can be written to, chosen by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Csv,
+    Parquet,
+    Xlsx,
+}
+
+fn format_of(path: &Path) -> Result<Format> {
+    let extension = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match extension.as_deref() {
+        Some("csv") => Ok(Format::Csv),
+        Some("parquet") | Some("pq") => Ok(Format::Parquet),
+        Some("xlsx") => Ok(Format::Xlsx),
+        _ => Err(Error::input(format!(
+            "{}: unknown file type; use a .csv, .parquet or .xlsx extension",
+            path.display()
+        ))),
+    }
+}
+
+/// Writes `table` to `path` as CSV, Parquet or XLSX (by extension), atomically.
+/// Parquet is written uncompressed-statistics-free with zstd, single-threaded, so that the same
+/// table always gives the same bytes.
+pub fn write_table(path: &Path, table: &Table) -> Result<()> {
+    let format = format_of(path)?;
+    write_atomic(path, |file| match format {
+        Format::Csv => write_csv(file, table).map_err(|e| Error::io(path, e)),
+        Format::Parquet => {
+            let mut frame = table.to_frame()?;
+            ParquetWriter::new(file)
+                .with_compression(ParquetCompression::Zstd(None))
+                .set_parallel(false)
+                .finish(&mut frame)
+                .map(|_| ())
+                .map_err(|e| Error::Format(format!("{}: {e}", path.display())))
+        }
+        Format::Xlsx => write_xlsx(file, table, path),
+    })
+}
+
+fn write_csv(file: &mut fs::File, table: &Table) -> std::io::Result<()> {
+    let mut out = BufWriter::new(file);
+    let header: Vec<String> = table.names.iter().map(|n| quote_csv(n)).collect();
+    writeln!(out, "{}", header.join(","))?;
+    for row in 0..table.rows() {
+        for (i, column) in table.columns.iter().enumerate() {
+            if i > 0 {
+                out.write_all(b",")?;
+            }
+            out.write_all(column.cell_text(row).as_bytes())?;
+        }
+        out.write_all(b"\n")?;
+    }
+    out.flush()
+}
+
+fn write_xlsx(file: &mut fs::File, table: &Table, path: &Path) -> Result<()> {
+    const MAX_ROWS: usize = 1_048_575;
+    if table.rows() > MAX_ROWS {
+        return Err(Error::input(format!(
+            "{}: {} rows do not fit in a spreadsheet (at most {MAX_ROWS}); write .csv or .parquet",
+            path.display(),
+            table.rows()
+        )));
+    }
+    let xlsx_error = |e: rust_xlsxwriter::XlsxError| Error::Format(format!("{}: {e}", path.display()));
+    let mut workbook = rust_xlsxwriter::Workbook::new();
+    let sheet = workbook.add_worksheet();
+    for (c, (name, column)) in table.names.iter().zip(&table.columns).enumerate() {
+        let c = c as u16;
+        sheet.write_string(0, c, name).map_err(xlsx_error)?;
+        for row in 0..column.len() {
+            let r = (row + 1) as u32;
+            match column {
+                Column::F64(v) if v[row].is_finite() => {
+                    sheet.write_number(r, c, v[row]).map_err(xlsx_error)?;
+                }
+                Column::F64(_) => {}
+                Column::I64(v) => {
+                    sheet.write_number(r, c, v[row] as f64).map_err(xlsx_error)?;
+                }
+                Column::Bool(v) => {
+                    sheet.write_boolean(r, c, v[row]).map_err(xlsx_error)?;
+                }
+                Column::Str(v) => {
+                    sheet.write_string(r, c, &v[row]).map_err(xlsx_error)?;
+                }
+            };
+        }
+    }
+    let bytes = workbook.save_to_buffer().map_err(xlsx_error)?;
+    file.write_all(&bytes).map_err(|e| Error::io(path, e))
+}
+
+/// Reads a table from a Parquet file (any supported column types) or a CSV file (numeric
+/// columns only; a cell that is not a number is an error naming line and column; an empty
+/// cell reads as NaN so the caller can say what is missing).
+pub fn read_table(path: &Path) -> Result<Table> {
+    match format_of(path)? {
+        Format::Parquet => {
+            let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
+            let frame = ParquetReader::new(file)
+                .finish()
+                .map_err(|e| Error::Format(format!("{}: {e}", path.display())))?;
+            Table::from_frame(&frame, path)
+        }
+        Format::Csv => read_numeric_csv(path),
+        Format::Xlsx => Err(Error::input(format!(
+            "{}: reading spreadsheets is not supported; export the sheet as .csv",
+            path.display()
+        ))),
+    }
+}
+
+fn read_numeric_csv(path: &Path) -> Result<Table> {
+    let text = fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty() && !line.trim_start().starts_with('#'));
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| Error::input(format!("{}: the file is empty", path.display())))?;
+    let names: Vec<String> = header
+        .split(',')
+        .map(|n| n.trim().trim_matches('"').to_string())
+        .collect();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    for (index, line) in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != names.len() {
+            return Err(Error::input(format!(
+                "{}: line {} has {} fields, the header has {}",
+                path.display(),
+                index + 1,
+                cells.len(),
+                names.len()
+            )));
+        }
+        for (c, cell) in cells.iter().enumerate() {
+            let cell = cell.trim();
+            let value = if cell.is_empty() {
+                f64::NAN
+            } else {
+                cell.parse::<f64>().map_err(|_| {
+                    Error::input(format!(
+                        "{}: line {}, column {}: '{}' is not a number",
+                        path.display(),
+                        index + 1,
+                        names[c],
+                        cell
+                    ))
+                })?
+            };
+            columns[c].push(value);
+        }
+    }
+    let mut table = Table::new();
+    for (name, values) in names.into_iter().zip(columns) {
+        table.push(name, Column::F64(values));
+    }
+    Ok(table)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Table {
+        Table::new()
+            .with("x_m", Column::F64(vec![0.0, 0.1, 0.2]))
+            .with("section", Column::I64(vec![1, 2, 3]))
+            .with("tamped", Column::Bool(vec![true, false, true]))
+            .with("policy", Column::Str(vec!["a".into(), "b,c".into(), "d".into()]))
+    }
+
+    #[test]
+    fn parquet_round_trip_is_exact_and_deterministic() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.parquet");
+        let b = dir.path().join("b.parquet");
+        write_table(&a, &sample()).unwrap();
+        write_table(&b, &sample()).unwrap();
+        assert_eq!(fs::read(&a).unwrap(), fs::read(&b).unwrap());
+        assert_eq!(read_table(&a).unwrap(), sample());
+    }
+
+    #[test]
+    fn csv_reports_bad_cells_by_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.csv");
+        fs::write(&path, "x_m,vertical_mm\n0,1\n0.1,abc\n").unwrap();
+        let message = read_table(&path).unwrap_err().to_string();
+        assert!(message.contains("line 3") && message.contains("vertical_mm"), "{message}");
+    }
+
+    #[test]
+    fn unknown_extension_is_an_input_error() {
+        let error = write_table(Path::new("/tmp/x.dat"), &sample()).unwrap_err();
+        assert!(error.to_string().contains(".parquet"));
+    }
+}

@@ -1,0 +1,1 @@
+//! Spatial power spectral densities of track irregularity.
