@@ -1,0 +1,251 @@
+//! Track quality indices per section: SD of the band-passed profile in the EN 13848-1 bands D1
+//! (3-25 m) and D2 (25-70 m), maximum absolute D1 value, and counts of excursions beyond alert
+//! and intervention limits (`shared/reference/settlement.md` §12, irregularities.md §8).
+//!
+//! Band-pass filter (a documented approximation of the EN 13848 filters, as the reference
+//! allows): remove the least-squares line, extend the record evenly (mirror) so it is periodic
+//! and continuous, and multiply its FFT by a gain that is 1 inside the band and 0 outside with
+//! raised-cosine edges in ln(n), half-width 0.1 (about +-10 % in wavelength), gain 0.5 exactly
+//! at the nominal edge. Adjacent bands then sum to unity gain, so D1 and D2 partition the
+//! spectrum at 25 m.
+
+use std::f64::consts::PI;
+
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex64;
+
+use crate::error::{Error, Result};
+use crate::psd::Band;
+
+/// Half-width of the raised-cosine band edges, in ln(spatial frequency).
+pub const EDGE_HALF_WIDTH: f64 = 0.1;
+
+fn edge(s: f64) -> f64 {
+    if s <= -1.0 {
+        0.0
+    } else if s >= 1.0 {
+        1.0
+    } else {
+        0.5 * (1.0 + (0.5 * PI * s).sin())
+    }
+}
+
+/// Gain of the band-pass filter at spatial frequency `n` (cycles/m).
+pub fn band_gain(band: &Band, n: f64) -> f64 {
+    if n <= 0.0 {
+        return 0.0;
+    }
+    let ln = n.ln();
+    edge((ln - band.low().0.ln()) / EDGE_HALF_WIDTH) * edge((band.high().0.ln() - ln) / EDGE_HALF_WIDTH)
+}
+
+/// Removes the least-squares straight line from `values`.
+pub fn detrend(values: &mut [f64]) {
+    let n = values.len() as f64;
+    if values.len() < 2 {
+        return;
+    }
+    let mean_index = (n - 1.0) / 2.0;
+    let mean = values.iter().sum::<f64>() / n;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (i, v) in values.iter().enumerate() {
+        let d = i as f64 - mean_index;
+        sxy += d * (v - mean);
+        sxx += d * d;
+    }
+    let slope = sxy / sxx;
+    for (i, v) in values.iter_mut().enumerate() {
+        *v -= mean + slope * (i as f64 - mean_index);
+    }
+}
+
+/// Band-passed copies of `values` (sampled at `dx_m`) for each band, sharing one forward FFT.
+pub fn band_pass_many(values: &[f64], dx_m: f64, bands: &[Band]) -> Vec<Vec<f64>> {
+    let n = values.len();
+    if n < 2 {
+        return bands.iter().map(|_| vec![0.0; n]).collect();
+    }
+    let mut line = values.to_vec();
+    detrend(&mut line);
+    let points = 2 * n;
+    let mut spectrum: Vec<Complex64> = line
+        .iter()
+        .chain(line.iter().rev())
+        .map(|&v| Complex64::new(v, 0.0))
+        .collect();
+    let mut planner = FftPlanner::new();
+    planner.plan_fft_forward(points).process(&mut spectrum);
+    let inverse = planner.plan_fft_inverse(points);
+    let dn = 1.0 / (points as f64 * dx_m);
+    bands
+        .iter()
+        .map(|band| {
+            let mut filtered: Vec<Complex64> = spectrum
+                .iter()
+                .enumerate()
+                .map(|(k, &c)| {
+                    let bin = k.min(points - k) as f64;
+                    c * band_gain(band, bin * dn)
+                })
+                .collect();
+            inverse.process(&mut filtered);
+            filtered[..n].iter().map(|c| c.re / points as f64).collect()
+        })
+        .collect()
+}
+
+/// Band-passed copy of `values` (sampled at `dx_m`).
+pub fn band_pass(values: &[f64], dx_m: f64, band: &Band) -> Vec<f64> {
+    band_pass_many(values, dx_m, std::slice::from_ref(band)).remove(0)
+}
+
+/// Isolated-defect limits on the D1 band-passed signal (mean to peak, m).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Limits {
+    pub alert_m: Option<f64>,
+    pub intervention_m: Option<f64>,
+}
+
+/// Indices of one section of one channel (metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionQuality {
+    pub section: usize,
+    pub start_m: f64,
+    pub end_m: f64,
+    pub sd_d1_m: f64,
+    pub sd_d2_m: f64,
+    pub max_abs_d1_m: f64,
+    /// Excursions of |D1| beyond the alert limit (0 when no limit is given).
+    pub alert_exceedances: usize,
+    /// Excursions of |D1| beyond the intervention limit (0 when no limit is given).
+    pub intervention_exceedances: usize,
+}
+
+/// Standard deviation about the mean.
+pub fn standard_deviation(values: &[f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
+}
+
+/// Number of contiguous runs with |value| > limit.
+pub fn excursions(values: &[f64], limit: Option<f64>) -> usize {
+    let Some(limit) = limit else { return 0 };
+    let mut count = 0;
+    let mut inside = false;
+    for v in values {
+        let above = v.abs() > limit;
+        if above && !inside {
+            count += 1;
+        }
+        inside = above;
+    }
+    count
+}
+
+/// Sections of `section_m` from the first sample: [i S, (i+1) S). A last partial section is
+/// kept when it is at least half a section long.
+pub fn section_ranges(samples: usize, dx_m: f64, section_m: f64) -> Result<Vec<(usize, usize)>> {
+    if !(section_m.is_finite() && section_m >= 2.0 * dx_m) {
+        return Err(Error::input(format!(
+            "--section-m {section_m}: sections must be at least two samples ({} m) long",
+            2.0 * dx_m
+        )));
+    }
+    let per_section = (section_m / dx_m).round() as usize;
+    let mut ranges = Vec::new();
+    let mut start = 0;
+    while start < samples {
+        let end = (start + per_section).min(samples);
+        if end - start >= per_section.div_ceil(2) {
+            ranges.push((start, end));
+        }
+        start = end;
+    }
+    if ranges.is_empty() {
+        return Err(Error::input(format!(
+            "--section-m {section_m}: the profile ({} m) is shorter than half a section",
+            (samples.saturating_sub(1)) as f64 * dx_m
+        )));
+    }
+    Ok(ranges)
+}
+
+/// Quality indices of one channel over sections.
+pub fn sections(
+    values: &[f64],
+    x0_m: f64,
+    dx_m: f64,
+    section_m: f64,
+    limits: Limits,
+) -> Result<Vec<SectionQuality>> {
+    let ranges = section_ranges(values.len(), dx_m, section_m)?;
+    let filtered = band_pass_many(values, dx_m, &[Band::D1, Band::D2]);
+    let (d1, d2) = (&filtered[0], &filtered[1]);
+    Ok(ranges
+        .iter()
+        .enumerate()
+        .map(|(section, &(a, b))| SectionQuality {
+            section,
+            start_m: x0_m + a as f64 * dx_m,
+            end_m: x0_m + b as f64 * dx_m,
+            sd_d1_m: standard_deviation(&d1[a..b]),
+            sd_d2_m: standard_deviation(&d2[a..b]),
+            max_abs_d1_m: d1[a..b].iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+            alert_exceedances: excursions(&d1[a..b], limits.alert_m),
+            intervention_exceedances: excursions(&d1[a..b], limits.intervention_m),
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sine(wavelength: f64, amplitude: f64, samples: usize, dx: f64) -> Vec<f64> {
+        (0..samples)
+            .map(|j| amplitude * (2.0 * PI * j as f64 * dx / wavelength).sin())
+            .collect()
+    }
+
+    #[test]
+    fn gains_partition_the_spectrum_at_25_m() {
+        for lambda in [20.0, 23.0, 25.0, 27.0, 30.0] {
+            let n = 1.0 / lambda;
+            let sum = band_gain(&Band::D1, n) + band_gain(&Band::D2, n);
+            assert!((sum - 1.0).abs() < 1e-12, "{lambda}: {sum}");
+        }
+        assert!((band_gain(&Band::D1, 1.0 / 25.0) - 0.5).abs() < 1e-12);
+        assert_eq!(band_gain(&Band::D1, 1.0 / 10.0), 1.0);
+        assert_eq!(band_gain(&Band::D1, 1.0 / 50.0), 0.0);
+    }
+
+    #[test]
+    fn a_sine_in_d1_keeps_its_sd_and_vanishes_from_d2() {
+        // 10 m sine of amplitude 2 mm over 2000 m: SD = 2/sqrt(2) mm in D1, nothing in D2.
+        let values = sine(10.0, 2e-3, 20_000, 0.1);
+        let q = sections(&values, 0.0, 0.1, 200.0, Limits::default()).unwrap();
+        assert_eq!(q.len(), 10);
+        for s in &q[1..9] {
+            assert!((s.sd_d1_m / (2e-3 / 2f64.sqrt()) - 1.0).abs() < 1e-3, "{s:?}");
+            assert!(s.sd_d2_m < 1e-5, "{s:?}");
+            assert!((s.max_abs_d1_m / 2e-3 - 1.0).abs() < 2e-3);
+        }
+    }
+
+    #[test]
+    fn excursions_count_runs_not_samples() {
+        let values = [0.0, 2.0, 3.0, 0.0, -2.5, 0.0, 1.0];
+        assert_eq!(excursions(&values, Some(1.5)), 2);
+        assert_eq!(excursions(&values, None), 0);
+    }
+
+    #[test]
+    fn sections_keep_a_long_enough_tail() {
+        assert_eq!(section_ranges(2001, 0.1, 20.0).unwrap().len(), 10);
+        assert_eq!(section_ranges(2101, 0.1, 20.0).unwrap().len(), 11);
+        assert!(section_ranges(10, 0.1, 0.1).is_err());
+    }
+}
