@@ -15,5 +15,6 @@ pub mod output;
 pub mod profile;
 pub mod psd;
 pub mod rng;
+pub mod settlement;
 
 pub use error::{Error, Result};

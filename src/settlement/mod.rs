@@ -1,0 +1,167 @@
+//! Settlement laws: one trait ([`SettlementLaw`]), per-sleeper state ([`SleeperState`]), the
+//! effective-load rule ([`EffectiveLoad::from_peak`], `settlement.md` §1) and the equivalent-load
+//! aggregation across axles and vehicle types ([`LoadMix`], Hunt eq. 5.2 and its analogues).
+//!
+//! Laws (each documents its equation, source, units and confidence marker):
+//! [`Shenton`] (Hunt eq. 5.1), [`BrLateral`] (Hunt eq. 5.3), [`Sato`] (consolidation + linear),
+//! [`OreD117`] (log law in tonnage), [`Guerin`] (deflection-rate law), [`Varandas`] (load
+//! histogram), [`LiSelig`] (subgrade strain). [`Law`] is the serialisable choice of one of them.
+//!
+//! **Units.** Everything crossing this module's boundary is SI: loads in N, deflections and
+//! settlements in m, tonnage in t (the only non-SI input, because every tonnage law is written in
+//! it). Each law converts to its native units (t, kN, mm, MGT) inside and says so.
+//!
+//! **How the loop uses it, per realisation and cycle:**
+//! 1. for each sleeper and vehicle type, turn each axle's peak sleeper force into an
+//!    [`EffectiveLoad`] with [`EffectiveLoad::from_peak`] and add it to a [`LoadMix`] made by
+//!    [`SettlementLaw::mix`], weighted by that axle's passes in the cycle (vehicles × 1);
+//! 2. [`LoadMix::finish`] gives one equivalent load and the cycle's total axle passes;
+//! 3. [`SettlementLaw::advance`] moves the sleeper's state on and returns the settlement
+//!    increment (m, downwards positive) to subtract from the sleeper's level;
+//! 4. after tamping, [`SleeperState::tamp`] sets Shenton's lift and restarts consolidation.
+//!
+//! Within a cycle, loads combine by the law's equivalence rule (eq. 5.2 for Shenton); across
+//! cycles, the nonlinear laws continue by strain hardening (equivalent cycles, §4). Both are
+//! modelling choices ([M]); the alternative across cycles, time hardening (keep N, scale the
+//! increment), is not implemented.
+//!
+//! Plain Rust over values: no I/O, no printing. Must not depend on `solver`, `profile`,
+//! `vehicle` or `track`; it takes the peak forces as numbers.
+
+mod guerin;
+mod lateral;
+mod li_selig;
+mod load;
+mod shenton;
+mod state;
+mod tonnage;
+mod varandas;
+
+pub use guerin::Guerin;
+pub use lateral::BrLateral;
+pub use li_selig::{LiSelig, SoilClass};
+pub use load::{EffectiveLoad, LoadMix, TONNE_FORCE_N, power_mean};
+pub use shenton::Shenton;
+pub use state::SleeperState;
+pub use tonnage::{OreD117, Sato};
+pub use varandas::Varandas;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// A settlement law: how one sleeper's permanent displacement grows under a load.
+///
+/// `advance` is called in the loop's innermost position (sleepers × cycles × policies), so it
+/// never allocates (except [`Varandas`], whose load history grows by one entry per call).
+pub trait SettlementLaw {
+    /// Short name for messages and outputs ("shenton", "varandas", ...).
+    fn name(&self) -> &'static str;
+
+    /// The law's rule for combining different loads within one cycle into one equivalent load
+    /// (Hunt eq. 5.2 for Shenton; see each law for its exponent and why).
+    fn mix(&self) -> LoadMix;
+
+    /// Applies `cycles` axle passes of the constant `load` to `state` and returns the settlement
+    /// increment in m (downwards positive, never negative). Errors (numerics) if the load or the
+    /// state is not finite, so no NaN reaches an output; the caller adds which sleeper.
+    fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64>;
+}
+
+/// The serialisable choice of a settlement law, tagged by `law = "..."` in a scenario, e.g.
+/// `{ law = "shenton", sleeper_factor = 1.1 }`. Static dispatch: no boxing in the loop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "kebab-case")]
+pub enum Law {
+    Shenton(Shenton),
+    BrLateral(BrLateral),
+    Sato(Sato),
+    OreD117(OreD117),
+    Guerin(Guerin),
+    Varandas(Varandas),
+    LiSelig(LiSelig),
+}
+
+impl Law {
+    /// Checks every parameter; the message names `context`, the field and its allowed range.
+    pub fn validate(&self, context: &str) -> Result<()> {
+        match self {
+            Law::Shenton(law) => law.validate(context),
+            Law::BrLateral(law) => law.validate(context),
+            Law::Sato(law) => law.validate(context),
+            Law::OreD117(law) => law.validate(context),
+            Law::Guerin(law) => law.validate(context),
+            Law::Varandas(law) => law.validate(context),
+            Law::LiSelig(law) => law.validate(context),
+        }
+    }
+
+    fn inner(&self) -> &dyn SettlementLaw {
+        match self {
+            Law::Shenton(law) => law,
+            Law::BrLateral(law) => law,
+            Law::Sato(law) => law,
+            Law::OreD117(law) => law,
+            Law::Guerin(law) => law,
+            Law::Varandas(law) => law,
+            Law::LiSelig(law) => law,
+        }
+    }
+}
+
+impl SettlementLaw for Law {
+    fn name(&self) -> &'static str {
+        self.inner().name()
+    }
+
+    fn mix(&self) -> LoadMix {
+        self.inner().mix()
+    }
+
+    fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
+        self.inner().advance(state, load, cycles)
+    }
+}
+
+/// Fails with a message naming `context.field`, its value and the allowed range unless `ok`.
+pub(crate) fn require(
+    ok: bool,
+    context: &str,
+    field: &str,
+    value: f64,
+    allowed: &str,
+) -> Result<()> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::input(format!(
+            "{context}.{field} = {value}: must be {allowed}"
+        )))
+    }
+}
+
+/// Fails with a numerics error unless the load, the cycle count and the state's factor are
+/// finite and usable; shared by every law so they refuse the same inputs.
+fn check_inputs(law: &str, state: &SleeperState, load: &EffectiveLoad, cycles: f64) -> Result<()> {
+    if !load.is_finite() {
+        return Err(Error::Numerics(format!(
+            "settlement law {law}: non-finite effective load {load:?}"
+        )));
+    }
+    if !(cycles.is_finite() && cycles >= 0.0) {
+        return Err(Error::Numerics(format!(
+            "settlement law {law}: cycles = {cycles}, must be finite and >= 0"
+        )));
+    }
+    let factor = state.rate_factor();
+    if !(factor.is_finite() && factor > 0.0 && state.settlement_m.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "settlement law {law}: sleeper state not usable (rate factor {factor}, settlement {} m)",
+            state.settlement_m
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,85 @@
+//! Per-sleeper state: what a law needs to continue from one cycle to the next.
+
+/// The state of one sleeper (or one sleeper's lateral position, for [`super::BrLateral`]).
+///
+/// `settlement_m` is the law's own variable: settlement accumulated **since the last tamping**
+/// (strain-hardening laws continue from it). The sleeper's absolute level belongs to the loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SleeperState {
+    /// Settlement since the last tamping or renewal, m, downwards positive.
+    pub settlement_m: f64,
+    /// Axle passes since the last tamping (informative; no law continues from it).
+    pub cycles: f64,
+    /// Effective tonnage since the last tamping, t (effective axle load in t × passes); the
+    /// state variable of the tonnage laws ([`super::Sato`], [`super::OreD117`]).
+    pub tonnage_t: f64,
+    /// Lift at the last tamping, mm (Shenton's L term; 0 for new or renewed track).
+    pub lift_mm: f64,
+    /// Ballast variability: a per-sleeper multiplier on every law's settlement, drawn by the
+    /// loop (lognormal, spatially correlated). 1 = nominal.
+    pub variability_factor: f64,
+    /// Deterioration-rate multiplier raised by maintenance after each tamping (1 = new track).
+    pub deterioration_factor: f64,
+    /// Tampings since the last renewal.
+    pub tampings: u32,
+    /// Varandas load history: (load / F_0, passes) sorted by load, equal loads merged.
+    pub(crate) history: Vec<(f64, f64)>,
+}
+
+impl Default for SleeperState {
+    fn default() -> Self {
+        SleeperState::new(1.0)
+    }
+}
+
+impl SleeperState {
+    /// A new (or renewed) sleeper with the given ballast variability factor.
+    pub fn new(variability_factor: f64) -> Self {
+        SleeperState {
+            settlement_m: 0.0,
+            cycles: 0.0,
+            tonnage_t: 0.0,
+            lift_mm: 0.0,
+            variability_factor,
+            deterioration_factor: 1.0,
+            tampings: 0,
+            history: Vec::new(),
+        }
+    }
+
+    /// The multiplier every law applies to its settlement: variability × deterioration.
+    pub fn rate_factor(&self) -> f64 {
+        self.variability_factor * self.deterioration_factor
+    }
+
+    /// Tamping (settlement.md §4, §10): sets Shenton's lift `lift_mm` (negative lifts are
+    /// clamped to 0: a tamper only raises), restarts consolidation (N = 0, settlement and
+    /// tonnage since tamping = 0, Varandas history cleared: the ballast is rearranged),
+    /// multiplies the deterioration factor by `rate_growth` (>= 1) and counts the tamping.
+    pub fn tamp(&mut self, lift_mm: f64, rate_growth: f64) {
+        self.restart_consolidation();
+        self.lift_mm = lift_mm.max(0.0);
+        self.deterioration_factor *= rate_growth;
+        self.tampings += 1;
+    }
+
+    /// Renewal: new ballast, as new track (L = 0, factor 1, no tampings), same variability.
+    pub fn renew(&mut self) {
+        self.restart_consolidation();
+        self.lift_mm = 0.0;
+        self.deterioration_factor = 1.0;
+        self.tampings = 0;
+    }
+
+    /// Number of distinct load levels in the Varandas history.
+    pub fn history_len(&self) -> usize {
+        self.history.len()
+    }
+
+    fn restart_consolidation(&mut self) {
+        self.settlement_m = 0.0;
+        self.cycles = 0.0;
+        self.tonnage_t = 0.0;
+        self.history.clear();
+    }
+}
