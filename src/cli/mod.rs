@@ -1,13 +1,17 @@
 //! The command line. Turns arguments into calls of the library, prints results and maps errors
-//! to exit codes. The only module that prints.
+//! to exit codes (0 success, 2 bad input or failed run). The only module that prints.
+
+mod profiles;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 /// trackdet: Monte-Carlo forecasts of railway track geometry deterioration under traffic.
+///
+/// Units: lengths in metres, profile values in millimetres, speeds in km/h, forces in kN.
 #[derive(Debug, Parser)]
-#[command(name = "trackdet", version, about, long_about = None)]
+#[command(name = "trackdet", version, about, long_about)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -15,13 +19,28 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Generate a track profile from PSDs and discrete defects (CSV or Parquet).
+    Profile(profiles::ProfileArgs),
+    /// Per-section quality indices (SD D1/D2, max, exceedances) and the Welch PSD of a profile.
+    Analyse(profiles::AnalyseArgs),
+    /// Fit a PSD family to a profile by weighted least squares in log space.
+    Fit(profiles::FitArgs),
+    /// List and tabulate the built-in PSDs.
+    #[command(subcommand)]
+    Psd(profiles::PsdCommand),
+}
 
 /// Runs the command line with the process arguments.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli.command) {
-        Ok(()) => ExitCode::SUCCESS,
+    match run(&cli.command) {
+        Ok(text) => {
+            if !text.is_empty() {
+                println!("{text}");
+            }
+            ExitCode::SUCCESS
+        }
         Err(error) => {
             eprintln!("error: {error}");
             ExitCode::from(2)
@@ -29,6 +48,11 @@ pub fn main() -> ExitCode {
     }
 }
 
-fn run(command: Command) -> crate::Result<()> {
-    match command {}
+fn run(command: &Command) -> crate::Result<String> {
+    match command {
+        Command::Profile(args) => profiles::run_profile(args),
+        Command::Analyse(args) => profiles::run_analyse(args),
+        Command::Fit(args) => profiles::run_fit(args),
+        Command::Psd(command) => profiles::run_psd(command),
+    }
 }

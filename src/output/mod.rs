@@ -5,8 +5,10 @@
 //!
 //! This is the only module that touches polars. It knows tables and files, not physics.
 
+mod profiles;
 mod table;
 
+pub use profiles::{profile_table, read_profile, read_tabulated, resolve_psd};
 pub use table::{Column, Table, read_table, write_table};
 
 use std::fs;

@@ -253,6 +253,7 @@ pub fn fit(estimate: &Estimate, band: &Band, family: Family) -> Result<FitResult
             "fit of {family:?} over {band}: the model became non-finite; the profile may not resemble this family"
         ))
     };
+    let start = theta.clone();
     let mut r = residuals(family, &theta, &groups).ok_or_else(failed)?;
     let mut cost = r.norm_squared();
     let mut damping = 1e-3;
@@ -272,7 +273,14 @@ pub fn fit(estimate: &Estimate, band: &Band, family: Family) -> Result<FitResult
                 damping *= 10.0;
                 continue;
             };
-            let candidate: Vec<f64> = theta.iter().zip(step.iter()).map(|(t, s)| t + s).collect();
+            // Parameters stay within e^+-30 of the start, so none underflows to zero or
+            // overflows when a family does not fit the data.
+            let candidate: Vec<f64> = theta
+                .iter()
+                .zip(step.iter())
+                .zip(&start)
+                .map(|((t, s), s0)| (t + s).clamp(s0 - 30.0, s0 + 30.0))
+                .collect();
             match residuals(family, &candidate, &groups) {
                 Some(new_r) if new_r.norm_squared() < cost => {
                     let relative = (cost - new_r.norm_squared()) / cost.max(1e-300);
