@@ -4,17 +4,25 @@
 //! | layer | module | owns |
 //! | --- | --- | --- |
 //! | interface | [`cli`] | clap commands; the only module that prints |
-//! | domain | [`profile`] | synthesis, defects, geometry sampling, quality indices, Welch, fitting |
+//! | domain | [`maintenance`] | tamping policies (triggers, delay, cap, renewal), recovery models, events |
+//! | | [`settlement`] | `SettlementLaw` trait + laws, per-sleeper state, effective and equivalent loads |
+//! | | [`solver`] | `lumped` and `beam` vertical time-domain solvers, contact, friction, integrator, statics |
+//! | | [`vehicle`], [`track`] | vehicle and track parameter sets (TOML), assembled models, modal analysis |
+//! | | [`profile`] | synthesis, defects, geometry sampling, quality indices, Welch, fitting |
 //! | | [`psd`] | PSD families, wavenumber units, band integrals |
 //! | edges | [`output`] | every file format in and out (CSV, Parquet, XLSX, TOML); atomic writes |
 //! | support | [`rng`], [`error`] | seeded random streams; the error type |
 
 pub mod cli;
 pub mod error;
+pub mod maintenance;
 pub mod output;
 pub mod profile;
 pub mod psd;
 pub mod rng;
 pub mod settlement;
+pub mod solver;
+pub mod track;
+pub mod vehicle;
 
 pub use error::{Error, Result};

@@ -78,7 +78,7 @@ impl Sato {
     /// The law in closed form: settlement in mm after `tonnage_t` of effective tonnage.
     pub fn settlement_mm(&self, tonnage_t: f64) -> f64 {
         let mgt = tonnage_t / TONNES_PER_MGT;
-        self.gamma_mm * (-(self.alpha_per_mgt * mgt).exp_m1()) + self.beta_mm_per_mgt * mgt
+        self.gamma_mm * (-(-self.alpha_per_mgt * mgt).exp_m1()) + self.beta_mm_per_mgt * mgt
     }
 }
 

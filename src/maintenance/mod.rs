@@ -1,0 +1,359 @@
+//! Maintenance: when to tamp (a [`Policy`] with its [`Trigger`], response delay and cap before
+//! renewal), what tamping does to the geometry ([`Recovery`] models and [`restore_section`]),
+//! and the record of every intervention ([`Event`]).
+//!
+//! The loop, per cycle and section: measure the section ([`SectionCondition`]: SD metric and
+//! worst isolated defect, from the profile module), ask [`Policy::decide`], and if it answers
+//! tamp or renew call [`Policy::intervene`] with the section's sleeper levels and states. The
+//! section SD metric is passed in as a function ([`SdMetric`]), so this module does not depend
+//! on the profile module. Randomness comes from the caller's generator.
+//!
+//! May depend on `settlement` (sleeper state); must not depend on `solver`, `profile`,
+//! `engine` or any I/O. No printing.
+
+mod recovery;
+mod restore;
+
+pub use recovery::{AudleyAndrews, Recovery, Soleimanmeigouni};
+pub use restore::{Restoration, SdMetric, restore_section};
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::settlement::{SleeperState, require};
+
+/// What starts an intervention, tagged by `kind = "..."`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Trigger {
+    /// The section SD metric (D1 band, EN 13848) above `limit_mm`.
+    SectionSd { limit_mm: f64 },
+    /// The worst isolated defect (mean-to-peak, D1) in the section above `limit_mm`.
+    IsolatedDefect { limit_mm: f64 },
+    /// Planned cyclic tamping every `interval_years` since the last intervention.
+    FixedInterval { interval_years: f64 },
+}
+
+/// What happens once the cap on tampings is reached, tagged by `kind = "..."`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Renewal {
+    /// Renew the ballast: new-track state (L = 0, deterioration factor 1, tampings 0) and the
+    /// section restored to `sd_after_mm` with no memory of the old shape.
+    Renew { sd_after_mm: f64 },
+    /// No more tamping: the section keeps deteriorating (for studies of deferred renewal).
+    StopTamping,
+}
+
+/// A maintenance policy for every section of a route.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Policy {
+    pub trigger: Trigger,
+    /// Response delay from trigger to work, in loop cycles (0 = the same cycle).
+    #[serde(default)]
+    pub delay_cycles: u64,
+    /// Response delay from trigger to work, in years (0 = none); with both delays set the
+    /// work waits for both.
+    #[serde(default)]
+    pub delay_years: f64,
+    /// Post-tamping SD model.
+    pub recovery: Recovery,
+    /// Share of the post-tamping variance carried by the pre-tamping shape ("track memory",
+    /// Audley & Andrews), in [0, 1]. No value in the reference [L]: required.
+    pub memory_fraction: f64,
+    /// Growth of the deterioration rate per tamping (settlement.md §10): every law's settlement
+    /// is multiplied by (1 + this) after each tamping. Default 0 (no growth) as the reference
+    /// gives no value.
+    #[serde(default)]
+    pub rate_increase_per_tamping: f64,
+    /// Cap on tampings before renewal (per section); none = unlimited.
+    #[serde(default)]
+    pub max_tampings: Option<u32>,
+    /// What happens at the cap; required when `max_tampings` is set.
+    #[serde(default)]
+    pub renewal: Option<Renewal>,
+}
+
+/// One section's measured condition at a cycle, in mm.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SectionCondition {
+    /// Section SD metric, mm.
+    pub sd_mm: f64,
+    /// Worst isolated defect, mm (mean-to-peak of the D1 signal).
+    pub worst_defect_mm: f64,
+}
+
+/// An intervention waiting for its response delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Due {
+    pub cycle: u64,
+    pub years: f64,
+}
+
+/// One section's maintenance history, kept by the loop per section.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SectionMaintenance {
+    /// Tampings since the last renewal.
+    pub tampings: u32,
+    /// Renewals so far.
+    pub renewals: u32,
+    /// Time of the last intervention (0 = start of the forecast), years.
+    pub last_intervention_years: f64,
+    /// A triggered intervention waiting for its delay.
+    pub due: Option<Due>,
+}
+
+/// What [`Policy::decide`] asks the loop to do now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    Nothing,
+    Tamp,
+    Renew,
+}
+
+/// The kind of a recorded intervention.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EventKind {
+    Tamping,
+    Renewal,
+}
+
+impl EventKind {
+    /// The name written to outputs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Tamping => "tamping",
+            EventKind::Renewal => "renewal",
+        }
+    }
+}
+
+/// One intervention, as written to `events.parquet`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    pub cycle: u64,
+    pub section: usize,
+    pub kind: EventKind,
+    /// Section SD metric before and after, mm (after = achieved, not the drawn target).
+    pub sd_before_mm: f64,
+    pub sd_after_mm: f64,
+    /// Mean and largest lift over the section's sleepers, mm (0 for a renewal).
+    pub mean_lift_mm: f64,
+    pub max_lift_mm: f64,
+}
+
+/// One section's data, borrowed from the loop for an intervention.
+pub struct Section<'a> {
+    /// Section index along the route.
+    pub index: usize,
+    /// Sleeper levels, m, up positive (rail-top elevation at the sleepers).
+    pub levels_m: &'a mut [f64],
+    /// The sleepers' settlement states, one per level.
+    pub sleepers: &'a mut [SleeperState],
+    pub maintenance: &'a mut SectionMaintenance,
+}
+
+/// Slack when comparing years, so an interval of exactly k cycles is met in cycle k.
+const YEARS_SLACK: f64 = 1e-9;
+
+impl Policy {
+    /// Checks every field; the message names `context.field` and the allowed range.
+    pub fn validate(&self, context: &str) -> Result<()> {
+        let trigger = format!("{context}.trigger");
+        match self.trigger {
+            Trigger::SectionSd { limit_mm } | Trigger::IsolatedDefect { limit_mm } => {
+                require(limit_mm > 0.0, &trigger, "limit_mm", limit_mm, "> 0")?
+            }
+            Trigger::FixedInterval { interval_years } => require(
+                interval_years > 0.0,
+                &trigger,
+                "interval_years",
+                interval_years,
+                "> 0",
+            )?,
+        }
+        require(
+            self.delay_years >= 0.0,
+            context,
+            "delay_years",
+            self.delay_years,
+            ">= 0",
+        )?;
+        self.recovery.validate(&format!("{context}.recovery"))?;
+        require(
+            (0.0..=1.0).contains(&self.memory_fraction),
+            context,
+            "memory_fraction",
+            self.memory_fraction,
+            "in [0, 1]",
+        )?;
+        require(
+            self.rate_increase_per_tamping >= 0.0,
+            context,
+            "rate_increase_per_tamping",
+            self.rate_increase_per_tamping,
+            ">= 0",
+        )?;
+        if let Some(cap) = self.max_tampings {
+            require(cap >= 1, context, "max_tampings", cap as f64, ">= 1")?;
+        }
+        match (&self.max_tampings, &self.renewal) {
+            (Some(_), None) => Err(Error::input(format!(
+                "{context}.renewal: required when max_tampings is set (kind = \"renew\" or \"stop-tamping\")"
+            ))),
+            (_, Some(Renewal::Renew { sd_after_mm })) => require(
+                *sd_after_mm >= 0.0,
+                &format!("{context}.renewal"),
+                "sd_after_mm",
+                *sd_after_mm,
+                ">= 0",
+            ),
+            _ => Ok(()),
+        }
+    }
+
+    /// Decides what to do with one section at `cycle` (time `years`). A trigger schedules the
+    /// intervention after the response delay; once scheduled it is carried out when due,
+    /// without re-checking the trigger (a planned work order). A trigger while one is pending
+    /// is ignored. At the cap the intervention becomes a renewal (or nothing, for
+    /// `stop-tamping`).
+    pub fn decide(
+        &self,
+        section: &mut SectionMaintenance,
+        cycle: u64,
+        years: f64,
+        condition: SectionCondition,
+    ) -> Action {
+        if let Some(due) = section.due {
+            if cycle >= due.cycle && years + YEARS_SLACK >= due.years {
+                section.due = None;
+                return self.next_action(section);
+            }
+            return Action::Nothing;
+        }
+        if !self.triggered(section, years, condition)
+            || self.next_action(section) == Action::Nothing
+        {
+            return Action::Nothing;
+        }
+        if self.delay_cycles == 0 && self.delay_years == 0.0 {
+            return self.next_action(section);
+        }
+        section.due = Some(Due {
+            cycle: cycle + self.delay_cycles,
+            years: years + self.delay_years,
+        });
+        Action::Nothing
+    }
+
+    fn triggered(
+        &self,
+        section: &SectionMaintenance,
+        years: f64,
+        condition: SectionCondition,
+    ) -> bool {
+        match self.trigger {
+            Trigger::SectionSd { limit_mm } => condition.sd_mm > limit_mm,
+            Trigger::IsolatedDefect { limit_mm } => condition.worst_defect_mm > limit_mm,
+            Trigger::FixedInterval { interval_years } => {
+                years - section.last_intervention_years + YEARS_SLACK >= interval_years
+            }
+        }
+    }
+
+    fn next_action(&self, section: &SectionMaintenance) -> Action {
+        match (self.max_tampings, &self.renewal) {
+            (Some(cap), Some(Renewal::Renew { .. })) if section.tampings >= cap => Action::Renew,
+            (Some(cap), _) if section.tampings >= cap => Action::Nothing,
+            _ => Action::Tamp,
+        }
+    }
+
+    /// Carries out `action` on `section` at `cycle` (time `years`) and returns its event
+    /// (`None` for [`Action::Nothing`]).
+    ///
+    /// Tamping: draws SD_after from the recovery model, restores the levels
+    /// ([`restore_section`], with this policy's memory fraction), gives each sleeper its lift
+    /// (Shenton's L), restarts consolidation and raises the deterioration factor
+    /// ([`SleeperState::tamp`]). Renewal: restores to the renewal SD with no memory and resets
+    /// the sleepers to new track ([`SleeperState::renew`]).
+    pub fn intervene<R: Rng + ?Sized>(
+        &self,
+        action: Action,
+        cycle: u64,
+        years: f64,
+        section: Section,
+        metric: SdMetric,
+        rng: &mut R,
+    ) -> Result<Option<Event>> {
+        if section.sleepers.len() != section.levels_m.len() {
+            return Err(Error::input(format!(
+                "tamping section {}: {} sleeper states for {} levels",
+                section.index,
+                section.sleepers.len(),
+                section.levels_m.len()
+            )));
+        }
+        let (kind, target_mm, memory) = match (action, &self.renewal) {
+            (Action::Nothing, _) => return Ok(None),
+            (Action::Tamp, _) => {
+                let sd_before_mm = metric(section.levels_m) * 1e3;
+                (
+                    EventKind::Tamping,
+                    self.recovery.draw_sd_after_mm(sd_before_mm, rng),
+                    self.memory_fraction,
+                )
+            }
+            (Action::Renew, Some(Renewal::Renew { sd_after_mm })) => {
+                (EventKind::Renewal, *sd_after_mm, 0.0)
+            }
+            (Action::Renew, _) => {
+                return Err(Error::input(
+                    "renewal requested but the policy has no renewal = { kind = \"renew\" }",
+                ));
+            }
+        };
+        let mut lift_mm = vec![0.0; section.levels_m.len()];
+        let restoration = restore_section(
+            section.levels_m,
+            target_mm * 1e-3,
+            memory,
+            metric,
+            rng,
+            &mut lift_mm,
+        )?;
+        let growth = 1.0 + self.rate_increase_per_tamping;
+        for (sleeper, lift) in section.sleepers.iter_mut().zip(&lift_mm) {
+            match kind {
+                EventKind::Tamping => sleeper.tamp(*lift, growth),
+                EventKind::Renewal => sleeper.renew(),
+            }
+        }
+        let maintenance = section.maintenance;
+        match kind {
+            EventKind::Tamping => maintenance.tampings += 1,
+            EventKind::Renewal => {
+                maintenance.tampings = 0;
+                maintenance.renewals += 1;
+                lift_mm.iter_mut().for_each(|lift| *lift = 0.0);
+            }
+        }
+        maintenance.last_intervention_years = years;
+        let max_lift_mm = lift_mm.iter().copied().fold(0.0, f64::max);
+        Ok(Some(Event {
+            cycle,
+            section: section.index,
+            kind,
+            sd_before_mm: restoration.sd_before_m * 1e3,
+            sd_after_mm: restoration.sd_after_m * 1e3,
+            mean_lift_mm: lift_mm.iter().sum::<f64>() / lift_mm.len() as f64,
+            max_lift_mm,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,198 @@
+//! Applying a recovery to the actual sleeper levels of one section.
+
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::error::{Error, Result};
+
+/// The section SD metric: sleeper levels (m, up positive) of one section → SD in m. The engine
+/// passes the profile module's D1 band-passed SD; tests use a plain SD. It must be positively
+/// homogeneous (metric(c x) = c metric(x)) and insensitive to a mean and a linear trend, as any
+/// SD of a band-passed signal is; a metric that sees the trend still works (the scale is found
+/// by root-finding) but then the trend sets a floor on the SD after tamping.
+pub type SdMetric<'a> = &'a dyn Fn(&[f64]) -> f64;
+
+/// What [`restore_section`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Restoration {
+    /// The section metric before, m.
+    pub sd_before_m: f64,
+    /// The section metric after (what was achieved, equal to the target unless the target was
+    /// below what the section's trend alone gives), m.
+    pub sd_after_m: f64,
+}
+
+/// Restores one section's sleeper levels to the SD `target_sd_m` (trackdet's reading of
+/// settlement.md §10 [M]):
+///
+/// 1. fit and remove the section's least-squares line (mean and trend): the tamper follows the
+///    longitudinal design, it does not move the section as a whole;
+/// 2. build the post-tamping shape from unit-metric parts: √m × (old deviations) +
+///    √(1 − m) × (fresh residual), with m = `memory_fraction` the share of the post-tamping
+///    variance carried by the pre-tamping shape ("track memory", Audley & Andrews) and the
+///    residual independent normal per sleeper (each sleeper is packed separately), detrended;
+/// 3. scale the shape so the metric of line + shape equals the target (homogeneity gives the
+///    scale; a bracketed bisection corrects it if the metric is not exactly trend-free);
+/// 4. write the new levels, and into `lift_mm` the lift per sleeper for Shenton's L term:
+///    the level change plus the uniform raise that makes the smallest lift 0 (a tamper only
+///    lifts; the uniform raise itself is not applied to the levels, as ramps at the section
+///    ends blend it out and it does not change the geometry).
+///
+/// Allocates two scratch vectors (tamping is rare). Errors on fewer than 3 sleepers, a length
+/// mismatch, or non-finite levels or metric values.
+pub fn restore_section<R: Rng + ?Sized>(
+    levels_m: &mut [f64],
+    target_sd_m: f64,
+    memory_fraction: f64,
+    metric: SdMetric,
+    rng: &mut R,
+    lift_mm: &mut [f64],
+) -> Result<Restoration> {
+    let count = levels_m.len();
+    if count < 3 || lift_mm.len() != count {
+        return Err(Error::input(format!(
+            "tamping: a section needs at least 3 sleepers and one lift per sleeper (got {count} levels, {} lifts)",
+            lift_mm.len()
+        )));
+    }
+    let sd_before_m = finite_metric(metric, levels_m)?;
+    let line = Line::fit(levels_m);
+    let mut shape: Vec<f64> = (0..count).map(|i| levels_m[i] - line.at(i)).collect();
+    normalise(&mut shape, metric)?;
+    let mut residual: Vec<f64> = (0..count).map(|_| StandardNormal.sample(rng)).collect();
+    let residual_line = Line::fit(&residual);
+    for (i, value) in residual.iter_mut().enumerate() {
+        *value -= residual_line.at(i);
+    }
+    normalise(&mut residual, metric)?;
+    let (keep, fresh) = (memory_fraction.sqrt(), (1.0 - memory_fraction).sqrt());
+    for (value, noise) in shape.iter_mut().zip(&residual) {
+        *value = keep * *value + fresh * noise;
+    }
+    let scale = find_scale(&line, &shape, target_sd_m, metric, &mut residual)?;
+    let mut lowest = f64::INFINITY;
+    for i in 0..count {
+        let new_level = line.at(i) + scale * shape[i];
+        lift_mm[i] = (new_level - levels_m[i]) * 1e3;
+        lowest = lowest.min(lift_mm[i]);
+        levels_m[i] = new_level;
+    }
+    for lift in lift_mm.iter_mut() {
+        *lift -= lowest;
+    }
+    let sd_after_m = finite_metric(metric, levels_m)?;
+    Ok(Restoration {
+        sd_before_m,
+        sd_after_m,
+    })
+}
+
+fn finite_metric(metric: SdMetric, levels_m: &[f64]) -> Result<f64> {
+    let value = metric(levels_m);
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::Numerics(format!(
+            "tamping: section SD metric returned {value}"
+        )))
+    }
+}
+
+/// Scales `values` to unit metric; an all-flat shape (metric 0) becomes zeros.
+fn normalise(values: &mut [f64], metric: SdMetric) -> Result<()> {
+    let size = finite_metric(metric, values)?;
+    let factor = if size > 0.0 { 1.0 / size } else { 0.0 };
+    for value in values.iter_mut() {
+        *value *= factor;
+    }
+    Ok(())
+}
+
+/// The c >= 0 with metric(line + c shape) = target, using `scratch` for the trial levels.
+fn find_scale(
+    line: &Line,
+    shape: &[f64],
+    target: f64,
+    metric: SdMetric,
+    scratch: &mut [f64],
+) -> Result<f64> {
+    let mut evaluate = |scale: f64| {
+        for (i, value) in scratch.iter_mut().enumerate() {
+            *value = line.at(i) + scale * shape[i];
+        }
+        finite_metric(metric, scratch)
+    };
+    let floor = evaluate(0.0)?;
+    if floor >= target {
+        return Ok(0.0);
+    }
+    let shape_size = finite_metric(metric, shape)?;
+    if shape_size == 0.0 {
+        return Ok(0.0);
+    }
+    let tolerance = 1e-12 * target;
+    let mut high = target / shape_size;
+    let mut value = evaluate(high)?;
+    if (value - target).abs() <= tolerance {
+        return Ok(high);
+    }
+    let mut low = 0.0;
+    let mut expansions = 0;
+    while value < target {
+        low = high;
+        high *= 2.0;
+        value = evaluate(high)?;
+        expansions += 1;
+        if expansions > 200 {
+            return Err(Error::Numerics(
+                "tamping: the section metric does not grow with the deviations".into(),
+            ));
+        }
+    }
+    for _ in 0..200 {
+        let middle = 0.5 * (low + high);
+        let value = evaluate(middle)?;
+        if (value - target).abs() <= tolerance {
+            return Ok(middle);
+        }
+        if value < target {
+            low = middle;
+        } else {
+            high = middle;
+        }
+    }
+    Ok(0.5 * (low + high))
+}
+
+/// A least-squares line through values at indices 0..n.
+struct Line {
+    intercept: f64,
+    slope: f64,
+}
+
+impl Line {
+    fn fit(values: &[f64]) -> Line {
+        let count = values.len() as f64;
+        let mean_index = (count - 1.0) / 2.0;
+        let mean = values.iter().sum::<f64>() / count;
+        let (mut covariance, mut variance) = (0.0, 0.0);
+        for (i, value) in values.iter().enumerate() {
+            let offset = i as f64 - mean_index;
+            covariance += offset * (value - mean);
+            variance += offset * offset;
+        }
+        let slope = if variance > 0.0 {
+            covariance / variance
+        } else {
+            0.0
+        };
+        Line {
+            intercept: mean - slope * mean_index,
+            slope,
+        }
+    }
+
+    fn at(&self, index: usize) -> f64 {
+        self.intercept + self.slope * index as f64
+    }
+}

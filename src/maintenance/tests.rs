@@ -1,0 +1,479 @@
+//! Maintenance tests with a plain SD as the section metric.
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+use super::*;
+use crate::settlement::{EffectiveLoad, SettlementLaw, Shenton, TONNE_FORCE_N};
+
+/// Population SD: the plain metric the tests use in place of the D1 band-passed SD.
+fn plain_sd(values: &[f64]) -> f64 {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
+}
+
+/// SD after removing the least-squares line, written out independently of the module.
+fn detrended_sd(values: &[f64]) -> f64 {
+    let (slope, intercept) = least_squares(values);
+    let residual: Vec<f64> = values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v - intercept - slope * i as f64)
+        .collect();
+    plain_sd(&residual)
+}
+
+fn least_squares(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let (sx, sy) = (
+        (0..values.len()).map(|i| i as f64).sum::<f64>(),
+        values.iter().sum::<f64>(),
+    );
+    let sxx = (0..values.len()).map(|i| (i * i) as f64).sum::<f64>();
+    let sxy = values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| i as f64 * v)
+        .sum::<f64>();
+    let slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    (slope, (sy - slope * sx) / n)
+}
+
+fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+/// 40 sleeper levels (m): a trend plus random deviations of a few mm.
+fn rough_section(seed: u64) -> Vec<f64> {
+    let mut generator = rng(seed);
+    (0..40)
+        .map(|i| 0.01 + 2e-5 * i as f64 + 3e-3 * (generator.random::<f64>() - 0.5))
+        .collect()
+}
+
+fn base_policy(trigger: Trigger) -> Policy {
+    Policy {
+        trigger,
+        delay_cycles: 0,
+        delay_years: 0.0,
+        recovery: Recovery::AudleyAndrews(AudleyAndrews {
+            intercept_mm: 0.4,
+            slope: 0.4,
+            scatter_sd_mm: 0.0,
+        }),
+        memory_fraction: 0.5,
+        rate_increase_per_tamping: 0.1,
+        max_tampings: None,
+        renewal: None,
+    }
+}
+
+fn condition(sd_mm: f64) -> SectionCondition {
+    SectionCondition {
+        sd_mm,
+        worst_defect_mm: 0.0,
+    }
+}
+
+#[test]
+fn soleimanmeigouni_regression_at_two_mm() {
+    let normal = Recovery::Soleimanmeigouni(Soleimanmeigouni::default());
+    let complete = Recovery::Soleimanmeigouni(Soleimanmeigouni {
+        complete: true,
+        ..Soleimanmeigouni::default()
+    });
+    let normal_expected = 2.0 - (-0.269 + 0.51 * 2.0);
+    let complete_expected = 2.0 - (-0.269 + 0.51 * 2.0 + 0.207 - 0.043 * 2.0);
+    assert!((normal.mean_sd_after_mm(2.0) - normal_expected).abs() < 1e-12);
+    assert!((complete.mean_sd_after_mm(2.0) - complete_expected).abs() < 1e-12);
+    assert!((normal_expected - 1.25).abs() < 0.01 && (complete_expected - 1.13).abs() < 0.01);
+    assert!((normal.scatter_mm() - 0.041f64.sqrt()).abs() < 1e-15);
+}
+
+#[test]
+fn audley_andrews_draws_have_the_models_mean_and_scatter() {
+    let model = Recovery::AudleyAndrews(AudleyAndrews {
+        intercept_mm: 0.5,
+        slope: 0.45,
+        scatter_sd_mm: 0.1,
+    });
+    let mut generator = rng(7);
+    let draws: Vec<f64> = (0..20_000)
+        .map(|_| model.draw_sd_after_mm(2.4, &mut generator))
+        .collect();
+    let mean = draws.iter().sum::<f64>() / draws.len() as f64;
+    let expected = 0.5 + 0.45 * 2.4;
+    assert!(
+        (mean - expected).abs() < 4.0 * 0.1 / (draws.len() as f64).sqrt(),
+        "{mean}"
+    );
+    assert!((plain_sd(&draws) / 0.1 - 1.0).abs() < 0.03);
+    let negative = Recovery::AudleyAndrews(AudleyAndrews {
+        intercept_mm: -5.0,
+        slope: 0.1,
+        scatter_sd_mm: 0.0,
+    });
+    assert_eq!(negative.draw_sd_after_mm(2.0, &mut generator), 0.0);
+}
+
+#[test]
+fn restoration_hits_the_target_and_keeps_the_line() {
+    for memory in [0.0, 0.3, 1.0] {
+        let mut levels = rough_section(1);
+        let before = levels.clone();
+        let mut lift = vec![0.0; levels.len()];
+        let target = 0.6e-3;
+        let result = restore_section(
+            &mut levels,
+            target,
+            memory,
+            &plain_sd,
+            &mut rng(2),
+            &mut lift,
+        )
+        .unwrap();
+        assert!(
+            (plain_sd(&levels) - target).abs() < 1e-9 * target,
+            "memory {memory}"
+        );
+        assert!((result.sd_after_m - target).abs() < 1e-9 * target);
+        assert!((result.sd_before_m - plain_sd(&before)).abs() < 1e-18);
+        let (old_slope, old_intercept) = least_squares(&before);
+        let (new_slope, new_intercept) = least_squares(&levels);
+        assert!(
+            (old_slope - new_slope).abs() < 1e-12 && (old_intercept - new_intercept).abs() < 1e-12
+        );
+        let lowest = lift.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(lowest.abs() < 1e-12);
+        let raise = lift[0] - (levels[0] - before[0]) * 1e3;
+        for i in 0..levels.len() {
+            assert!((lift[i] - (levels[i] - before[i]) * 1e3 - raise).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn full_memory_scales_the_old_shape_and_no_memory_forgets_it() {
+    let old = rough_section(3);
+    let mut kept = old.clone();
+    let mut lift = vec![0.0; old.len()];
+    restore_section(&mut kept, 0.5e-3, 1.0, &plain_sd, &mut rng(4), &mut lift).unwrap();
+    let deviation = |values: &[f64], line: &[f64], i: usize| values[i] - line[i];
+    let (slope, intercept) = least_squares(&old);
+    let line: Vec<f64> = (0..old.len())
+        .map(|i| intercept + slope * i as f64)
+        .collect();
+    let ratio = deviation(&kept, &line, 0) / deviation(&old, &line, 0);
+    for i in 1..old.len() {
+        assert!((deviation(&kept, &line, i) - ratio * deviation(&old, &line, i)).abs() < 1e-12);
+    }
+    // Plain SD sees the line: SD² = SD(line)² + ratio² SD(deviations)².
+    let expected = (0.5e-3f64.powi(2) - plain_sd(&line).powi(2)).sqrt() / detrended_sd(&old);
+    assert!(
+        (ratio / expected - 1.0).abs() < 1e-9,
+        "{ratio} vs {expected}"
+    );
+
+    let mut first = rough_section(5);
+    let mut second = rough_section(6);
+    restore_section(
+        &mut first,
+        0.5e-3,
+        0.0,
+        &detrended_sd,
+        &mut rng(8),
+        &mut lift,
+    )
+    .unwrap();
+    restore_section(
+        &mut second,
+        0.5e-3,
+        0.0,
+        &detrended_sd,
+        &mut rng(8),
+        &mut lift,
+    )
+    .unwrap();
+    let (first_slope, first_intercept) = least_squares(&first);
+    let (second_slope, second_intercept) = least_squares(&second);
+    for i in 0..first.len() {
+        let a = first[i] - first_intercept - first_slope * i as f64;
+        let b = second[i] - second_intercept - second_slope * i as f64;
+        assert!((a - b).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn section_sd_trigger_waits_for_the_response_delay() {
+    let policy = Policy {
+        delay_cycles: 2,
+        ..base_policy(Trigger::SectionSd { limit_mm: 2.0 })
+    };
+    let mut section = SectionMaintenance::default();
+    assert_eq!(
+        policy.decide(&mut section, 4, 4.0, condition(1.9)),
+        Action::Nothing
+    );
+    assert_eq!(
+        policy.decide(&mut section, 5, 5.0, condition(2.1)),
+        Action::Nothing
+    );
+    assert_eq!(
+        policy.decide(&mut section, 6, 6.0, condition(2.2)),
+        Action::Nothing
+    );
+    assert_eq!(
+        policy.decide(&mut section, 7, 7.0, condition(2.3)),
+        Action::Tamp
+    );
+    let immediate = base_policy(Trigger::IsolatedDefect { limit_mm: 10.0 });
+    let defect = SectionCondition {
+        sd_mm: 0.5,
+        worst_defect_mm: 12.0,
+    };
+    assert_eq!(
+        immediate.decide(&mut SectionMaintenance::default(), 1, 1.0, defect),
+        Action::Tamp
+    );
+    let years = Policy {
+        delay_years: 0.5,
+        ..base_policy(Trigger::SectionSd { limit_mm: 2.0 })
+    };
+    let mut section = SectionMaintenance::default();
+    assert_eq!(
+        years.decide(&mut section, 3, 0.75, condition(2.5)),
+        Action::Nothing
+    );
+    assert_eq!(
+        years.decide(&mut section, 4, 1.0, condition(2.5)),
+        Action::Nothing
+    );
+    assert_eq!(
+        years.decide(&mut section, 5, 1.25, condition(2.5)),
+        Action::Tamp
+    );
+}
+
+#[test]
+fn fixed_interval_and_the_cap_before_renewal() {
+    let renew = Policy {
+        max_tampings: Some(2),
+        renewal: Some(Renewal::Renew { sd_after_mm: 0.5 }),
+        ..base_policy(Trigger::FixedInterval {
+            interval_years: 3.0,
+        })
+    };
+    let mut section = SectionMaintenance::default();
+    let mut actions = Vec::new();
+    for year in 1..=9u64 {
+        let action = renew.decide(&mut section, year, year as f64, condition(0.0));
+        if action != Action::Nothing {
+            section.last_intervention_years = year as f64;
+            if action == Action::Tamp {
+                section.tampings += 1;
+            } else {
+                section.tampings = 0;
+            }
+        }
+        actions.push(action);
+    }
+    use Action::{Nothing as N, Renew as R, Tamp as T};
+    assert_eq!(actions, vec![N, N, T, N, N, T, N, N, R]);
+    let stop = Policy {
+        renewal: Some(Renewal::StopTamping),
+        ..renew
+    };
+    let capped = SectionMaintenance {
+        tampings: 2,
+        ..SectionMaintenance::default()
+    };
+    assert_eq!(
+        stop.decide(&mut capped.clone(), 10, 10.0, condition(0.0)),
+        Action::Nothing
+    );
+}
+
+#[test]
+fn tamping_restores_the_section_sets_lift_and_restarts_consolidation() {
+    let policy = base_policy(Trigger::SectionSd { limit_mm: 1.0 });
+    let law = Shenton::default();
+    let mut levels = rough_section(9);
+    let mut sleepers = vec![crate::settlement::SleeperState::default(); levels.len()];
+    let load = EffectiveLoad::from_peak(25.0 * TONNE_FORCE_N, 8e4, 8e4, 1e-3).unwrap();
+    for sleeper in sleepers.iter_mut() {
+        law.advance(sleeper, load, 1e6).unwrap();
+    }
+    let before = plain_sd(&levels) * 1e3;
+    let mut maintenance = SectionMaintenance::default();
+    let section = Section {
+        index: 3,
+        levels_m: &mut levels,
+        sleepers: &mut sleepers,
+        maintenance: &mut maintenance,
+    };
+    let event = policy
+        .intervene(Action::Tamp, 12, 6.0, section, &plain_sd, &mut rng(10))
+        .unwrap()
+        .unwrap();
+    assert_eq!(
+        (event.cycle, event.section, event.kind),
+        (12, 3, EventKind::Tamping)
+    );
+    assert!((event.sd_before_mm - before).abs() < 1e-12);
+    assert!((event.sd_after_mm - (0.4 + 0.4 * before)).abs() < 1e-9);
+    assert!((event.sd_after_mm - plain_sd(&levels) * 1e3).abs() < 1e-12);
+    assert_eq!(
+        (maintenance.tampings, maintenance.last_intervention_years),
+        (1, 6.0)
+    );
+    let lifts: Vec<f64> = sleepers.iter().map(|s| s.lift_mm).collect();
+    assert!((event.max_lift_mm - lifts.iter().copied().fold(0.0, f64::max)).abs() < 1e-12);
+    assert!((event.mean_lift_mm - lifts.iter().sum::<f64>() / lifts.len() as f64).abs() < 1e-12);
+    for sleeper in &sleepers {
+        assert_eq!(
+            (sleeper.settlement_m, sleeper.cycles, sleeper.tampings),
+            (0.0, 0.0, 1)
+        );
+        assert!((sleeper.deterioration_factor - 1.1).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn renewal_restores_new_track() {
+    let policy = Policy {
+        max_tampings: Some(1),
+        renewal: Some(Renewal::Renew { sd_after_mm: 0.3 }),
+        ..base_policy(Trigger::SectionSd { limit_mm: 1.0 })
+    };
+    let mut levels = rough_section(11);
+    let mut sleepers = vec![crate::settlement::SleeperState::new(1.2); levels.len()];
+    sleepers.iter_mut().for_each(|s| s.tamp(4.0, 1.3));
+    let mut maintenance = SectionMaintenance {
+        tampings: 1,
+        ..SectionMaintenance::default()
+    };
+    let section = Section {
+        index: 0,
+        levels_m: &mut levels,
+        sleepers: &mut sleepers,
+        maintenance: &mut maintenance,
+    };
+    let event = policy
+        .intervene(
+            Action::Renew,
+            20,
+            10.0,
+            section,
+            &detrended_sd,
+            &mut rng(12),
+        )
+        .unwrap()
+        .unwrap();
+    assert_eq!(event.kind, EventKind::Renewal);
+    assert!((event.sd_after_mm - 0.3).abs() < 1e-9);
+    assert_eq!(
+        (
+            event.max_lift_mm,
+            maintenance.tampings,
+            maintenance.renewals
+        ),
+        (0.0, 0, 1)
+    );
+    for sleeper in &sleepers {
+        assert_eq!(
+            (
+                sleeper.lift_mm,
+                sleeper.tampings,
+                sleeper.deterioration_factor
+            ),
+            (0.0, 0, 1.0)
+        );
+        assert_eq!(sleeper.variability_factor, 1.2);
+    }
+}
+
+#[test]
+fn bad_policy_parameters_name_the_field() {
+    let bad = base_policy(Trigger::SectionSd { limit_mm: -1.0 });
+    let message = bad
+        .validate("policy[0].maintenance")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("policy[0].maintenance.trigger.limit_mm") && message.contains("> 0"),
+        "{message}"
+    );
+    let bad = Policy {
+        memory_fraction: 1.5,
+        ..base_policy(Trigger::SectionSd { limit_mm: 2.0 })
+    };
+    assert!(
+        bad.validate("p")
+            .unwrap_err()
+            .to_string()
+            .contains("p.memory_fraction")
+    );
+    let bad = Policy {
+        max_tampings: Some(3),
+        ..base_policy(Trigger::SectionSd { limit_mm: 2.0 })
+    };
+    assert!(
+        bad.validate("p")
+            .unwrap_err()
+            .to_string()
+            .contains("p.renewal")
+    );
+    let bad = Policy {
+        recovery: Recovery::AudleyAndrews(AudleyAndrews {
+            intercept_mm: 0.3,
+            slope: 1.2,
+            scatter_sd_mm: 0.1,
+        }),
+        ..base_policy(Trigger::SectionSd { limit_mm: 2.0 })
+    };
+    assert!(
+        bad.validate("p")
+            .unwrap_err()
+            .to_string()
+            .contains("p.recovery.slope")
+    );
+    base_policy(Trigger::FixedInterval {
+        interval_years: 4.0,
+    })
+    .validate("p")
+    .unwrap();
+}
+
+#[test]
+fn policies_deserialise_and_refuse_unknown_fields() {
+    let text = r#"
+        trigger = { kind = "section-sd", limit_mm = 2.0 }
+        delay_years = 0.1
+        memory_fraction = 0.4
+        recovery = { model = "soleimanmeigouni", complete = true }
+        max_tampings = 5
+        renewal = { kind = "renew", sd_after_mm = 0.6 }
+    "#;
+    let policy: Policy = toml::from_str(text).unwrap();
+    policy.validate("p").unwrap();
+    assert_eq!(
+        policy.recovery,
+        Recovery::Soleimanmeigouni(Soleimanmeigouni {
+            complete: true,
+            ..Soleimanmeigouni::default()
+        })
+    );
+    let unknown = toml::from_str::<Policy>(&text.replace("limit_mm", "limit_m"))
+        .unwrap_err()
+        .to_string();
+    assert!(unknown.contains("limit_m"), "{unknown}");
+    let unknown = toml::from_str::<Policy>(&text.replace("complete = true", "complet = true"))
+        .unwrap_err()
+        .to_string();
+    assert!(unknown.contains("complet"), "{unknown}");
+    let missing = toml::from_str::<Policy>(&text.replace("memory_fraction = 0.4", ""))
+        .unwrap_err()
+        .to_string();
+    assert!(missing.contains("memory_fraction"), "{missing}");
+}
