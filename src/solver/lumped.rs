@@ -1,0 +1,306 @@
+//! The `lumped` solver: Hunt's equivalent one-DOF track (App. I, [`LumpedTrack`]) under each
+//! wheel, coupled to the vehicle by unilateral Hertz contact (Hunt §3.3, eq 3.3 with the contact
+//! spring): M_t ÿ + C_t ẏ + K_t y = P, compression δ = η_w - y (track-following wheel coordinate
+//! minus track displacement; the track masses get no profile forcing, Hunt §3.2 [H]).
+//!
+//! Sleeper forces follow Hunt's Chapter 5 procedure: the dynamic track force under each wheel,
+//! F = K_t y + C_t ẏ (the force the lumped track passes to its foundation), is spread over the
+//! sleepers with the static Hetényi influence line of the pad-ballast series foundation
+//! (normalised weights; [`crate::track::InfluenceLine`]). Without a sleeper mass the rail-seat
+//! and ballast forces are then equal. The static reference F_static,ij is the same procedure
+//! applied to the static wheel loads.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tangent_n_per_m};
+use super::statics::{ContactMap, equilibrium};
+use super::vehicle_state::VehicleState;
+use super::{
+    Histories, Options, PassResult, Summary, divergence, nearest_axle, pass_extent, sleeper_grid,
+    step_size, track_acceleration,
+};
+use crate::error::Result;
+use crate::profile::Geometry;
+use crate::track::{InfluenceLine, LumpedTrack, Track};
+use crate::vehicle::RailModel;
+
+/// A prepared lumped pass for one (vehicle, track, speed).
+#[derive(Debug, Clone)]
+pub struct LumpedPass {
+    model: RailModel,
+    track: Track,
+    lumped: LumpedTrack,
+    influence: InfluenceLine,
+    speed_m_s: f64,
+    dt_s: f64,
+    static_vehicle: Vec<f64>,
+    static_track: Vec<f64>,
+    static_loads: Vec<f64>,
+    record_histories: bool,
+}
+
+impl LumpedPass {
+    /// Static state, influence line and step for `model` on `track` at `speed_m_s`.
+    pub fn new(
+        model: RailModel,
+        track: &Track,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+        options: &Options,
+    ) -> Result<LumpedPass> {
+        let lumped = track.lumped();
+        let context = format!(
+            "vehicle '{}' on lumped track '{}'",
+            model.name,
+            track.name()
+        );
+        let (stiffness, force, contacts) = static_system(&model, &lumped);
+        let guess = model.static_wheel_loads_n();
+        let (state, loads) = equilibrium(
+            &stiffness,
+            &force,
+            &contacts,
+            model.hertz_coefficient_m_per_n_2_3,
+            &guess,
+            &context,
+        )?;
+        let n = model.len();
+        let omega_max = highest_frequency(&model, &lumped, &loads);
+        let dt_s = step_size(
+            2.0 * std::f64::consts::PI / (options.steps_per_period * omega_max),
+            2.0 / omega_max,
+            profile_dx_m,
+            speed_m_s,
+            options.dt_s,
+            &context,
+        )?;
+        let influence = InfluenceLine::hetenyi(
+            track.series_foundation_n_per_m2(),
+            track.data.rail.bending_stiffness_n_m2,
+            track.spacing_m(),
+            track.sleeper_offset_m(),
+        );
+        Ok(LumpedPass {
+            static_vehicle: state.as_slice()[..n].to_vec(),
+            static_track: state.as_slice()[n..].to_vec(),
+            static_loads: loads,
+            model,
+            track: track.clone(),
+            lumped,
+            influence,
+            speed_m_s,
+            dt_s,
+            record_histories: options.record_histories,
+        })
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Vehicle DOFs plus one track mass per wheel.
+    pub fn degrees_of_freedom(&self) -> usize {
+        self.model.len() + self.model.wheels.len()
+    }
+
+    /// Static contact force of each wheel (N).
+    pub fn static_loads_n(&self) -> &[f64] {
+        &self.static_loads
+    }
+
+    /// Runs the pass over `geometry`.
+    pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
+        let model = &self.model;
+        let wheels = model.wheels.len();
+        let (start, end) = pass_extent(geometry, model.length_m(), &model.name)?;
+        let (v, dt) = (self.speed_m_s, self.dt_s);
+        let steps = ((end - start) / (v * dt)).ceil() as usize;
+        let g = model.hertz_coefficient_m_per_n_2_3;
+        let track = &self.lumped;
+
+        let mut vehicle = VehicleState::at_rest(model, &self.static_vehicle);
+        let mut y = self.static_track.clone();
+        let mut y_previous = self.static_track.clone();
+        let mut dampers: Vec<ViscousState> = y
+            .iter()
+            .map(|&yj| ViscousState::at_rest(track.damping_n_s_per_m, f64::INFINITY, yj))
+            .collect();
+        let mut contact = vec![0.0; wheels];
+        let mut acceleration = vec![0.0; wheels];
+        let mut track_force = vec![0.0; wheels];
+        let mut axle_x = vec![0.0; wheels];
+
+        let mut sleepers = sleeper_grid(geometry, &self.track, wheels);
+        let spacing = self.track.spacing_m();
+        let offset = self.track.sleeper_offset_m();
+        let reach = self.influence.reach() as i64;
+        let span = ((model.length_m() / spacing).ceil() as i64 + 2 * reach + 4) as usize;
+        let mut dynamic_buffer = vec![0.0; span];
+        let mut static_buffer = vec![0.0; span];
+
+        let mut summary = Summary {
+            static_wheel_force_n: self.static_loads.clone(),
+            peak_wheel_force_n: vec![f64::NEG_INFINITY; wheels],
+            min_wheel_force_n: vec![f64::INFINITY; wheels],
+            dt_s: dt,
+            steps,
+            ..Summary::default()
+        };
+        let mut histories = self.record_histories.then(|| Histories {
+            t_s: Vec::with_capacity(steps + 1),
+            x_m: Vec::with_capacity(steps + 1),
+            wheel_force_n: vec![Vec::with_capacity(steps + 1); wheels],
+        });
+        let limit = 20.0 * self.static_loads.iter().copied().fold(0.0, f64::max);
+
+        for step in 0..=steps {
+            let t = step as f64 * dt;
+            let x_front = start + v * t;
+            for j in 0..wheels {
+                let wheel = model.wheels[j];
+                axle_x[j] = x_front - wheel.offset_m;
+                let p = hertz_force_n(vehicle.current[wheel.dof] - y[j], g);
+                if !(p.is_finite() && p < limit) {
+                    return Err(divergence(
+                        model,
+                        v,
+                        axle_x[j],
+                        &format!("wheel {} force (N)", j + 1),
+                        p,
+                    ));
+                }
+                contact[j] = p;
+                summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
+                summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
+                summary.contact_loss |= p == 0.0;
+                acceleration[j] = track_acceleration(geometry, axle_x[j], v, dt);
+                track_force[j] = track.stiffness_n_per_m * y[j] + dampers[j].force(y[j], dt);
+            }
+            if let Some(h) = histories.as_mut() {
+                h.t_s.push(t);
+                h.x_m.push(x_front);
+                for j in 0..wheels {
+                    h.wheel_force_n[j].push(contact[j]);
+                }
+            }
+            // Sleepers: superpose every wheel's influence, attribute to the nearest axle.
+            let low = ((axle_x[wheels - 1] - offset) / spacing).floor() as i64 - reach;
+            dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
+            static_buffer.iter_mut().for_each(|value| *value = 0.0);
+            for j in 0..wheels {
+                let (force, reference) = (track_force[j], self.static_loads[j]);
+                self.influence.for_each(axle_x[j], |index, weight| {
+                    let slot = (index - low) as usize;
+                    dynamic_buffer[slot] += weight * force;
+                    static_buffer[slot] += weight * reference;
+                });
+            }
+            for (slot, (&force, &reference)) in
+                dynamic_buffer.iter().zip(&static_buffer).enumerate()
+            {
+                let index = low + slot as i64;
+                let axle = nearest_axle(offset + index as f64 * spacing, &axle_x);
+                sleepers.record(index, axle, force, force, reference);
+                summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(force);
+            }
+            vehicle.step(model, &contact, &acceleration, dt);
+            for j in 0..wheels {
+                let next = 2.0 * y[j] - y_previous[j]
+                    + dt * dt * (contact[j] - track_force[j]) / track.mass_kg;
+                y_previous[j] = y[j];
+                y[j] = next;
+            }
+            if let Some((i, value)) = vehicle
+                .current
+                .iter()
+                .enumerate()
+                .find(|(_, z)| !(z.abs() < 0.1))
+            {
+                return Err(divergence(
+                    model,
+                    v,
+                    x_front,
+                    &format!("vehicle DOF {i} displacement (m or rad)"),
+                    *value,
+                ));
+            }
+        }
+        sleepers.finish();
+        Ok(PassResult {
+            summary,
+            histories,
+            sleepers,
+        })
+    }
+}
+
+/// Linear static system: vehicle springs plus K_t per wheel, gravity, and the contact maps.
+fn static_system(
+    model: &RailModel,
+    track: &LumpedTrack,
+) -> (DMatrix<f64>, DVector<f64>, Vec<ContactMap>) {
+    let n = model.len();
+    let total = n + model.wheels.len();
+    let vehicle = model.stiffness_matrix(false);
+    let mut stiffness = DMatrix::from_fn(total, total, |r, c| {
+        if r < n && c < n {
+            vehicle[r * n + c]
+        } else {
+            0.0
+        }
+    });
+    let force = DVector::from_fn(total, |i, _| {
+        if i < n {
+            model.dofs[i].constant_force_n
+        } else {
+            0.0
+        }
+    });
+    let mut contacts = Vec::new();
+    for (j, wheel) in model.wheels.iter().enumerate() {
+        stiffness[(n + j, n + j)] = track.stiffness_n_per_m;
+        contacts.push(ContactMap {
+            terms: vec![(wheel.dof, 1.0), (n + j, -1.0)],
+        });
+    }
+    (stiffness, force, contacts)
+}
+
+/// ω_max of the linearised vehicle (friction locked) on the lumped track with the Hertz
+/// tangent at three times the static load (k_H × 1.44, numerics.md §9).
+fn highest_frequency(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> f64 {
+    let n = model.len();
+    let total = n + model.wheels.len();
+    let vehicle = model.stiffness_matrix(true);
+    let g = model.hertz_coefficient_m_per_n_2_3;
+    let mut k = DMatrix::from_fn(total, total, |r, c| {
+        if r < n && c < n {
+            vehicle[r * n + c]
+        } else {
+            0.0
+        }
+    });
+    let mass: Vec<f64> = (0..total)
+        .map(|i| {
+            if i < n {
+                model.dofs[i].inertia
+            } else {
+                track.mass_kg
+            }
+        })
+        .collect();
+    for (j, wheel) in model.wheels.iter().enumerate() {
+        let kh = hertz_tangent_n_per_m(hertz_approach_m(3.0 * loads[j], g), g);
+        let t = n + j;
+        k[(wheel.dof, wheel.dof)] += kh;
+        k[(t, t)] += kh + track.stiffness_n_per_m;
+        k[(wheel.dof, t)] -= kh;
+        k[(t, wheel.dof)] -= kh;
+    }
+    let a = DMatrix::from_fn(total, total, |r, c| k[(r, c)] / (mass[r] * mass[c]).sqrt());
+    a.symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+        .sqrt()
+}

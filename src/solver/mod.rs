@@ -1,0 +1,377 @@
+//! Vertical vehicle/track solvers in the time domain: `lumped` (Hunt's equivalent one-DOF track
+//! under each wheel, App. I, sleeper forces by the static Hetényi influence line, Hunt Chapter 5)
+//! and `beam` (a discretely supported Timoshenko or Euler rail on pads, sleepers and ballast,
+//! Xiao 2010 / Zhai, in a window moving with the vehicle). Both use Hunt's component element
+//! method for the vehicle (central difference, three-point damper velocities), unilateral Hertz
+//! contact, and start from the static equilibrium.
+//!
+//! The seam for the deterioration loop is [`Solver::pass`]; [`Solver::prepare`] builds what does
+//! not change between passes of one (vehicle, track, speed) triple. Owns solvers, contact,
+//! friction elements, integrator, step selection and statics. Depends on `vehicle`, `track`,
+//! `profile` and `error`; knows nothing of settlement, files or printing.
+
+pub mod beam;
+pub mod elements;
+pub mod lumped;
+pub mod statics;
+pub mod vehicle_state;
+
+use crate::error::{Error, Result};
+use crate::profile::Geometry;
+use crate::track::Track;
+use crate::vehicle::{RailModel, Vehicle};
+
+/// Which track model a pass uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverKind {
+    Lumped,
+    Beam,
+}
+
+/// Beam theory for the rail of the `beam` solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BeamTheory {
+    Timoshenko,
+    Euler,
+}
+
+/// Settings of a pass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Time step (s); `None` chooses it from the model (see `step_size`).
+    pub dt_s: Option<f64>,
+    /// Keep per-wheel force histories.
+    pub record_histories: bool,
+    /// Rail theory of the beam solver.
+    pub beam_theory: BeamTheory,
+    /// Rail length kept ahead of the front axle and behind the rear axle in the beam window (m).
+    pub window_margin_m: f64,
+    /// Steps per period of the highest natural frequency for the lumped solver (accuracy).
+    pub steps_per_period: f64,
+    /// Fraction of the central-difference stability limit 2/ω_max used by the beam solver.
+    pub stability_safety: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            dt_s: None,
+            record_histories: false,
+            beam_theory: BeamTheory::Timoshenko,
+            window_margin_m: 16.0,
+            steps_per_period: 20.0,
+            stability_safety: 0.7,
+        }
+    }
+}
+
+/// A track model with its settings; `pass` runs a vehicle over a geometry.
+#[derive(Debug, Clone)]
+pub struct Solver {
+    pub kind: SolverKind,
+    pub track: Track,
+    pub options: Options,
+}
+
+/// Per-wheel force histories of a pass.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Histories {
+    pub t_s: Vec<f64>,
+    /// Front-axle position (m).
+    pub x_m: Vec<f64>,
+    /// Wheel/rail force per wheel from the front (N): `wheel_force_n[j][step]`.
+    pub wheel_force_n: Vec<Vec<f64>>,
+}
+
+/// Summary of a pass. Forces are per wheel on one rail, compression positive.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Summary {
+    /// Static wheel force of each wheel from the front (N).
+    pub static_wheel_force_n: Vec<f64>,
+    /// Peak and minimum wheel/rail force of each wheel from the front (N).
+    pub peak_wheel_force_n: Vec<f64>,
+    pub min_wheel_force_n: Vec<f64>,
+    /// True if any wheel lost contact (force zero) in any step.
+    pub contact_loss: bool,
+    /// Largest sleeper/ballast force per rail seat over the run (N).
+    pub peak_ballast_force_n: f64,
+    pub dt_s: f64,
+    pub steps: usize,
+}
+
+/// Per-sleeper forces per rail seat (N), sleeper-major arrays `[sleeper * axles + axle]`. A
+/// sleeper's force at each instant is attributed to the axle nearest to it. Forces exclude the
+/// track's self weight.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SleeperLoads {
+    /// Sleeper positions (m).
+    pub x_m: Vec<f64>,
+    /// Index of the first sleeper in the track's grid (sleeper i is at offset + i spacing).
+    pub first_index: i64,
+    pub axles: usize,
+    /// Peak rail-seat (pad) force while each axle passes.
+    pub peak_rail_seat_n: Vec<f64>,
+    /// Peak sleeper-to-ballast force while each axle passes.
+    pub peak_ballast_n: Vec<f64>,
+    /// The same peak for the static wheel loads on the same track model (rail-seat and ballast
+    /// static forces are equal): the F_static,ij of settlement.md §1.
+    pub static_n: Vec<f64>,
+    /// Minimum rail-seat force over the pass (negative = uplift), per sleeper.
+    pub min_rail_seat_n: Vec<f64>,
+}
+
+/// Everything a pass produces.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PassResult {
+    pub summary: Summary,
+    pub histories: Option<Histories>,
+    pub sleepers: SleeperLoads,
+}
+
+/// A (vehicle, track, speed) triple ready to run over geometries.
+#[derive(Debug, Clone)]
+pub enum Prepared {
+    Lumped(lumped::LumpedPass),
+    Beam(Box<beam::BeamPass>),
+}
+
+impl Prepared {
+    /// Runs the prepared pass over `geometry`.
+    pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
+        match self {
+            Prepared::Lumped(pass) => pass.run(geometry),
+            Prepared::Beam(pass) => pass.run(geometry),
+        }
+    }
+
+    /// Time step (s).
+    pub fn dt_s(&self) -> f64 {
+        match self {
+            Prepared::Lumped(pass) => pass.dt_s(),
+            Prepared::Beam(pass) => pass.dt_s(),
+        }
+    }
+
+    /// Degrees of freedom integrated per step.
+    pub fn degrees_of_freedom(&self) -> usize {
+        match self {
+            Prepared::Lumped(pass) => pass.degrees_of_freedom(),
+            Prepared::Beam(pass) => pass.degrees_of_freedom(),
+        }
+    }
+}
+
+impl Solver {
+    pub fn new(kind: SolverKind, track: Track, options: Options) -> Solver {
+        Solver {
+            kind,
+            track,
+            options,
+        }
+    }
+
+    /// Builds what does not change between passes: assembled models, influence lines, static
+    /// state and time step. `profile_dx_m` is the geometry's sample spacing (for the step rule).
+    pub fn prepare(
+        &self,
+        vehicle: &Vehicle,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+    ) -> Result<Prepared> {
+        if !(speed_m_s.is_finite() && speed_m_s > 0.0 && speed_m_s <= 150.0) {
+            return Err(Error::input(format!(
+                "speed {speed_m_s} m/s ({:.1} km/h) is outside 0 < v <= 150 m/s (540 km/h)",
+                speed_m_s * 3.6
+            )));
+        }
+        let model = vehicle.rail_model();
+        match self.kind {
+            SolverKind::Lumped => Ok(Prepared::Lumped(lumped::LumpedPass::new(
+                model,
+                &self.track,
+                speed_m_s,
+                profile_dx_m,
+                &self.options,
+            )?)),
+            SolverKind::Beam => Ok(Prepared::Beam(Box::new(beam::BeamPass::new(
+                model,
+                &self.track,
+                speed_m_s,
+                profile_dx_m,
+                &self.options,
+            )?))),
+        }
+    }
+
+    /// One vehicle pass over `geometry` at `speed_m_s`: the rear axle starts at the start of
+    /// the geometry and the front axle ends at its end.
+    pub fn pass(
+        &self,
+        geometry: &Geometry,
+        vehicle: &Vehicle,
+        speed_m_s: f64,
+    ) -> Result<PassResult> {
+        self.prepare(vehicle, speed_m_s, geometry.dx_m())?
+            .run(geometry)
+    }
+}
+
+/// The step rule of `numerics.md` §9: the profile curvature is held over a step, so
+/// Δt ≤ (L_sample/v)/5; an accuracy or stability bound from the model; a user step is checked
+/// against the explicit stability limit 2/ω_max.
+pub(crate) fn step_size(
+    model_bound_s: f64,
+    stability_limit_s: f64,
+    profile_dx_m: f64,
+    speed_m_s: f64,
+    user_dt_s: Option<f64>,
+    context: &str,
+) -> Result<f64> {
+    if let Some(dt) = user_dt_s {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::input(format!(
+                "--dt-s {dt} must be a positive number of seconds"
+            )));
+        }
+        if dt >= stability_limit_s {
+            return Err(Error::input(format!(
+                "--dt-s {dt:e} is at or above the explicit stability limit 2/ω_max = \
+                 {stability_limit_s:e} s of {context}; use a smaller step"
+            )));
+        }
+        return Ok(dt);
+    }
+    let profile_bound = if profile_dx_m > 0.0 {
+        profile_dx_m / speed_m_s / 5.0
+    } else {
+        f64::INFINITY
+    };
+    Ok(model_bound_s.min(profile_bound).min(stability_limit_s))
+}
+
+/// Front-axle start and end positions of a pass over `geometry` by a vehicle `length_m` long.
+pub(crate) fn pass_extent(geometry: &Geometry, length_m: f64, name: &str) -> Result<(f64, f64)> {
+    let start = geometry.start_m() + length_m;
+    let end = geometry.end_m();
+    if end <= start {
+        return Err(Error::input(format!(
+            "the geometry ({:.2} m) is not longer than vehicle '{name}' ({length_m:.2} m between \
+             outer axles); use a longer --length-m or profile",
+            geometry.end_m() - geometry.start_m()
+        )));
+    }
+    Ok((start, end))
+}
+
+/// Down-positive irregularity acceleration under a wheel at `x_m` moving at `speed`: v² times
+/// the curvature of z_t = -r, plus each kink crossed in this step as an impulse -α v/Δt spread
+/// over the step (Hunt Fig 3.9; `numerics.md` §3). Kinks are taken in (x - h/2, x + h/2].
+#[inline]
+pub(crate) fn track_acceleration(geometry: &Geometry, x_m: f64, speed: f64, dt_s: f64) -> f64 {
+    let sample = geometry.vertical(x_m);
+    let half = 0.5 * speed * dt_s;
+    let kinks: f64 = geometry
+        .vertical_kinks_in(x_m - half, x_m + half)
+        .iter()
+        .map(|k| k.angle_rad)
+        .sum();
+    -speed * speed * sample.curvature_per_m - speed * kinks / dt_s
+}
+
+/// The sleeper grid covered by a geometry: indices i with offset + i spacing inside it.
+pub(crate) fn sleeper_grid(geometry: &Geometry, track: &Track, axles: usize) -> SleeperLoads {
+    let spacing = track.spacing_m();
+    let offset = track.sleeper_offset_m();
+    let first = ((geometry.start_m() - offset) / spacing).ceil() as i64;
+    let last = ((geometry.end_m() - offset) / spacing).floor() as i64;
+    let count = (last - first + 1).max(0) as usize;
+    SleeperLoads {
+        x_m: (0..count)
+            .map(|k| offset + (first + k as i64) as f64 * spacing)
+            .collect(),
+        first_index: first,
+        axles,
+        peak_rail_seat_n: vec![f64::NEG_INFINITY; count * axles],
+        peak_ballast_n: vec![f64::NEG_INFINITY; count * axles],
+        static_n: vec![f64::NEG_INFINITY; count * axles],
+        min_rail_seat_n: vec![f64::INFINITY; count],
+    }
+}
+
+impl SleeperLoads {
+    /// Records forces at sleeper `index` (track grid) attributed to `axle`.
+    #[inline]
+    pub(crate) fn record(
+        &mut self,
+        index: i64,
+        axle: usize,
+        rail_seat: f64,
+        ballast: f64,
+        static_force: f64,
+    ) {
+        let local = index - self.first_index;
+        if local < 0 || local as usize >= self.x_m.len() {
+            return;
+        }
+        let k = local as usize * self.axles + axle;
+        self.peak_rail_seat_n[k] = self.peak_rail_seat_n[k].max(rail_seat);
+        self.peak_ballast_n[k] = self.peak_ballast_n[k].max(ballast);
+        self.static_n[k] = self.static_n[k].max(static_force);
+        let minimum = &mut self.min_rail_seat_n[local as usize];
+        *minimum = minimum.min(rail_seat);
+    }
+
+    /// Peak over axles of sleeper `s` for one of the per-axle arrays.
+    pub fn max_over_axles(&self, values: &[f64], s: usize) -> f64 {
+        values[s * self.axles..(s + 1) * self.axles]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Sleepers never loaded (outside the loaded range) report zero instead of ±infinity.
+    pub(crate) fn finish(&mut self) {
+        for value in self
+            .peak_rail_seat_n
+            .iter_mut()
+            .chain(self.peak_ballast_n.iter_mut())
+            .chain(self.static_n.iter_mut())
+            .chain(self.min_rail_seat_n.iter_mut())
+        {
+            if value.is_infinite() {
+                *value = 0.0;
+            }
+        }
+    }
+}
+
+/// Index of the axle nearest to `x_m`, given the axle positions from the front (decreasing x).
+#[inline]
+pub(crate) fn nearest_axle(x_m: f64, axle_x: &[f64]) -> usize {
+    let mut best = 0;
+    for j in 1..axle_x.len() {
+        // Axles are ordered front to rear; past the midpoint to the next axle, that one is nearer.
+        if x_m < 0.5 * (axle_x[j - 1] + axle_x[j]) {
+            best = j;
+        } else {
+            break;
+        }
+    }
+    best
+}
+
+/// Stops a diverging pass with the vehicle, speed, position and variable named.
+pub(crate) fn divergence(
+    model: &RailModel,
+    speed: f64,
+    x_m: f64,
+    variable: &str,
+    value: f64,
+) -> Error {
+    Error::Numerics(format!(
+        "vehicle '{}' at {:.1} km/h diverged at x = {x_m:.3} m: {variable} = {value:e}; the step \
+         may be too large (try a smaller --dt-s) or the input too severe",
+        model.name,
+        speed * 3.6
+    ))
+}

@@ -1,0 +1,94 @@
+//! Influence lines that spread a force at a wheel over the sleepers around it, tabulated once
+//! per track over the wheel's phase within a sleeper bay so that the time loop only
+//! interpolates.
+//!
+//! [`InfluenceLine::hetenyi`] is the static beam on an elastic foundation (Hetényi 1946; Hunt
+//! 1986 Chapter 5; `track-models.md` §5): support pressure q(ξ) = (Pβ/2) e^(-βξ)(cos βξ + sin βξ),
+//! sleeper load ≈ q(ξ) l, with the discrete weights normalised to sum to one (recommended) so
+//! that the sleepers carry exactly the track force. [`InfluenceLine::from_phases`] takes
+//! ordinates computed elsewhere (the beam solver's own static solution).
+
+use std::f64::consts::PI;
+
+/// Sleeper weights around a wheel as a function of the wheel's phase in its bay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfluenceLine {
+    spacing_m: f64,
+    offset_m: f64,
+    /// Sleepers considered on each side: n = -reach ..= reach + 1 around the sleeper behind.
+    reach: usize,
+    /// Phase samples per bay (the table has phases + 1 rows, the last equal to a shifted first).
+    phases: usize,
+    /// Row-major (phases + 1) x (2 reach + 2).
+    weights: Vec<f64>,
+}
+
+impl InfluenceLine {
+    /// The normalised Hetényi line for foundation modulus `k_n_per_m2` under a rail of
+    /// bending stiffness `ei_n_m2`, sleepers at `offset_m + i spacing_m`.
+    pub fn hetenyi(k_n_per_m2: f64, ei_n_m2: f64, spacing_m: f64, offset_m: f64) -> InfluenceLine {
+        let beta = (k_n_per_m2 / (4.0 * ei_n_m2)).powf(0.25);
+        // e^(-3π) ≈ 8e-5 of the peak: further sleepers carry nothing measurable.
+        let reach = (3.0 * PI / (beta * spacing_m)).ceil() as usize + 1;
+        let phases = 64;
+        InfluenceLine::from_phases(spacing_m, offset_m, reach, phases, |phase_m, out| {
+            for (slot, value) in out.iter_mut().enumerate() {
+                let xi = ((slot as f64 - reach as f64) * spacing_m - phase_m).abs();
+                let bx = beta * xi;
+                *value = (-bx).exp() * (bx.cos() + bx.sin());
+            }
+            let sum: f64 = out.iter().sum();
+            out.iter_mut().for_each(|w| *w /= sum);
+        })
+    }
+
+    /// A line from ordinates: `fill(phase_m, out)` writes the force at sleepers
+    /// n = -reach ..= reach + 1 (relative to the sleeper at or behind the wheel, which is
+    /// `phase_m` behind it) for a unit wheel force.
+    pub fn from_phases(
+        spacing_m: f64,
+        offset_m: f64,
+        reach: usize,
+        phases: usize,
+        mut fill: impl FnMut(f64, &mut [f64]),
+    ) -> InfluenceLine {
+        let width = 2 * reach + 2;
+        let mut weights = vec![0.0; (phases + 1) * width];
+        for row in 0..=phases {
+            let phase = spacing_m * row as f64 / phases as f64;
+            fill(phase, &mut weights[row * width..(row + 1) * width]);
+        }
+        InfluenceLine {
+            spacing_m,
+            offset_m,
+            reach,
+            phases,
+            weights,
+        }
+    }
+
+    /// Sleepers on each side of the wheel that carry load.
+    pub fn reach(&self) -> usize {
+        self.reach
+    }
+
+    /// Calls `visit(sleeper_index, weight)` for every sleeper loaded by a unit force at `x_m`.
+    #[inline]
+    pub fn for_each(&self, x_m: f64, mut visit: impl FnMut(i64, f64)) {
+        let position = (x_m - self.offset_m) / self.spacing_m;
+        let behind = position.floor();
+        let fraction = (position - behind) * self.phases as f64;
+        let row = (fraction.floor() as usize).min(self.phases - 1);
+        let t = fraction - row as f64;
+        let width = 2 * self.reach + 2;
+        let low = &self.weights[row * width..(row + 1) * width];
+        let high = &self.weights[(row + 1) * width..(row + 2) * width];
+        let first = behind as i64 - self.reach as i64;
+        for slot in 0..width {
+            visit(
+                first + slot as i64,
+                low[slot] + t * (high[slot] - low[slot]),
+            );
+        }
+    }
+}
