@@ -14,6 +14,7 @@
 //! | support | [`rng`], [`error`] | seeded random streams; the error type |
 
 pub mod cli;
+pub mod deterioration;
 pub mod error;
 pub mod maintenance;
 pub mod output;

@@ -55,6 +55,11 @@ pub fn restore_section<R: Rng + ?Sized>(
             lift_mm.len()
         )));
     }
+    if !(target_sd_m.is_finite() && target_sd_m >= 0.0) {
+        return Err(Error::Numerics(format!(
+            "tamping: target SD {target_sd_m} m, must be finite and >= 0"
+        )));
+    }
     let sd_before_m = finite_metric(metric, levels_m)?;
     let line = Line::fit(levels_m);
     let mut shape: Vec<f64> = (0..count).map(|i| levels_m[i] - line.at(i)).collect();

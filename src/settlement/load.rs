@@ -169,7 +169,7 @@ impl ExponentialSum {
 /// Magnitudes (axle load, sleeper force, deflection) combine as a power mean with the law's
 /// exponent q: the mean that makes a pure power law c x^p N^b order-independent under strain
 /// hardening is q = p / b (Shenton: 1 / 0.2 = 5, eq. 5.2; Hunt derives it neglecting the
-/// linear term). The lateral ratio combines by the BR mixed-load rule
+/// linear term). The lateral ratio's magnitude combines by the BR mixed-load rule
 /// exp(k r_e) = Σ N_i exp(k r_i) / Σ N_i (k from [`super::BrLateral`]; arithmetic mean when
 /// k = 0). Copy, no allocation: make one per sleeper and cycle with [`super::SettlementLaw::mix`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -220,8 +220,8 @@ impl LoadMix {
         self.force.add(load.sleeper_force_n, cycles, q);
         self.deflection.add(load.deflection_m, cycles, q);
         if self.lateral_rate != 0.0 {
-            self.lateral
-                .add(load.lateral_ratio, cycles, self.lateral_rate);
+            let magnitude = load.lateral_ratio.abs();
+            self.lateral.add(magnitude, cycles, self.lateral_rate);
         }
         self.lateral_plain += cycles * load.lateral_ratio;
         self.cycles += cycles;

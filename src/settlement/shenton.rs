@@ -23,7 +23,11 @@ use crate::error::Result;
 /// above the root (at the smaller of s/c' and (s/d)^b) decreases monotonically onto it:
 /// no bracketing fallback is needed, a handful of steps reach machine precision.
 ///
-/// Mixing within a cycle: eq. 5.2, the power mean with exponent 1/b = 5 (Hunt).
+/// Mixing within a cycle: eq. 5.2, the power mean with exponent 1/b = 5 (Hunt). Hunt derives
+/// it neglecting the linear term; because the 5th-power mean also scales that term (which is
+/// additive in A N), eq. 5.2 settles more than advancing each vehicle type in turn (about
+/// +12 % for 30 % 25 t / 70 % 12 t axles over 10⁶ passes, pinned by a test). A loop that
+/// prefers the sequential reading calls `advance` once per vehicle type instead.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shenton {

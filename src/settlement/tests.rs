@@ -509,3 +509,68 @@ fn laws_deserialise_with_defaults_and_refuse_unknown_or_missing_fields() {
     let round_trip: Law = toml::from_str(&toml::to_string(&every_law()[2]).unwrap()).unwrap();
     assert_eq!(round_trip, every_law()[2]);
 }
+
+#[test]
+fn the_mix_exponent_makes_pure_power_laws_independent_of_how_loads_are_grouped() {
+    let pure_shenton = Shenton {
+        linear_coefficient: 0.0,
+        ..Shenton::default()
+    };
+    let laws: Vec<Box<dyn SettlementLaw>> = vec![
+        Box::new(pure_shenton),
+        Box::new(li_selig()),
+        Box::new(Guerin {
+            alpha_mm_per_cycle: 1e-6,
+            beta: 1.7,
+        }),
+        Box::new(BrLateral::default()),
+        Box::new(Sato {
+            gamma_mm: 3.0,
+            alpha_per_mgt: 0.5,
+            beta_mm_per_mgt: 0.2,
+        }),
+    ];
+    let heavy = static_load(25.0, 80e3, 1.3e-3).with_lateral_ratio(0.35);
+    let light = static_load(12.0, 40e3, 0.6e-3).with_lateral_ratio(-0.1);
+    for law in &laws {
+        let mut mix = law.mix();
+        mix.add(heavy, 3e5);
+        mix.add(light, 7e5);
+        let (load, passes) = mix.finish();
+        let mixed = law
+            .advance(&mut SleeperState::default(), load, passes)
+            .unwrap();
+        let mut sequential = SleeperState::default();
+        law.advance(&mut sequential, light, 7e5).unwrap();
+        law.advance(&mut sequential, heavy, 3e5).unwrap();
+        assert!(
+            relative(mixed, sequential.settlement_m) < 1e-9,
+            "{}: {mixed} vs {}",
+            law.name(),
+            sequential.settlement_m
+        );
+    }
+}
+
+#[test]
+fn shenton_eq_5_2_overweights_the_linear_term_for_mixed_traffic() {
+    // Eq. 5.2 neglects the linear term (Hunt), so with it the mix is an approximation:
+    // pin its size for a 25 t / 12 t mix at 10^6 passes so a change of rule shows.
+    let law = Shenton::default();
+    let heavy = static_load(25.0, 80e3, 1e-3);
+    let light = static_load(12.0, 40e3, 1e-3);
+    let mut mix = law.mix();
+    mix.add(heavy, 3e5);
+    mix.add(light, 7e5);
+    let (load, passes) = mix.finish();
+    let mixed = law
+        .advance(&mut SleeperState::default(), load, passes)
+        .unwrap();
+    let mut sequential = SleeperState::default();
+    law.advance(&mut sequential, light, 7e5).unwrap();
+    law.advance(&mut sequential, heavy, 3e5).unwrap();
+    // The 5th-power mean also scales the linear term, which is additive in A N: for this mix
+    // eq. 5.2 settles more than the sequential (strain-hardening) run, by about a tenth.
+    let excess = mixed / sequential.settlement_m - 1.0;
+    assert!(excess > 0.05 && excess < 0.2, "{excess}");
+}
