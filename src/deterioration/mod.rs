@@ -1,0 +1,548 @@
+//! The deterioration loop (Hunt 1986 Chapter 5 procedure with the refinement he names: forces
+//! recomputed as the geometry evolves; `shared/reference/settlement.md` §7, §9). Per cycle:
+//! every vehicle type of the traffic runs over the current geometry; each sleeper's peak
+//! ballast force per axle becomes an effective load (settlement.md §1), the loads of the cycle
+//! are combined by the law's rule and the law advances the sleeper's state; sleeper levels
+//! become a new running surface by a natural cubic spline; sections whose quality crosses the
+//! maintenance policy's limit are tamped. `feedback = false` computes the forces once, on the
+//! initial geometry, for all cycles (Hunt's one-shot procedure).
+//!
+//! Geometry: the route's own profile (random part, measured samples and defects) plus the level
+//! change of each sleeper (settlement down, tamping lift up) interpolated between sleepers.
+//! Each pass runs over the route extended at both ends by a level run-in (`run_in_m`, holding
+//! the end elevation), so every route sleeper is passed by every axle and start-up transients
+//! have decayed before the route begins.
+//!
+//! Depends on `profile`, `solver`, `settlement`, `maintenance`; knows nothing of files,
+//! scenarios or printing.
+
+pub mod field;
+
+use rand::Rng;
+
+use crate::error::{Error, Result};
+use crate::maintenance::{Action, Event, Policy, Section, SectionCondition, SectionMaintenance};
+use crate::profile::quality::{self, SectionQuality};
+use crate::profile::{Geometry, Profile};
+use crate::psd::Band;
+use crate::settlement::{EffectiveLoad, Law, SettlementLaw, SleeperState};
+use crate::solver::{PassResult, Prepared, Solver};
+use crate::vehicle::Vehicle;
+use field::CubicSpline;
+
+/// One vehicle type of the traffic.
+#[derive(Debug, Clone)]
+pub struct Traffic {
+    /// Vehicle parameters.
+    pub vehicle: Vehicle,
+    /// Running speed (m/s).
+    pub speed_m_s: f64,
+    /// Vehicles of this type per cycle.
+    pub vehicles_per_cycle: f64,
+}
+
+/// Per-sleeper ballast variability: lognormal settlement factor, mean 1.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Variability {
+    pub cov: f64,
+    pub correlation_m: f64,
+}
+
+/// Settings of a deterioration run.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub cycles: usize,
+    /// Recompute forces every cycle (true) or once on the initial geometry (false).
+    pub feedback: bool,
+    /// Section length for quality indices and maintenance (m).
+    pub section_m: f64,
+    pub law: Law,
+    pub maintenance: Option<Policy>,
+    pub variability: Variability,
+    /// Calendar time per cycle (years), for time-based maintenance rules; 0 if unknown.
+    pub years_per_cycle: f64,
+    /// Keep the profile of every cycle (otherwise the initial and final ones).
+    pub keep_profiles: bool,
+    /// Level run-in before and after the route (m).
+    pub run_in_m: f64,
+}
+
+/// Indices of one section after one cycle (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionRow {
+    pub cycle: usize,
+    /// Axle passes and million gross tonnes so far.
+    pub axles: f64,
+    pub mgt: f64,
+    pub years: f64,
+    pub section: usize,
+    pub quality: SectionQuality,
+    /// Mean and largest sleeper settlement in the section (m, down positive, net of tamping).
+    pub mean_settlement_m: f64,
+    pub max_settlement_m: f64,
+    /// Largest wheel/rail and ballast force per rail seat in the section during the cycle (N).
+    pub peak_wheel_force_n: f64,
+    pub peak_ballast_force_n: f64,
+    pub tamped: bool,
+}
+
+/// The profile after a cycle (m on the route's grid).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    pub cycle: usize,
+    pub vertical_m: Vec<f64>,
+    pub settlement_m: Vec<f64>,
+}
+
+/// Everything a run produces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub rows: Vec<SectionRow>,
+    pub events: Vec<Event>,
+    pub snapshots: Vec<Snapshot>,
+    /// Sleeper positions (m) and their final settlement (m, down positive).
+    pub sleeper_x_m: Vec<f64>,
+    pub sleeper_settlement_m: Vec<f64>,
+}
+
+/// The route's sleepers and their state.
+struct Sleepers {
+    x_m: Vec<f64>,
+    /// Base (initial) rail elevation at each sleeper (m).
+    base_m: Vec<f64>,
+    /// Level change since the start (m, up positive).
+    change_m: Vec<f64>,
+    states: Vec<SleeperState>,
+}
+
+/// Forces of one cycle, per vehicle type, on the route's sleepers.
+struct CycleForces {
+    /// [type][sleeper * axles + axle] peak ballast force (N).
+    peak_n: Vec<Vec<f64>>,
+    static_n: Vec<Vec<f64>>,
+    static_axle_n: Vec<Vec<f64>>,
+    /// Per section: largest wheel and ballast force (N).
+    section_wheel_n: Vec<f64>,
+    section_ballast_n: Vec<f64>,
+}
+
+/// Runs the deterioration loop over `profile`.
+pub fn run<R: Rng + ?Sized>(
+    profile: &Profile,
+    solver: &Solver,
+    traffic: &[Traffic],
+    settings: &Settings,
+    rng: &mut R,
+) -> Result<Outcome> {
+    check(settings, traffic)?;
+    let base = profile.vertical_with_defects();
+    let ranges = quality::section_ranges(profile.len(), profile.dx_m, settings.section_m)?;
+    let mut sleepers = route_sleepers(profile, solver, &base, settings, rng)?;
+    // Histories give the wheel forces per section.
+    let mut solver = solver.clone();
+    solver.options.record_histories = true;
+    let prepared = traffic
+        .iter()
+        .map(|t| {
+            let offsets = t.vehicle.rail_model().wheels.iter().map(|w| w.offset_m).collect();
+            solver
+                .prepare(&t.vehicle, t.speed_m_s, profile.dx_m)
+                .map(|pass| (pass, offsets))
+        })
+        .collect::<Result<Vec<(Prepared, Vec<f64>)>>>()?;
+    let axles_per_cycle: f64 = traffic
+        .iter()
+        .map(|t| t.vehicles_per_cycle * t.vehicle.axles() as f64)
+        .sum();
+    let mgt_per_cycle: f64 = traffic
+        .iter()
+        .map(|t| t.vehicles_per_cycle * t.vehicle.total_mass_kg() * 1e-9)
+        .sum();
+    let mut maintenance = vec![SectionMaintenance::default(); ranges.len()];
+    let mut outcome = Outcome {
+        rows: Vec::new(),
+        events: Vec::new(),
+        snapshots: Vec::new(),
+        sleeper_x_m: sleepers.x_m.clone(),
+        sleeper_settlement_m: Vec::new(),
+    };
+    let mut vertical = base.clone();
+    let mut forces = cycle_forces(profile, &vertical, &prepared, &sleepers, &ranges, settings)?;
+    let mut settlement = vec![0.0; base.len()];
+    record(&mut outcome, 0, [0.0; 3], profile, &vertical, &settlement, &sleepers, &ranges, &forces, &[], settings)?;
+    outcome.snapshots.push(snapshot(0, &vertical, &settlement));
+    for cycle in 1..=settings.cycles {
+        if settings.feedback && cycle > 1 {
+            forces = cycle_forces(profile, &vertical, &prepared, &sleepers, &ranges, settings)?;
+        }
+        settle(&mut sleepers, traffic, &forces, &settings.law, cycle)?;
+        let years = cycle as f64 * settings.years_per_cycle;
+        let tamped = maintain(
+            &mut sleepers, &mut maintenance, &ranges, profile, settings, cycle, years, rng,
+            &mut outcome.events,
+        )?;
+        surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+        let traffic_so_far = [
+            cycle as f64 * axles_per_cycle,
+            cycle as f64 * mgt_per_cycle,
+            years,
+        ];
+        record(&mut outcome, cycle, traffic_so_far, profile, &vertical, &settlement, &sleepers, &ranges, &forces, &tamped, settings)?;
+        if settings.keep_profiles || cycle == settings.cycles {
+            outcome.snapshots.push(snapshot(cycle, &vertical, &settlement));
+        }
+    }
+    outcome.sleeper_settlement_m = sleepers.change_m.iter().map(|c| -c).collect();
+    Ok(outcome)
+}
+
+fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
+    if traffic.is_empty() {
+        return Err(Error::input("the traffic is empty: give at least one --traffic VEHICLE@SPEED_KMH:COUNT"));
+    }
+    for t in traffic {
+        if !(t.vehicles_per_cycle.is_finite() && t.vehicles_per_cycle >= 0.0) {
+            return Err(Error::input(format!(
+                "traffic {}: vehicles per cycle {} must be a finite non-negative number",
+                t.vehicle.name, t.vehicles_per_cycle
+            )));
+        }
+    }
+    settings.law.validate("law")?;
+    if let Some(policy) = &settings.maintenance {
+        policy.validate("maintenance")?;
+    }
+    let v = settings.variability;
+    if !(v.cov.is_finite() && (0.0..=2.0).contains(&v.cov)) {
+        return Err(Error::input(format!("ballast variability cov = {}: allowed 0 to 2", v.cov)));
+    }
+    if !(v.correlation_m.is_finite() && v.correlation_m >= 0.0) {
+        return Err(Error::input(format!(
+            "ballast correlation_m = {}: allowed 0 or more metres",
+            v.correlation_m
+        )));
+    }
+    if !(settings.run_in_m.is_finite() && settings.run_in_m >= 0.0) {
+        return Err(Error::input("run-in length must be non-negative"));
+    }
+    Ok(())
+}
+
+/// Sleepers of the track's grid inside the route, with their base level and variability.
+fn route_sleepers<R: Rng + ?Sized>(
+    profile: &Profile,
+    solver: &Solver,
+    base: &[f64],
+    settings: &Settings,
+    rng: &mut R,
+) -> Result<Sleepers> {
+    let spacing = solver.track.spacing_m();
+    let offset = solver.track.sleeper_offset_m();
+    let end = profile.x0_m + (profile.len() - 1) as f64 * profile.dx_m;
+    let first = ((profile.x0_m - offset) / spacing).ceil() as i64;
+    let last = ((end - offset) / spacing).floor() as i64;
+    if last < first + 3 {
+        return Err(Error::input(format!(
+            "the route ({:.1} m) holds fewer than four sleepers at {spacing} m spacing",
+            end - profile.x0_m
+        )));
+    }
+    let x_m: Vec<f64> = (first..=last).map(|i| offset + i as f64 * spacing).collect();
+    let geometry = Geometry::new(profile.x0_m, profile.dx_m, base.to_vec(), Vec::new(), &[]);
+    let base_m = x_m.iter().map(|&x| geometry.elevation_m(x)).collect();
+    let factors = field::lognormal_factors(
+        x_m.len(),
+        spacing,
+        settings.variability.cov,
+        settings.variability.correlation_m,
+        rng,
+    );
+    Ok(Sleepers {
+        change_m: vec![0.0; x_m.len()],
+        states: factors.into_iter().map(SleeperState::new).collect(),
+        x_m,
+        base_m,
+    })
+}
+
+/// The current geometry extended by level run-ins, with the profile's defects kept analytic.
+fn pass_geometry(profile: &Profile, vertical: &[f64], run_in_m: f64) -> Geometry {
+    let pad = (run_in_m / profile.dx_m).ceil() as usize;
+    let base = profile.vertical_with_defects();
+    // The defects are analytic in the geometry, so the sampled part is the current profile
+    // without their sampled values; run-ins hold the end levels.
+    let mut samples = Vec::with_capacity(vertical.len() + 2 * pad);
+    let sampled: Vec<f64> = vertical
+        .iter()
+        .zip(&base)
+        .zip(&profile.vertical_m)
+        .map(|((v, b), random)| v - b + random)
+        .collect();
+    samples.extend(std::iter::repeat_n(sampled[0], pad));
+    samples.extend_from_slice(&sampled);
+    samples.extend(std::iter::repeat_n(sampled[sampled.len() - 1], pad));
+    let x0 = profile.x0_m - pad as f64 * profile.dx_m;
+    Geometry::new(x0, profile.dx_m, samples, Vec::new(), &profile.defects)
+}
+
+fn cycle_forces(
+    profile: &Profile,
+    vertical: &[f64],
+    prepared: &[(Prepared, Vec<f64>)],
+    sleepers: &Sleepers,
+    ranges: &[(usize, usize)],
+    settings: &Settings,
+) -> Result<CycleForces> {
+    let geometry = pass_geometry(profile, vertical, settings.run_in_m);
+    let mut forces = CycleForces {
+        peak_n: Vec::new(),
+        static_n: Vec::new(),
+        static_axle_n: Vec::new(),
+        section_wheel_n: vec![0.0; ranges.len()],
+        section_ballast_n: vec![0.0; ranges.len()],
+    };
+    for (pass, offsets) in prepared {
+        let result = pass.run(&geometry)?;
+        let (peak, statics) = route_loads(&result, sleepers)?;
+        let axles = result.sleepers.axles;
+        for (s, &x) in sleepers.x_m.iter().enumerate() {
+            let section = section_of(x, profile, ranges);
+            let largest = peak[s * axles..(s + 1) * axles].iter().fold(0.0, |m: f64, v| m.max(*v));
+            forces.section_ballast_n[section] = forces.section_ballast_n[section].max(largest);
+        }
+        section_wheel_peaks(&result, offsets, profile, ranges, &mut forces.section_wheel_n);
+        forces.static_axle_n.push(result.summary.static_wheel_force_n.iter().map(|w| 2.0 * w).collect());
+        forces.peak_n.push(peak);
+        forces.static_n.push(statics);
+    }
+    Ok(forces)
+}
+
+/// Peak and static ballast forces of one pass on the route's sleepers, aligned by position.
+fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Vec<f64>)> {
+    let loads = &result.sleepers;
+    let axles = loads.axles;
+    let mut peak = Vec::with_capacity(sleepers.x_m.len() * axles);
+    let mut statics = Vec::with_capacity(sleepers.x_m.len() * axles);
+    for &x in &sleepers.x_m {
+        let index = loads
+            .x_m
+            .partition_point(|&v| v < x - 1e-6);
+        if index >= loads.x_m.len() || (loads.x_m[index] - x).abs() > 1e-6 {
+            return Err(Error::Numerics(format!(
+                "the pass did not report the sleeper at {x:.3} m; the run-in may be too short"
+            )));
+        }
+        for axle in 0..axles {
+            let (p, s) = (loads.peak_ballast_n[index * axles + axle], loads.static_n[index * axles + axle]);
+            if !(p.is_finite() && s.is_finite() && s > 0.0) {
+                return Err(Error::Numerics(format!(
+                    "sleeper at {x:.3} m, axle {}: peak {p} N / static {s} N not usable; \
+                     the run-in may be too short",
+                    axle + 1
+                )));
+            }
+            peak.push(p);
+            statics.push(s);
+        }
+    }
+    Ok((peak, statics))
+}
+
+fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> usize {
+    let sample = ((x_m - profile.x0_m) / profile.dx_m).round().max(0.0) as usize;
+    ranges
+        .iter()
+        .position(|&(_, b)| sample < b)
+        .unwrap_or(ranges.len() - 1)
+}
+
+/// Largest wheel force per section from the pass's histories (wheel j is `offset_j` behind the
+/// front axle).
+fn section_wheel_peaks(
+    result: &PassResult,
+    offsets: &[f64],
+    profile: &Profile,
+    ranges: &[(usize, usize)],
+    out: &mut [f64],
+) {
+    let Some(histories) = &result.histories else { return };
+    let end = profile.x0_m + (profile.len() - 1) as f64 * profile.dx_m;
+    for (j, forces) in histories.wheel_force_n.iter().enumerate() {
+        for (step, &force) in forces.iter().enumerate() {
+            let x = histories.x_m[step] - offsets[j];
+            if x < profile.x0_m || x > end {
+                continue;
+            }
+            let section = section_of(x, profile, ranges);
+            out[section] = out[section].max(force);
+        }
+    }
+}
+
+/// Advances every sleeper's law by one cycle of traffic.
+fn settle(
+    sleepers: &mut Sleepers,
+    traffic: &[Traffic],
+    forces: &CycleForces,
+    law: &Law,
+    cycle: usize,
+) -> Result<()> {
+    for s in 0..sleepers.x_m.len() {
+        let mut mix = law.mix();
+        for (t, item) in traffic.iter().enumerate() {
+            let axles = forces.static_axle_n[t].len();
+            for axle in 0..axles {
+                let i = s * axles + axle;
+                let statics = forces.static_n[t][i];
+                let load = EffectiveLoad::from_peak(
+                    forces.static_axle_n[t][axle],
+                    statics,
+                    forces.peak_n[t][i],
+                    0.0,
+                )?;
+                mix.add(load, item.vehicles_per_cycle);
+            }
+        }
+        let (load, passes) = mix.finish();
+        let increment = law.advance(&mut sleepers.states[s], load, passes).map_err(|e| {
+            Error::Numerics(format!(
+                "cycle {cycle}, sleeper at {:.2} m: {e}",
+                sleepers.x_m[s]
+            ))
+        })?;
+        sleepers.change_m[s] -= increment;
+    }
+    Ok(())
+}
+
+/// SD of the D1 band-passed sleeper levels (m): the maintenance metric.
+fn sleeper_sd(levels: &[f64], spacing_m: f64) -> f64 {
+    quality::standard_deviation(&quality::band_pass(levels, spacing_m, &Band::D1))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn maintain<R: Rng + ?Sized>(
+    sleepers: &mut Sleepers,
+    maintenance: &mut [SectionMaintenance],
+    ranges: &[(usize, usize)],
+    profile: &Profile,
+    settings: &Settings,
+    cycle: usize,
+    years: f64,
+    rng: &mut R,
+    events: &mut Vec<Event>,
+) -> Result<Vec<bool>> {
+    let mut tamped = vec![false; ranges.len()];
+    let Some(policy) = &settings.maintenance else {
+        return Ok(tamped);
+    };
+    let spacing = if sleepers.x_m.len() > 1 { sleepers.x_m[1] - sleepers.x_m[0] } else { 1.0 };
+    let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
+    for (section, _) in ranges.iter().enumerate() {
+        let members: Vec<usize> = (0..sleepers.x_m.len())
+            .filter(|&s| section_of(sleepers.x_m[s], profile, ranges) == section)
+            .collect();
+        if members.len() < 4 {
+            continue;
+        }
+        let (a, b) = (members[0], members[members.len() - 1] + 1);
+        let mut levels: Vec<f64> = (a..b).map(|s| sleepers.base_m[s] + sleepers.change_m[s]).collect();
+        let filtered = quality::band_pass(&levels, spacing, &Band::D1);
+        let condition = SectionCondition {
+            sd_mm: 1e3 * quality::standard_deviation(&filtered),
+            worst_defect_mm: 1e3 * filtered.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+        };
+        let action = policy.decide(&mut maintenance[section], cycle as u64, years, condition);
+        if matches!(action, Action::Nothing) {
+            continue;
+        }
+        let event = policy.intervene(
+            action,
+            cycle as u64,
+            years,
+            Section {
+                index: section,
+                levels_m: &mut levels,
+                sleepers: &mut sleepers.states[a..b],
+                maintenance: &mut maintenance[section],
+            },
+            &metric,
+            rng,
+        )?;
+        if let Some(event) = event {
+            for (k, s) in (a..b).enumerate() {
+                sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+            }
+            tamped[section] = true;
+            events.push(event);
+        }
+    }
+    Ok(tamped)
+}
+
+/// The running surface: base profile plus the spline of the sleeper level changes.
+fn surface(profile: &Profile, base: &[f64], sleepers: &Sleepers, vertical: &mut [f64], settlement: &mut [f64]) {
+    let spline = CubicSpline::new(&sleepers.x_m, &sleepers.change_m);
+    spline.sample_into(profile.x0_m, profile.dx_m, settlement);
+    for ((v, s), b) in vertical.iter_mut().zip(settlement.iter_mut()).zip(base) {
+        *v = b + *s;
+        *s = -*s;
+    }
+}
+
+fn snapshot(cycle: usize, vertical: &[f64], settlement: &[f64]) -> Snapshot {
+    Snapshot {
+        cycle,
+        vertical_m: vertical.to_vec(),
+        settlement_m: settlement.to_vec(),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record(
+    outcome: &mut Outcome,
+    cycle: usize,
+    traffic_so_far: [f64; 3],
+    profile: &Profile,
+    vertical: &[f64],
+    _settlement: &[f64],
+    sleepers: &Sleepers,
+    ranges: &[(usize, usize)],
+    forces: &CycleForces,
+    tamped: &[bool],
+    settings: &Settings,
+) -> Result<()> {
+    let indices = quality::sections(vertical, profile.x0_m, profile.dx_m, settings.section_m, Default::default())?;
+    for (section, quality) in indices.into_iter().enumerate() {
+        let settlements: Vec<f64> = (0..sleepers.x_m.len())
+            .filter(|&s| section_of(sleepers.x_m[s], profile, ranges) == section)
+            .map(|s| -sleepers.change_m[s])
+            .collect();
+        let mean = settlements.iter().sum::<f64>() / settlements.len().max(1) as f64;
+        let max = settlements.iter().fold(f64::NEG_INFINITY, |m, v| m.max(*v));
+        let row = SectionRow {
+            cycle,
+            axles: traffic_so_far[0],
+            mgt: traffic_so_far[1],
+            years: traffic_so_far[2],
+            section,
+            quality,
+            mean_settlement_m: mean,
+            max_settlement_m: if max.is_finite() { max } else { 0.0 },
+            peak_wheel_force_n: forces.section_wheel_n[section],
+            peak_ballast_force_n: forces.section_ballast_n[section],
+            tamped: tamped.get(section).copied().unwrap_or(false),
+        };
+        if !(row.quality.sd_d1_m.is_finite() && row.mean_settlement_m.is_finite()) {
+            return Err(Error::Numerics(format!(
+                "cycle {cycle}, section {section}: non-finite quality or settlement"
+            )));
+        }
+        outcome.rows.push(row);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;
