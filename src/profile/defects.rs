@@ -358,6 +358,11 @@ pub enum DefectSpec {
     Periodic(PeriodicDefects),
 }
 
+/// Default `length_m` of periodic welds (each approach) and joints (total width) [L]: the
+/// reference gives no length for a population of welds ("a few metres" at most; Hunt's 4.5 m is
+/// his most severe case) and 1 m is the Kabo joint width; a user should set it from measurements.
+pub const DEFAULT_PERIODIC_LENGTH_M: f64 = 1.0;
+
 /// Names of every shape, as accepted by `SHAPE:key=value,...`.
 pub const SHAPE_NAMES: &[&str] = &[
     "dipped-weld",
@@ -434,8 +439,7 @@ impl DefectSpec {
             "periodic-welds" | "periodic-joints" => {
                 let every_m = params.required_open("every_m", 0.0, 1e4)?;
                 let joints = shape == "periodic-joints";
-                let default_length = if joints { 1.0 } else { 1.0 };
-                let length_m = params.optional("length_m", default_length, 0.05, 50.0)?;
+                let length_m = params.optional("length_m", DEFAULT_PERIODIC_LENGTH_M, 0.05, 50.0)?;
                 let reach = if joints { length_m / 2.0 } else { length_m };
                 if 2.0 * reach > every_m {
                     return Err(Error::input(format!(

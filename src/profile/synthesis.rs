@@ -172,7 +172,7 @@ mod tests {
             let s = smooth_size(n);
             let mut m = s;
             for p in [2, 3, 5] {
-                while m % p == 0 {
+                while m.is_multiple_of(p) {
                     m /= p;
                 }
             }
