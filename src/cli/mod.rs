@@ -1,6 +1,8 @@
 //! The command line. Turns arguments into calls of the library, prints results and maps errors
 //! to exit codes (0 success, 2 bad input or failed run). The only module that prints.
 
+mod deteriorate;
+mod dynamics;
 mod profiles;
 
 use std::process::ExitCode;
@@ -29,6 +31,12 @@ pub enum Command {
     /// List and tabulate the built-in PSDs.
     #[command(subcommand)]
     Psd(profiles::PsdCommand),
+    /// Forecast the settlement of one profile under traffic, cycle by cycle, with tamping.
+    Deteriorate(deteriorate::DeteriorateArgs),
+    /// One vehicle pass over a profile: wheel/rail and sleeper/ballast forces (lumped or beam track).
+    Pass(dynamics::PassArgs),
+    /// Natural frequencies and names of a vehicle's modes on a lumped track.
+    Modes(dynamics::ModesArgs),
 }
 
 /// Runs the command line with the process arguments.
@@ -54,5 +62,8 @@ fn run(command: &Command) -> crate::Result<String> {
         Command::Analyse(args) => profiles::run_analyse(args),
         Command::Fit(args) => profiles::run_fit(args),
         Command::Psd(command) => profiles::run_psd(command),
+        Command::Deteriorate(args) => deteriorate::run_deteriorate(args),
+        Command::Pass(args) => dynamics::run_pass(args),
+        Command::Modes(args) => dynamics::run_modes(args),
     }
 }

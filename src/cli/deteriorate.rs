@@ -1,0 +1,280 @@
+//! `trackdet deteriorate`: the deterioration loop on one profile, with force feedback.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use super::dynamics::SolverChoice;
+use crate::deterioration::{self, Outcome, Settings, Traffic, Variability};
+use crate::error::{Error, Result};
+use crate::maintenance::Policy;
+use crate::output::{self, Column, Table};
+use crate::profile::{self, Amplitudes, DefectSpec, Profile, ProfileSpec};
+use crate::psd::Band;
+use crate::settlement::Law;
+use crate::solver::{Options, Solver, SolverKind};
+use crate::track::Track;
+use crate::vehicle::Vehicle;
+
+/// Options of `trackdet deteriorate`.
+#[derive(Debug, Args)]
+pub struct DeteriorateArgs {
+    /// Measured or generated profile (.csv or .parquet: x_m, vertical_mm); or use --psd.
+    #[arg(long, conflicts_with = "psd")]
+    pub profile: Option<PathBuf>,
+    /// Generate the initial profile from this PSD (built-in name, `none` or a PSD file).
+    #[arg(long)]
+    pub psd: Option<String>,
+    /// Wavelength band MIN:MAX (m) of the generated profile.
+    #[arg(long, value_name = "MIN:MAX", default_value = "1:70")]
+    pub band_m: String,
+    /// Length of the generated profile (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub length_m: Option<f64>,
+    /// Sample spacing of the generated profile (m).
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    pub dx_m: f64,
+    /// Random seed (profile, ballast variability, tamping scatter).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// A discrete defect SHAPE:key=value,... added to the profile (repeatable).
+    #[arg(long = "defect", value_name = "SPEC")]
+    pub defects: Vec<String>,
+    /// Track: a built-in name (hunt-standard, hunt-soft-pads, hunt-no-pads, xiao-ballasted) or a file.
+    #[arg(long)]
+    pub track: String,
+    /// Traffic VEHICLE@SPEED_KMH:COUNT (repeatable); COUNT is vehicles over the whole run,
+    /// e.g. hunt-freight-25t@96:200000.
+    #[arg(long = "traffic", value_name = "VEHICLE@SPEED_KMH:COUNT", required = true)]
+    pub traffic: Vec<String>,
+    /// Number of cycles the traffic is split into; the forces are recomputed every cycle.
+    #[arg(long, default_value_t = 10)]
+    pub cycles: usize,
+    /// Settlement law: shenton (default parameters), another law name, or a TOML file with
+    /// `law = "NAME"` and its parameters (laws without defaults need the file).
+    #[arg(long, default_value = "shenton")]
+    pub law: String,
+    /// Track model of the passes.
+    #[arg(long, value_enum, default_value = "lumped")]
+    pub solver: SolverChoice,
+    /// Compute forces once on the initial geometry for all cycles (Hunt's procedure).
+    #[arg(long)]
+    pub no_feedback: bool,
+    /// Maintenance policy TOML (trigger, recovery, memory_fraction, ...); none by default.
+    #[arg(long)]
+    pub maintenance: Option<PathBuf>,
+    /// Section length for the indices (m).
+    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true)]
+    pub section_m: f64,
+    /// Coefficient of variation of the per-sleeper lognormal settlement factor.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub ballast_cov: f64,
+    /// Correlation length of the ballast variability (m).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub ballast_correlation_m: f64,
+    /// Write the profile of every cycle to profiles.parquet (default: initial and final).
+    #[arg(long)]
+    pub keep_profiles: bool,
+    /// Output directory (cycles.parquet, profiles.parquet, events.parquet).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Parses `VEHICLE@SPEED_KMH:COUNT`.
+fn parse_traffic(text: &str, cycles: usize) -> Result<Traffic> {
+    let bad = || {
+        Error::input(format!(
+            "--traffic {text}: give VEHICLE@SPEED_KMH:COUNT, e.g. hunt-freight-25t@96:200000"
+        ))
+    };
+    let (rest, count) = text.rsplit_once(':').ok_or_else(bad)?;
+    let (vehicle, speed) = rest.rsplit_once('@').ok_or_else(bad)?;
+    let speed_kmh: f64 = speed.parse().map_err(|_| bad())?;
+    let count: f64 = count.parse().map_err(|_| bad())?;
+    if !(speed_kmh.is_finite() && speed_kmh > 0.0 && speed_kmh <= 540.0) {
+        return Err(Error::input(format!(
+            "--traffic {text}: speed {speed_kmh} km/h; allowed 0 < speed <= 540"
+        )));
+    }
+    if !(count.is_finite() && count >= 0.0) {
+        return Err(Error::input(format!(
+            "--traffic {text}: count {count}; allowed a non-negative number of vehicles"
+        )));
+    }
+    Ok(Traffic {
+        vehicle: Vehicle::load(vehicle)?,
+        speed_m_s: speed_kmh / 3.6,
+        vehicles_per_cycle: count / cycles as f64,
+    })
+}
+
+/// A law by name (default parameters) or from a TOML file.
+fn parse_law(text: &str) -> Result<Law> {
+    let path = Path::new(text);
+    let (source, context) = if path.exists() {
+        (output::read_text(path)?, text.to_string())
+    } else {
+        (format!("law = \"{text}\"\n"), format!("--law {text}"))
+    };
+    let law: Law = toml::from_str(&source).map_err(|e| {
+        Error::input(format!(
+            "{context}: {e}; laws: shenton, br-lateral, sato, ore-d117, guerin, varandas, li-selig \
+             (laws without default parameters need a TOML file with law = \"NAME\" and its fields)"
+        ))
+    })?;
+    law.validate(&context)?;
+    Ok(law)
+}
+
+fn initial_profile(args: &DeteriorateArgs) -> Result<Profile> {
+    let defects: Vec<DefectSpec> = args.defects.iter().map(|d| DefectSpec::parse(d)).collect::<Result<_>>()?;
+    if let Some(path) = &args.profile {
+        let mut profile = output::read_profile(path, None)?;
+        let mut rng = crate::rng::stream(args.seed, &["profile/defects".into()]);
+        let length = profile.dx_m * (profile.len() - 1) as f64;
+        for d in &defects {
+            profile.defects.extend(d.realise(length, &mut rng));
+        }
+        return Ok(profile);
+    }
+    let psd = args.psd.as_deref().ok_or_else(|| {
+        Error::input("give --profile FILE, or --psd NAME with --length-m L (and --band-m, --seed)")
+    })?;
+    let length_m = args
+        .length_m
+        .ok_or_else(|| Error::input("--psd needs --length-m L (metres)"))?;
+    let spec = ProfileSpec {
+        length_m,
+        dx_m: args.dx_m,
+        band: Band::parse(&args.band_m)?,
+        vertical: output::resolve_psd(psd, "--psd")?,
+        lateral: None,
+        defects,
+        amplitudes: Amplitudes::Fixed,
+    };
+    profile::generate(&spec, args.seed, &[])
+}
+
+/// Runs `trackdet deteriorate`.
+pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
+    if args.cycles == 0 || args.cycles > 100_000 {
+        return Err(Error::input(format!(
+            "--cycles {}: allowed 1 to 100000",
+            args.cycles
+        )));
+    }
+    let profile = initial_profile(args)?;
+    let traffic = args
+        .traffic
+        .iter()
+        .map(|t| parse_traffic(t, args.cycles))
+        .collect::<Result<Vec<_>>>()?;
+    let maintenance = match &args.maintenance {
+        Some(path) => {
+            let text = output::read_text(path)?;
+            let policy: Policy = toml::from_str(&text)
+                .map_err(|e| Error::input(format!("{}: {e}", path.display())))?;
+            policy.validate(&path.display().to_string())?;
+            Some(policy)
+        }
+        None => None,
+    };
+    let kind = match args.solver {
+        SolverChoice::Lumped => SolverKind::Lumped,
+        SolverChoice::Beam => SolverKind::Beam,
+    };
+    let solver = Solver::new(kind, Track::load(&args.track)?, Options::default());
+    let longest = traffic
+        .iter()
+        .map(|t| t.vehicle.rail_model().length_m())
+        .fold(0.0, f64::max);
+    let settings = Settings {
+        cycles: args.cycles,
+        feedback: !args.no_feedback,
+        section_m: args.section_m,
+        law: parse_law(&args.law)?,
+        maintenance,
+        variability: Variability {
+            cov: args.ballast_cov,
+            correlation_m: args.ballast_correlation_m,
+        },
+        years_per_cycle: 0.0,
+        keep_profiles: args.keep_profiles,
+        run_in_m: longest + 30.0,
+    };
+    let mut rng = crate::rng::stream(args.seed, &["deterioration".into()]);
+    let outcome = deterioration::run(&profile, &solver, &traffic, &settings, &mut rng)?;
+    write_outputs(&args.out, &profile, &outcome)?;
+    Ok(summary(&outcome, args))
+}
+
+fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()> {
+    let rows = &outcome.rows;
+    let f = |get: fn(&deterioration::SectionRow) -> f64| Column::F64(rows.iter().map(get).collect());
+    let cycles = Table::new()
+        .with("cycle", Column::I64(rows.iter().map(|r| r.cycle as i64).collect()))
+        .with("axles", f(|r| r.axles))
+        .with("mgt", f(|r| r.mgt))
+        .with("section", Column::I64(rows.iter().map(|r| r.section as i64).collect()))
+        .with("start_m", f(|r| r.quality.start_m))
+        .with("end_m", f(|r| r.quality.end_m))
+        .with("sd_d1_mm", f(|r| 1e3 * r.quality.sd_d1_m))
+        .with("sd_d2_mm", f(|r| 1e3 * r.quality.sd_d2_m))
+        .with("max_abs_d1_mm", f(|r| 1e3 * r.quality.max_abs_d1_m))
+        .with("mean_settlement_mm", f(|r| 1e3 * r.mean_settlement_m))
+        .with("max_settlement_mm", f(|r| 1e3 * r.max_settlement_m))
+        .with("peak_wheel_force_kn", f(|r| 1e-3 * r.peak_wheel_force_n))
+        .with("peak_ballast_force_kn", f(|r| 1e-3 * r.peak_ballast_force_n))
+        .with("tamped", Column::Bool(rows.iter().map(|r| r.tamped).collect()));
+    output::write_table(&dir.join("cycles.parquet"), &cycles)?;
+    let x = profile.x_m();
+    let mut table = Table::new();
+    let (mut c, mut xs, mut v, mut s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for snapshot in &outcome.snapshots {
+        c.extend(std::iter::repeat_n(snapshot.cycle as i64, x.len()));
+        xs.extend_from_slice(&x);
+        v.extend(snapshot.vertical_m.iter().map(|m| 1e3 * m));
+        s.extend(snapshot.settlement_m.iter().map(|m| 1e3 * m));
+    }
+    table.push("cycle", Column::I64(c));
+    table.push("x_m", Column::F64(xs));
+    table.push("vertical_mm", Column::F64(v));
+    table.push("settlement_mm", Column::F64(s));
+    output::write_table(&dir.join("profiles.parquet"), &table)?;
+    let events = &outcome.events;
+    let events_table = Table::new()
+        .with("cycle", Column::I64(events.iter().map(|e| e.cycle as i64).collect()))
+        .with("section", Column::I64(events.iter().map(|e| e.section as i64).collect()))
+        .with("kind", Column::Str(events.iter().map(|e| e.kind.as_str().to_string()).collect()))
+        .with("sd_before_mm", Column::F64(events.iter().map(|e| e.sd_before_mm).collect()))
+        .with("sd_after_mm", Column::F64(events.iter().map(|e| e.sd_after_mm).collect()))
+        .with("mean_lift_mm", Column::F64(events.iter().map(|e| e.mean_lift_mm).collect()))
+        .with("max_lift_mm", Column::F64(events.iter().map(|e| e.max_lift_mm).collect()));
+    output::write_table(&dir.join("events.parquet"), &events_table)
+}
+
+fn summary(outcome: &Outcome, args: &DeteriorateArgs) -> String {
+    let mut text = format!(
+        "{} cycles, {} ({}); cycle, MGT, mean SD D1 (mm), worst SD D1 (mm), mean settlement (mm), peak ballast force (kN)\n",
+        args.cycles,
+        if args.no_feedback { "forces from the initial geometry" } else { "forces recomputed every cycle" },
+        args.law
+    );
+    let last = outcome.rows.iter().map(|r| r.cycle).max().unwrap_or(0);
+    for cycle in 0..=last {
+        let rows: Vec<_> = outcome.rows.iter().filter(|r| r.cycle == cycle).collect();
+        let n = rows.len() as f64;
+        let _ = writeln!(
+            text,
+            "{cycle:>5} {:>9.3} {:>8.3} {:>8.3} {:>9.3} {:>9.1}",
+            rows[0].mgt,
+            1e3 * rows.iter().map(|r| r.quality.sd_d1_m).sum::<f64>() / n,
+            1e3 * rows.iter().map(|r| r.quality.sd_d1_m).fold(0.0, f64::max),
+            1e3 * rows.iter().map(|r| r.mean_settlement_m).sum::<f64>() / n + 0.0,
+            1e-3 * rows.iter().map(|r| r.peak_ballast_force_n).fold(0.0, f64::max),
+        );
+    }
+    let _ = write!(text, "{} maintenance events; wrote {}", outcome.events.len(), args.out.display());
+    text
+}
