@@ -444,7 +444,9 @@ impl BeamPass {
         Ok(line)
     }
 
-    /// Runs the pass over `geometry`.
+    /// Runs the pass over `geometry`. Wheels, modes and sleepers are indexed in lockstep over
+    /// several arrays, hence the index loops.
+    #[allow(clippy::needless_range_loop)]
     pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         let model = &self.model;
         let seat = &self.seat;
@@ -724,15 +726,17 @@ impl BeamPass {
                 if let Some((i, value)) = vehicle
                     .current
                     .iter()
+                    .zip(&self.static_vehicle)
+                    .map(|(z, z0)| z - z0)
                     .enumerate()
-                    .find(|(_, z)| !(z.abs() < 0.1))
+                    .find(|(_, dz)| dz.is_nan() || dz.abs() >= 0.1)
                 {
                     return Err(divergence(
                         model,
                         v,
                         x_front,
-                        &format!("vehicle DOF {i} displacement (m or rad)"),
-                        *value,
+                        &format!("vehicle DOF {i} displacement from static (m or rad)"),
+                        value,
                     ));
                 }
                 if let Some((k, value)) = q[0].iter().enumerate().find(|(_, z)| !z.is_finite()) {
@@ -749,6 +753,7 @@ impl BeamPass {
         sleepers.finish();
         Ok(PassResult {
             summary,
+            wheel_offsets_m: model.wheels.iter().map(|w| w.offset_m).collect(),
             histories,
             sleepers,
         })

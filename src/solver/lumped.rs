@@ -108,7 +108,9 @@ impl LumpedPass {
         &self.static_loads
     }
 
-    /// Runs the pass over `geometry`.
+    /// Runs the pass over `geometry`. Wheels, modes and sleepers are indexed in lockstep over
+    /// several arrays, hence the index loops.
+    #[allow(clippy::needless_range_loop)]
     pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         let model = &self.model;
         let wheels = model.wheels.len();
@@ -213,21 +215,24 @@ impl LumpedPass {
             if let Some((i, value)) = vehicle
                 .current
                 .iter()
+                .zip(&self.static_vehicle)
+                .map(|(z, z0)| z - z0)
                 .enumerate()
-                .find(|(_, z)| !(z.abs() < 0.1))
+                .find(|(_, dz)| dz.is_nan() || dz.abs() >= 0.1)
             {
                 return Err(divergence(
                     model,
                     v,
                     x_front,
-                    &format!("vehicle DOF {i} displacement (m or rad)"),
-                    *value,
+                    &format!("vehicle DOF {i} displacement from static (m or rad)"),
+                    value,
                 ));
             }
         }
         sleepers.finish();
         Ok(PassResult {
             summary,
+            wheel_offsets_m: model.wheels.iter().map(|w| w.offset_m).collect(),
             histories,
             sleepers,
         })

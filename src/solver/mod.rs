@@ -124,6 +124,9 @@ pub struct SleeperLoads {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PassResult {
     pub summary: Summary,
+    /// Distance of each wheel behind the front axle (m), from the front: wheel j is at
+    /// `histories.x_m - wheel_offsets_m[j]`.
+    pub wheel_offsets_m: Vec<f64>,
     pub histories: Option<Histories>,
     pub sleepers: SleeperLoads,
 }
@@ -131,7 +134,7 @@ pub struct PassResult {
 /// A (vehicle, track, speed) triple ready to run over geometries.
 #[derive(Debug, Clone)]
 pub enum Prepared {
-    Lumped(lumped::LumpedPass),
+    Lumped(Box<lumped::LumpedPass>),
     Beam(Box<beam::BeamPass>),
 }
 
@@ -186,13 +189,13 @@ impl Solver {
         }
         let model = vehicle.rail_model();
         match self.kind {
-            SolverKind::Lumped => Ok(Prepared::Lumped(lumped::LumpedPass::new(
+            SolverKind::Lumped => Ok(Prepared::Lumped(Box::new(lumped::LumpedPass::new(
                 model,
                 &self.track,
                 speed_m_s,
                 profile_dx_m,
                 &self.options,
-            )?)),
+            )?))),
             SolverKind::Beam => Ok(Prepared::Beam(Box::new(beam::BeamPass::new(
                 model,
                 &self.track,

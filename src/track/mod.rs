@@ -381,3 +381,82 @@ fn per_seat(
         (None, None) => Ok(0.0),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lumped_tracks_follow_hunt_appendix_one() {
+        // Two-layer closed forms (App. I.2) written independently of the series-layer code.
+        let (kp, cp, kf, cf, mr, ms, ei): (f64, f64, f64, f64, f64, f64, f64) =
+            (300e6, 40e3, 70e6, 0.15e6, 56.0, 250.0, 4.87e6);
+        let ke = kf * kp / (kf + kp);
+        let ce = (cp * kf * kf + cf * kp * kp) / (kf + kp).powi(2);
+        let me = mr + ms * kp * kp / (kf + kp).powi(2);
+        let beta = (ke / (4.0 * ei)).powf(0.25);
+        let lumped = Track::load("hunt-standard").unwrap().lumped();
+        let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-9;
+        assert!(close(lumped.stiffness_n_per_m, 2.0 * ke / beta));
+        assert!(close(lumped.mass_kg, 1.5 * me / beta));
+        assert!(close(lumped.damping_n_s_per_m, 1.5 * ce / beta));
+        // The handbook's derived table (8.69e7 N/m, 253 kg, 1.149e5 N s/m) to its 3 figures.
+        assert!((lumped.stiffness_n_per_m / 8.69e7 - 1.0).abs() < 2e-3);
+        assert!((lumped.mass_kg / 253.0 - 1.0).abs() < 3e-3);
+        // No pads: the single layer m = 306 kg/m, k = 70e6 N/m² (eqs I.4-I.6).
+        let single = Track::load("hunt-no-pads").unwrap().lumped();
+        let beta = (70e6f64 / (4.0 * ei)).powf(0.25);
+        assert!((beta - 1.377).abs() < 1e-3);
+        assert!(close(single.stiffness_n_per_m, 2.0 * 70e6 / beta));
+        assert!(close(single.mass_kg, 1.5 * 306.0 / beta));
+        // The static stiffness 2k/β is exactly Hetényi's P / w(0) = 2k/β (track-models.md §5).
+        for name in builtin_names() {
+            let track = Track::load(name).unwrap();
+            assert!(track.lumped().stiffness_n_per_m > 1e7, "{name}");
+        }
+    }
+
+    #[test]
+    fn influence_weights_sum_to_one_and_peak_near_beta_l_over_two() {
+        let track = Track::load("hunt-standard").unwrap();
+        let k = track.series_foundation_n_per_m2();
+        let line = InfluenceLine::hetenyi(k, 4.87e6, 0.7, 0.0);
+        let beta = (k / (4.0 * 4.87e6)).powf(0.25);
+        for x in [0.0, 0.1, 0.35, 0.69, 10.0] {
+            let mut sum = 0.0;
+            let mut under = 0.0;
+            line.for_each(x, |index, weight| {
+                sum += weight;
+                if (index as f64 * 0.7 - x).abs() < 1e-9 {
+                    under = weight;
+                }
+            });
+            assert!((sum - 1.0).abs() < 1e-12, "{sum}");
+            if x == 0.0 || x == 10.5 {
+                // Continuous Hetényi ordinate β l / 2 under the load, within the discreteness.
+                assert!((under / (beta * 0.7 / 2.0) - 1.0).abs() < 0.03, "{under}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_track_files_name_the_field() {
+        let text = include_str!("../../data/tracks/hunt-standard.toml")
+            .replace("spacing_m = 0.7", "spacing_m = 7.0");
+        let error = Track::from_toml(&text, "t.toml").unwrap_err().to_string();
+        assert!(
+            error.contains("sleepers.spacing_m") && error.contains("t.toml"),
+            "{error}"
+        );
+        let text = include_str!("../../data/tracks/hunt-standard.toml").replace(
+            "stiffness_n_per_m2 = 300e6",
+            "stiffness_n_per_m2 = 300e6\nstiffness_n_per_m = 2e8",
+        );
+        assert!(
+            Track::from_toml(&text, "t.toml")
+                .unwrap_err()
+                .to_string()
+                .contains("not both")
+        );
+    }
+}

@@ -369,3 +369,145 @@ impl Check<'_> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::modes::{FrictionState, damped_modes, natural_modes};
+    use super::*;
+    use crate::track::Track;
+
+    #[test]
+    fn every_builtin_vehicle_loads_and_carries_its_weight() {
+        for name in builtin_names() {
+            let vehicle = Vehicle::load(name).unwrap();
+            let model = vehicle.rail_model();
+            let loads = model.static_wheel_loads_n();
+            let total: f64 = loads.iter().sum();
+            // Half the vehicle weight on the modelled rail.
+            let weight = 0.5 * vehicle.total_mass_kg() * GRAVITY_M_PER_S2;
+            assert!(
+                (total / weight - 1.0).abs() < 1e-9,
+                "{name}: {total} vs {weight}"
+            );
+        }
+        let wagon = Vehicle::load("hunt-freight-25t").unwrap().rail_model();
+        for load in wagon.static_wheel_loads_n() {
+            assert!((load - 25_000.0 * 9.81 / 2.0).abs() < 1e-6, "{load}");
+        }
+    }
+
+    #[test]
+    fn bad_vehicle_files_name_the_field() {
+        let text = include_str!("../../data/vehicles/hunt-freight-25t.toml")
+            .replace("stiffness_n_per_m = 4.82e6", "stiffness_n_per_m = -4.82e6");
+        let error = Vehicle::from_toml(&text, "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("my.toml") && error.contains("primary.stiffness_n_per_m"),
+            "{error}"
+        );
+        let text = include_str!("../../data/vehicles/hunt-freight-25t.toml")
+            .replace("kind = \"bogie\"", "kind = \"tram\"");
+        assert!(Vehicle::from_toml(&text, "my.toml").is_err());
+        let error = Vehicle::load("no-such-vehicle").unwrap_err().to_string();
+        assert!(error.contains("hunt-freight-25t"), "{error}");
+    }
+
+    /// Body-bounce damping ratio of the wagon with primary damping `c` on the lumped
+    /// hunt-standard track (the lowest damped mode is body bounce).
+    fn body_bounce_ratio(c: f64) -> f64 {
+        let text = include_str!("../../data/vehicles/hunt-freight-25t-viscous.toml");
+        let mut vehicle = Vehicle::from_toml(text, "viscous").unwrap();
+        vehicle.primary.as_mut().unwrap().damping_n_s_per_m = c;
+        let track = Track::load("hunt-standard").unwrap().lumped();
+        damped_modes(&vehicle.rail_model(), &track, FrictionState::Sliding)[0].1
+    }
+
+    #[test]
+    fn viscous_wagon_body_bounce_has_quarter_critical_damping() {
+        let (mut low, mut high) = (1e4, 1e6);
+        for _ in 0..60 {
+            let middle = 0.5 * (low + high);
+            if body_bounce_ratio(middle) < 0.25 {
+                low = middle
+            } else {
+                high = middle
+            }
+        }
+        let file = Vehicle::load("hunt-freight-25t-viscous").unwrap();
+        let c = file.primary.unwrap().damping_n_s_per_m;
+        eprintln!("calibrated c = {low}");
+        assert!((c / low - 1.0).abs() < 0.01, "file {c} vs calibrated {low}");
+        assert!((body_bounce_ratio(c) - 0.25).abs() < 0.003);
+    }
+
+    #[test]
+    fn wheelset_modes_match_the_two_degree_of_freedom_closed_form() {
+        // Each wheel of the unsprung vehicle is an independent 2-DOF system: half a wheelset on
+        // the Hertz tangent spring on the lumped track mass and spring.
+        let vehicle = Vehicle::load("unsprung-mass-25t").unwrap();
+        let track = Track::load("hunt-standard").unwrap().lumped();
+        let modes = natural_modes(&vehicle.rail_model(), &track, FrictionState::Locked);
+        let m1 = 0.5 * 1776.0;
+        let m2 = track.mass_kg;
+        let load = 25_000.0 * 9.81 / 2.0;
+        let k1 = 1.5 * f64::cbrt(load) / 2.95e-8;
+        let k2 = track.stiffness_n_per_m;
+        // det([k1 - m1 w², -k1], [-k1, k1 + k2 - m2 w²]) = 0, a quadratic in w².
+        let a = m1 * m2;
+        let b = -(m1 * (k1 + k2) + m2 * k1);
+        let c = k1 * k2;
+        let root = (b * b - 4.0 * a * c).sqrt();
+        let low = ((-b - root) / (2.0 * a)).sqrt() / (2.0 * std::f64::consts::PI);
+        let high = ((-b + root) / (2.0 * a)).sqrt() / (2.0 * std::f64::consts::PI);
+        assert_eq!(modes.len(), 8);
+        for mode in &modes[..4] {
+            assert!(
+                (mode.frequency_hz / low - 1.0).abs() < 1e-9,
+                "{} vs {low}",
+                mode.frequency_hz
+            );
+            assert_eq!(mode.name, "wheelset on track");
+        }
+        for mode in &modes[4..] {
+            assert!((mode.frequency_hz / high - 1.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn two_axle_body_modes_match_the_spring_closed_form() {
+        // Two-axle vehicle per rail: bounce w² = 2k/M_b, pitch w² = 2k a²/I_b (the primary spring
+        // in series with the much stiffer wheel-on-track support, so slightly lower).
+        let text = r#"
+            name = "test-two-axle"
+            source = "test"
+            confidence = "test"
+            kind = "two-axle"
+            body_mass_kg = 20000.0
+            body_pitch_inertia_kg_m2 = 125000.0
+            wheelset_mass_kg = 1500.0
+            semi_axle_spacing_m = 2.0
+            hertz_coefficient_m_per_n_2_3 = 2.95e-8
+            [primary]
+            stiffness_n_per_m = 2.0e6
+        "#;
+        let vehicle = Vehicle::from_toml(text, "test").unwrap();
+        let track = Track::load("hunt-standard").unwrap().lumped();
+        let modes = natural_modes(&vehicle.rail_model(), &track, FrictionState::Locked);
+        let hz = |omega_squared: f64| omega_squared.sqrt() / (2.0 * std::f64::consts::PI);
+        let pitch = hz(2.0 * 2.0e6 * 4.0 / 125_000.0);
+        let bounce = hz(2.0 * 2.0e6 / 20_000.0);
+        assert_eq!(modes[0].name, "body pitch");
+        assert_eq!(modes[1].name, "body bounce");
+        for (mode, expected) in modes.iter().zip([pitch, bounce]) {
+            // The support is ~50x stiffer than the spring: within 1.5 %, and below.
+            assert!(
+                (mode.frequency_hz / expected - 1.0).abs() < 0.015,
+                "{} vs {expected}",
+                mode.frequency_hz
+            );
+            assert!(mode.frequency_hz < expected);
+        }
+    }
+}

@@ -227,7 +227,7 @@ impl RailModel {
     fn suspension(&mut self, coupling: Vec<(usize, f64)>, data: Option<&SuspensionData>) {
         let Some(data) = data else { return };
         let half = 0.5;
-        let viscous = (data.damping_n_s_per_m > 0.0).then(|| Viscous {
+        let viscous = (data.damping_n_s_per_m > 0.0).then_some(Viscous {
             damping_n_s_per_m: half * data.damping_n_s_per_m,
             series_stiffness_n_per_m: if data.damper_series_stiffness_n_per_m > 0.0 {
                 half * data.damper_series_stiffness_n_per_m
@@ -235,7 +235,7 @@ impl RailModel {
                 f64::INFINITY
             },
         });
-        let friction = (data.friction_force_n > 0.0).then(|| Friction {
+        let friction = (data.friction_force_n > 0.0).then_some(Friction {
             limit_n: half * data.friction_force_n,
             series_stiffness_n_per_m: half * data.friction_series_stiffness_n_per_m,
         });
