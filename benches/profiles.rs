@@ -31,8 +31,14 @@ fn analysis(c: &mut Criterion) {
     let profile = generate(&spec(10_000.0), 1, &[]).unwrap();
     c.bench_function("section indices D1/D2, 10 km in 200 m sections", |b| {
         b.iter(|| {
-            quality::sections(black_box(&profile.vertical_m), 0.0, 0.1, 200.0, Limits::default())
-                .unwrap()
+            quality::sections(
+                black_box(&profile.vertical_m),
+                0.0,
+                0.1,
+                200.0,
+                Limits::default(),
+            )
+            .unwrap()
         })
     });
     let options = WelchOptions::default_for(profile.len());

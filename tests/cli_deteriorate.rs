@@ -4,7 +4,10 @@ use std::process::Command;
 use trackdet::output::{Column, read_table};
 
 fn trackdet(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_trackdet")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_trackdet"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -14,18 +17,47 @@ fn a_dipped_weld_deteriorates_with_and_without_feedback() {
     for feedback in [true, false] {
         let out = dir.path().join(if feedback { "fb" } else { "once" });
         let mut args = vec![
-            "deteriorate", "--psd", "none", "--length-m", "55",
-            "--defect", "dipped-weld:angle_mrad=10,length_m=4.5,at_m=27.5",
-            "--track", "hunt-standard", "--traffic", "hunt-freight-25t@96.56:200000",
-            "--cycles", "5", "--section-m", "55", "--out", out.to_str().unwrap(),
+            "deteriorate",
+            "--psd",
+            "none",
+            "--length-m",
+            "55",
+            "--defect",
+            "dipped-weld:angle_mrad=10,length_m=4.5,at_m=27.5",
+            "--track",
+            "hunt-standard",
+            "--traffic",
+            "hunt-freight-25t@96.56:200000",
+            "--cycles",
+            "5",
+            "--section-m",
+            "55",
+            "--out",
+            out.to_str().unwrap(),
         ];
         if !feedback {
             args.push("--no-feedback");
         }
         let result = trackdet(&args);
-        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
         let cycles = read_table(&out.join("cycles.parquet")).unwrap();
-        for column in ["cycle", "axles", "mgt", "section", "sd_d1_mm", "sd_d2_mm", "mean_settlement_mm", "max_settlement_mm", "peak_wheel_force_kn", "peak_ballast_force_kn", "tamped"] {
+        for column in [
+            "cycle",
+            "axles",
+            "mgt",
+            "section",
+            "sd_d1_mm",
+            "sd_d2_mm",
+            "mean_settlement_mm",
+            "max_settlement_mm",
+            "peak_wheel_force_kn",
+            "peak_ballast_force_kn",
+            "tamped",
+        ] {
             assert!(cycles.get(column).is_some(), "{column}");
         }
         let sd = cycles.f64s("sd_d1_mm").unwrap();
@@ -35,9 +67,15 @@ fn a_dipped_weld_deteriorates_with_and_without_feedback() {
         let mgt = cycles.f64s("mgt").unwrap();
         assert!((mgt[5] - 20.0).abs() < 0.01, "{mgt:?}");
         let wheel = cycles.f64s("peak_wheel_force_kn").unwrap();
-        assert!(wheel[0] > 122.6, "the weld raises the wheel force above static: {wheel:?}");
+        assert!(
+            wheel[0] > 122.6,
+            "the weld raises the wheel force above static: {wheel:?}"
+        );
         let profiles = read_table(&out.join("profiles.parquet")).unwrap();
-        assert_eq!(profiles.names(), ["cycle", "x_m", "vertical_mm", "settlement_mm"]);
+        assert_eq!(
+            profiles.names(),
+            ["cycle", "x_m", "vertical_mm", "settlement_mm"]
+        );
         match profiles.get("cycle") {
             Some(Column::I64(c)) => assert_eq!((c[0], c[c.len() - 1]), (0, 5)),
             other => panic!("{other:?}"),
@@ -54,14 +92,33 @@ fn bad_law_or_traffic_is_a_clear_error() {
     for (args, needle) in [
         (vec!["--traffic", "hunt-freight-25t@-5:100"], "speed"),
         (vec!["--traffic", "nosuch@96:100"], "nosuch"),
-        (vec!["--traffic", "hunt-freight-25t@96:100", "--law", "sato"], "sato"),
-        (vec!["--traffic", "hunt-freight-25t@96:100", "--law", "magic"], "magic"),
+        (
+            vec!["--traffic", "hunt-freight-25t@96:100", "--law", "sato"],
+            "sato",
+        ),
+        (
+            vec!["--traffic", "hunt-freight-25t@96:100", "--law", "magic"],
+            "magic",
+        ),
     ] {
-        let mut all = vec!["deteriorate", "--psd", "none", "--length-m", "40", "--track", "hunt-standard", "--out", out];
+        let mut all = vec![
+            "deteriorate",
+            "--psd",
+            "none",
+            "--length-m",
+            "40",
+            "--track",
+            "hunt-standard",
+            "--out",
+            out,
+        ];
         all.extend(args);
         let result = trackdet(&all);
         let stderr = String::from_utf8_lossy(&result.stderr);
         assert_eq!(result.status.code(), Some(2), "{stderr}");
-        assert!(stderr.contains(needle) && !stderr.contains("panicked"), "{stderr}");
+        assert!(
+            stderr.contains(needle) && !stderr.contains("panicked"),
+            "{stderr}"
+        );
     }
 }

@@ -45,8 +45,19 @@ fn smooth_track_carries_exactly_the_defect() {
     let out = dir.path().join("weld.csv");
     let out_s = out.to_str().unwrap();
     ok(&[
-        "profile", "--psd", "none", "--length-m", "100", "--dx-m", "0.1", "--band-m", "1:70",
-        "--defect", "dipped-weld:angle_mrad=10,length_m=4.5,at_m=50", "--out", out_s,
+        "profile",
+        "--psd",
+        "none",
+        "--length-m",
+        "100",
+        "--dx-m",
+        "0.1",
+        "--band-m",
+        "1:70",
+        "--defect",
+        "dipped-weld:angle_mrad=10,length_m=4.5,at_m=50",
+        "--out",
+        out_s,
     ]);
     let (header, rows) = read_csv(&out);
     assert_eq!(header, ["x_m", "vertical_mm", "lateral_mm"]);
@@ -56,7 +67,11 @@ fn smooth_track_carries_exactly_the_defect() {
     assert!((at_weld[1] + 11.25).abs() < 1e-9);
     let min = rows.iter().map(|r| r[1]).fold(f64::INFINITY, f64::min);
     assert!((min + 11.25).abs() < 1e-9);
-    assert!(rows.iter().filter(|r| (r[0] - 50.0).abs() > 4.5).all(|r| r[1] == 0.0));
+    assert!(
+        rows.iter()
+            .filter(|r| (r[0] - 50.0).abs() > 4.5)
+            .all(|r| r[1] == 0.0)
+    );
 }
 
 #[test]
@@ -64,38 +79,102 @@ fn generate_analyse_fit_and_reuse_the_fitted_psd() {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
     let stdout = ok(&[
-        "profile", "--psd", "fra-4-vertical", "--lateral-psd", "german-low-alignment",
-        "--length-m", "20000", "--band-m", "0.5:150", "--seed", "7", "--out", &path("p.parquet"),
+        "profile",
+        "--psd",
+        "fra-4-vertical",
+        "--lateral-psd",
+        "german-low-alignment",
+        "--length-m",
+        "20000",
+        "--band-m",
+        "0.5:150",
+        "--seed",
+        "7",
+        "--out",
+        &path("p.parquet"),
     ]);
     assert!(stdout.contains("200001 samples"), "{stdout}");
     ok(&[
-        "analyse", &path("p.parquet"), "--alert-mm", "4", "--out", &path("a.csv"),
-        "--psd-out", &path("w.csv"),
+        "analyse",
+        &path("p.parquet"),
+        "--alert-mm",
+        "4",
+        "--out",
+        &path("a.csv"),
+        "--psd-out",
+        &path("w.csv"),
     ]);
     let (header, rows) = read_csv(Path::new(&path("a.csv")));
-    for column in ["section", "start_m", "end_m", "sd_d1_mm", "sd_d2_mm", "max_abs_d1_mm", "alert_exceedances", "lateral_sd_d1_mm"] {
+    for column in [
+        "section",
+        "start_m",
+        "end_m",
+        "sd_d1_mm",
+        "sd_d2_mm",
+        "max_abs_d1_mm",
+        "alert_exceedances",
+        "lateral_sd_d1_mm",
+    ] {
         assert!(header.iter().any(|h| h == column), "{column} in {header:?}");
     }
     assert_eq!(rows.len(), 100);
     let (header, _) = read_csv(Path::new(&path("w.csv")));
     assert_eq!(
         header,
-        ["wavelength_m", "cycles_per_m", "density_m2_per_cycle_per_m", "lateral_density_m2_per_cycle_per_m"]
+        [
+            "wavelength_m",
+            "cycles_per_m",
+            "density_m2_per_cycle_per_m",
+            "lateral_density_m2_per_cycle_per_m"
+        ]
     );
-    let fitted = ok(&["fit", &path("p.parquet"), "--model", "fra", "--out", &path("fit.toml")]);
-    assert!(fitted.contains("family = \"fra\"") && fitted.contains("standard_errors"), "{fitted}");
-    ok(&[
-        "profile", "--psd", &path("fit.toml"), "--length-m", "500", "--band-m", "1:70",
-        "--out", &path("again.csv"),
+    let fitted = ok(&[
+        "fit",
+        &path("p.parquet"),
+        "--model",
+        "fra",
+        "--out",
+        &path("fit.toml"),
     ]);
-    let lateral = ok(&["fit", &path("p.parquet"), "--model", "german", "--channel", "lateral"]);
+    assert!(
+        fitted.contains("family = \"fra\"") && fitted.contains("standard_errors"),
+        "{fitted}"
+    );
+    ok(&[
+        "profile",
+        "--psd",
+        &path("fit.toml"),
+        "--length-m",
+        "500",
+        "--band-m",
+        "1:70",
+        "--out",
+        &path("again.csv"),
+    ]);
+    let lateral = ok(&[
+        "fit",
+        &path("p.parquet"),
+        "--model",
+        "german",
+        "--channel",
+        "lateral",
+    ]);
     assert!(lateral.contains("family = \"german\""));
 }
 
 #[test]
 fn psd_list_and_show_report_band_rms() {
     let list = ok(&["psd", "list"]);
-    for name in ["hunt-vertical", "hunt-lateral", "fra-6-vertical", "fra-4-alignment", "german-low-vertical", "german-high-alignment", "china-vertical", "sncf-good"] {
+    for name in [
+        "hunt-vertical",
+        "hunt-lateral",
+        "fra-6-vertical",
+        "fra-4-alignment",
+        "german-low-vertical",
+        "german-high-alignment",
+        "china-vertical",
+        "sncf-good",
+    ] {
         assert!(list.contains(name), "{name}");
     }
     let show = ok(&["psd", "show", "fra-4-vertical", "--band-m", "1:70"]);
@@ -118,18 +197,84 @@ fn bad_input_exits_2_with_a_message_naming_the_value() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.csv");
     let out_s = out.to_str().unwrap();
-    fails_with(&["profile", "--psd", "bogus", "--length-m", "10", "--band-m", "1:5", "--out", out_s], "bogus");
-    fails_with(&["profile", "--psd", "hunt-vertical", "--length-m", "10", "--band-m", "5:5", "--out", out_s], "empty");
-    fails_with(&["profile", "--psd", "hunt-vertical", "--length-m", "-10", "--band-m", "1:5", "--out", out_s], "--length-m");
-    fails_with(&["profile", "--psd", "none", "--length-m", "10", "--band-m", "1:5", "--defect", "cusp:depth_mm=3", "--out", out_s], "cusp needs at_m");
+    fails_with(
+        &[
+            "profile",
+            "--psd",
+            "bogus",
+            "--length-m",
+            "10",
+            "--band-m",
+            "1:5",
+            "--out",
+            out_s,
+        ],
+        "bogus",
+    );
+    fails_with(
+        &[
+            "profile",
+            "--psd",
+            "hunt-vertical",
+            "--length-m",
+            "10",
+            "--band-m",
+            "5:5",
+            "--out",
+            out_s,
+        ],
+        "empty",
+    );
+    fails_with(
+        &[
+            "profile",
+            "--psd",
+            "hunt-vertical",
+            "--length-m",
+            "-10",
+            "--band-m",
+            "1:5",
+            "--out",
+            out_s,
+        ],
+        "--length-m",
+    );
+    fails_with(
+        &[
+            "profile",
+            "--psd",
+            "none",
+            "--length-m",
+            "10",
+            "--band-m",
+            "1:5",
+            "--defect",
+            "cusp:depth_mm=3",
+            "--out",
+            out_s,
+        ],
+        "cusp needs at_m",
+    );
     let nan = dir.path().join("nan.csv");
     std::fs::write(&nan, "x_m,vertical_mm\n0,0\n0.1,NaN\n0.2,1\n0.3,1\n0.4,2\n").unwrap();
-    fails_with(&["analyse", nan.to_str().unwrap(), "--out", out_s], "vertical_mm");
+    fails_with(
+        &["analyse", nan.to_str().unwrap(), "--out", out_s],
+        "vertical_mm",
+    );
     let text = dir.path().join("text.csv");
     std::fs::write(&text, "x_m,vertical_mm\n0,0\n0.1,high\n").unwrap();
-    fails_with(&["analyse", text.to_str().unwrap(), "--out", out_s], "'high' is not a number");
+    fails_with(
+        &["analyse", text.to_str().unwrap(), "--out", out_s],
+        "'high' is not a number",
+    );
     let no_column = dir.path().join("nocol.csv");
     std::fs::write(&no_column, "x,z\n0,0\n").unwrap();
-    fails_with(&["fit", no_column.to_str().unwrap(), "--model", "fra"], "x_m");
-    fails_with(&["analyse", "/nonexistent/p.csv", "--out", out_s], "/nonexistent/p.csv");
+    fails_with(
+        &["fit", no_column.to_str().unwrap(), "--model", "fra"],
+        "x_m",
+    );
+    fails_with(
+        &["analyse", "/nonexistent/p.csv", "--out", out_s],
+        "/nonexistent/p.csv",
+    );
 }

@@ -46,7 +46,11 @@ pub struct DeteriorateArgs {
     pub track: String,
     /// Traffic VEHICLE@SPEED_KMH:COUNT (repeatable); COUNT is vehicles over the whole run,
     /// e.g. hunt-freight-25t@96:200000.
-    #[arg(long = "traffic", value_name = "VEHICLE@SPEED_KMH:COUNT", required = true)]
+    #[arg(
+        long = "traffic",
+        value_name = "VEHICLE@SPEED_KMH:COUNT",
+        required = true
+    )]
     pub traffic: Vec<String>,
     /// Number of cycles the traffic is split into; the forces are recomputed every cycle.
     #[arg(long, default_value_t = 10)]
@@ -128,7 +132,11 @@ fn parse_law(text: &str) -> Result<Law> {
 }
 
 fn initial_profile(args: &DeteriorateArgs) -> Result<Profile> {
-    let defects: Vec<DefectSpec> = args.defects.iter().map(|d| DefectSpec::parse(d)).collect::<Result<_>>()?;
+    let defects: Vec<DefectSpec> = args
+        .defects
+        .iter()
+        .map(|d| DefectSpec::parse(d))
+        .collect::<Result<_>>()?;
     if let Some(path) = &args.profile {
         let mut profile = output::read_profile(path, None)?;
         let mut rng = crate::rng::stream(args.seed, &["profile/defects".into()]);
@@ -211,12 +219,19 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
 
 fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()> {
     let rows = &outcome.rows;
-    let f = |get: fn(&deterioration::SectionRow) -> f64| Column::F64(rows.iter().map(get).collect());
+    let f =
+        |get: fn(&deterioration::SectionRow) -> f64| Column::F64(rows.iter().map(get).collect());
     let cycles = Table::new()
-        .with("cycle", Column::I64(rows.iter().map(|r| r.cycle as i64).collect()))
+        .with(
+            "cycle",
+            Column::I64(rows.iter().map(|r| r.cycle as i64).collect()),
+        )
         .with("axles", f(|r| r.axles))
         .with("mgt", f(|r| r.mgt))
-        .with("section", Column::I64(rows.iter().map(|r| r.section as i64).collect()))
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
         .with("start_m", f(|r| r.quality.start_m))
         .with("end_m", f(|r| r.quality.end_m))
         .with("sd_d1_mm", f(|r| 1e3 * r.quality.sd_d1_m))
@@ -225,8 +240,14 @@ fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()>
         .with("mean_settlement_mm", f(|r| 1e3 * r.mean_settlement_m))
         .with("max_settlement_mm", f(|r| 1e3 * r.max_settlement_m))
         .with("peak_wheel_force_kn", f(|r| 1e-3 * r.peak_wheel_force_n))
-        .with("peak_ballast_force_kn", f(|r| 1e-3 * r.peak_ballast_force_n))
-        .with("tamped", Column::Bool(rows.iter().map(|r| r.tamped).collect()));
+        .with(
+            "peak_ballast_force_kn",
+            f(|r| 1e-3 * r.peak_ballast_force_n),
+        )
+        .with(
+            "tamped",
+            Column::Bool(rows.iter().map(|r| r.tamped).collect()),
+        );
     output::write_table(&dir.join("cycles.parquet"), &cycles)?;
     let x = profile.x_m();
     let mut table = Table::new();
@@ -244,13 +265,34 @@ fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()>
     output::write_table(&dir.join("profiles.parquet"), &table)?;
     let events = &outcome.events;
     let events_table = Table::new()
-        .with("cycle", Column::I64(events.iter().map(|e| e.cycle as i64).collect()))
-        .with("section", Column::I64(events.iter().map(|e| e.section as i64).collect()))
-        .with("kind", Column::Str(events.iter().map(|e| e.kind.as_str().to_string()).collect()))
-        .with("sd_before_mm", Column::F64(events.iter().map(|e| e.sd_before_mm).collect()))
-        .with("sd_after_mm", Column::F64(events.iter().map(|e| e.sd_after_mm).collect()))
-        .with("mean_lift_mm", Column::F64(events.iter().map(|e| e.mean_lift_mm).collect()))
-        .with("max_lift_mm", Column::F64(events.iter().map(|e| e.max_lift_mm).collect()));
+        .with(
+            "cycle",
+            Column::I64(events.iter().map(|e| e.cycle as i64).collect()),
+        )
+        .with(
+            "section",
+            Column::I64(events.iter().map(|e| e.section as i64).collect()),
+        )
+        .with(
+            "kind",
+            Column::Str(events.iter().map(|e| e.kind.as_str().to_string()).collect()),
+        )
+        .with(
+            "sd_before_mm",
+            Column::F64(events.iter().map(|e| e.sd_before_mm).collect()),
+        )
+        .with(
+            "sd_after_mm",
+            Column::F64(events.iter().map(|e| e.sd_after_mm).collect()),
+        )
+        .with(
+            "mean_lift_mm",
+            Column::F64(events.iter().map(|e| e.mean_lift_mm).collect()),
+        )
+        .with(
+            "max_lift_mm",
+            Column::F64(events.iter().map(|e| e.max_lift_mm).collect()),
+        );
     output::write_table(&dir.join("events.parquet"), &events_table)
 }
 
@@ -258,7 +300,11 @@ fn summary(outcome: &Outcome, args: &DeteriorateArgs) -> String {
     let mut text = format!(
         "{} cycles, {} ({}); cycle, MGT, mean SD D1 (mm), worst SD D1 (mm), mean settlement (mm), peak ballast force (kN)\n",
         args.cycles,
-        if args.no_feedback { "forces from the initial geometry" } else { "forces recomputed every cycle" },
+        if args.no_feedback {
+            "forces from the initial geometry"
+        } else {
+            "forces recomputed every cycle"
+        },
         args.law
     );
     let last = outcome.rows.iter().map(|r| r.cycle).max().unwrap_or(0);
@@ -272,9 +318,17 @@ fn summary(outcome: &Outcome, args: &DeteriorateArgs) -> String {
             1e3 * rows.iter().map(|r| r.quality.sd_d1_m).sum::<f64>() / n,
             1e3 * rows.iter().map(|r| r.quality.sd_d1_m).fold(0.0, f64::max),
             1e3 * rows.iter().map(|r| r.mean_settlement_m).sum::<f64>() / n + 0.0,
-            1e-3 * rows.iter().map(|r| r.peak_ballast_force_n).fold(0.0, f64::max),
+            1e-3 * rows
+                .iter()
+                .map(|r| r.peak_ballast_force_n)
+                .fold(0.0, f64::max),
         );
     }
-    let _ = write!(text, "{} maintenance events; wrote {}", outcome.events.len(), args.out.display());
+    let _ = write!(
+        text,
+        "{} maintenance events; wrote {}",
+        outcome.events.len(),
+        args.out.display()
+    );
     text
 }

@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::output::{self, Column, Table};
 use crate::profile::fit::{self, Family};
 use crate::profile::quality::{self, Limits};
-use crate::profile::welch::{self, Window, WelchOptions};
+use crate::profile::welch::{self, WelchOptions, Window};
 use crate::profile::{self, Amplitudes, DefectSpec, Profile, ProfileSpec};
 use crate::psd::{self, Band, CyclesPerMetre};
 
@@ -197,7 +197,11 @@ pub fn run_profile(args: &ProfileArgs) -> Result<String> {
         sd_mm(&profile.vertical_with_defects())
     );
     if let Some(psd) = &spec.vertical {
-        let _ = write!(message, " (band RMS of the PSD {:.3} mm)", 1e3 * psd.band_rms_m(&spec.band));
+        let _ = write!(
+            message,
+            " (band RMS of the PSD {:.3} mm)",
+            1e3 * psd.band_rms_m(&spec.band)
+        );
     }
     if let Some(lateral) = profile.lateral_with_defects() {
         let _ = write!(message, "\nlateral SD {:.3} mm", sd_mm(&lateral));
@@ -245,7 +249,10 @@ fn push_quality(table: &mut Table, prefix: &str, rows: &[quality::SectionQuality
         Column::I64(rows.iter().map(|r| f(r) as i64).collect())
     };
     if limits.alert_m.is_some() {
-        table.push(format!("{prefix}alert_exceedances"), count(|r| r.alert_exceedances));
+        table.push(
+            format!("{prefix}alert_exceedances"),
+            count(|r| r.alert_exceedances),
+        );
     }
     if limits.intervention_m.is_some() {
         table.push(
@@ -263,10 +270,22 @@ pub fn run_analyse(args: &AnalyseArgs) -> Result<String> {
         intervention_m: limit_m(args.intervention_mm, "--intervention-mm")?,
     };
     let vertical = profile.vertical_with_defects();
-    let rows = quality::sections(&vertical, profile.x0_m, profile.dx_m, args.section_m, limits)?;
+    let rows = quality::sections(
+        &vertical,
+        profile.x0_m,
+        profile.dx_m,
+        args.section_m,
+        limits,
+    )?;
     let mut table = Table::new()
-        .with("section", Column::I64(rows.iter().map(|r| r.section as i64).collect()))
-        .with("start_m", Column::F64(rows.iter().map(|r| r.start_m).collect()))
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
+        .with(
+            "start_m",
+            Column::F64(rows.iter().map(|r| r.start_m).collect()),
+        )
         .with("end_m", Column::F64(rows.iter().map(|r| r.end_m).collect()));
     push_quality(&mut table, "", &rows, limits);
     let lateral = profile.lateral_with_defects();
@@ -364,10 +383,19 @@ fn fit_toml(result: &fit::FitResult, args: &FitArgs) -> Result<String> {
     text.push_str(&psd::to_toml(&result.psd)?);
     let mut fit = toml::Table::new();
     fit.insert("profile".into(), args.profile.display().to_string().into());
-    fit.insert("band_m".into(), toml::Value::Array(vec![result.band.shortest_m.into(), result.band.longest_m.into()]));
+    fit.insert(
+        "band_m".into(),
+        toml::Value::Array(vec![
+            result.band.shortest_m.into(),
+            result.band.longest_m.into(),
+        ]),
+    );
     fit.insert("points".into(), (result.points as i64).into());
     fit.insert("iterations".into(), (result.iterations as i64).into());
-    fit.insert("rms_log10_residual".into(), result.rms_log10_residual.into());
+    fit.insert(
+        "rms_log10_residual".into(),
+        result.rms_log10_residual.into(),
+    );
     fit.insert("r_squared_log".into(), result.r_squared_log.into());
     fit.insert(
         "band_rms_mm".into(),
@@ -392,7 +420,10 @@ fn fit_toml(result: &fit::FitResult, args: &FitArgs) -> Result<String> {
 pub fn run_psd(command: &PsdCommand) -> Result<String> {
     match command {
         PsdCommand::List => {
-            let mut text = format!("{:<24} {:<15} {}\n", "name", "valid (m)", "description; source");
+            let mut text = format!(
+                "{:<24} {:<15} {}\n",
+                "name", "valid (m)", "description; source"
+            );
             for entry in psd::catalogue() {
                 let _ = writeln!(
                     text,

@@ -70,7 +70,8 @@ impl CubicSpline {
         let (a, b) = ((x1 - t) / h, (t - x0) / h);
         a * self.y[i - 1]
             + b * self.y[i]
-            + ((a * a * a - a) * self.second[i - 1] + (b * b * b - b) * self.second[i]) * h * h / 6.0
+            + ((a * a * a - a) * self.second[i - 1] + (b * b * b - b) * self.second[i]) * h * h
+                / 6.0
     }
 
     /// Values on the grid x0 + j dx, j < count (a sequential walk, no search per point).

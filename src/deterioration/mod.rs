@@ -144,7 +144,13 @@ pub fn run<R: Rng + ?Sized>(
     let prepared = traffic
         .iter()
         .map(|t| {
-            let offsets = t.vehicle.rail_model().wheels.iter().map(|w| w.offset_m).collect();
+            let offsets = t
+                .vehicle
+                .rail_model()
+                .wheels
+                .iter()
+                .map(|w| w.offset_m)
+                .collect();
             solver
                 .prepare(&t.vehicle, t.speed_m_s, profile.dx_m)
                 .map(|pass| (pass, offsets))
@@ -169,7 +175,19 @@ pub fn run<R: Rng + ?Sized>(
     let mut vertical = base.clone();
     let mut forces = cycle_forces(profile, &vertical, &prepared, &sleepers, &ranges, settings)?;
     let mut settlement = vec![0.0; base.len()];
-    record(&mut outcome, 0, [0.0; 3], profile, &vertical, &settlement, &sleepers, &ranges, &forces, &[], settings)?;
+    record(
+        &mut outcome,
+        0,
+        [0.0; 3],
+        profile,
+        &vertical,
+        &settlement,
+        &sleepers,
+        &ranges,
+        &forces,
+        &[],
+        settings,
+    )?;
     outcome.snapshots.push(snapshot(0, &vertical, &settlement));
     for cycle in 1..=settings.cycles {
         if settings.feedback && cycle > 1 {
@@ -178,7 +196,14 @@ pub fn run<R: Rng + ?Sized>(
         settle(&mut sleepers, traffic, &forces, &settings.law, cycle)?;
         let years = cycle as f64 * settings.years_per_cycle;
         let tamped = maintain(
-            &mut sleepers, &mut maintenance, &ranges, profile, settings, cycle, years, rng,
+            &mut sleepers,
+            &mut maintenance,
+            &ranges,
+            profile,
+            settings,
+            cycle,
+            years,
+            rng,
             &mut outcome.events,
         )?;
         surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
@@ -187,9 +212,23 @@ pub fn run<R: Rng + ?Sized>(
             cycle as f64 * mgt_per_cycle,
             years,
         ];
-        record(&mut outcome, cycle, traffic_so_far, profile, &vertical, &settlement, &sleepers, &ranges, &forces, &tamped, settings)?;
+        record(
+            &mut outcome,
+            cycle,
+            traffic_so_far,
+            profile,
+            &vertical,
+            &settlement,
+            &sleepers,
+            &ranges,
+            &forces,
+            &tamped,
+            settings,
+        )?;
         if settings.keep_profiles || cycle == settings.cycles {
-            outcome.snapshots.push(snapshot(cycle, &vertical, &settlement));
+            outcome
+                .snapshots
+                .push(snapshot(cycle, &vertical, &settlement));
         }
     }
     outcome.sleeper_settlement_m = sleepers.change_m.iter().map(|c| -c).collect();
@@ -198,7 +237,9 @@ pub fn run<R: Rng + ?Sized>(
 
 fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
     if traffic.is_empty() {
-        return Err(Error::input("the traffic is empty: give at least one --traffic VEHICLE@SPEED_KMH:COUNT"));
+        return Err(Error::input(
+            "the traffic is empty: give at least one --traffic VEHICLE@SPEED_KMH:COUNT",
+        ));
     }
     for t in traffic {
         if !(t.vehicles_per_cycle.is_finite() && t.vehicles_per_cycle >= 0.0) {
@@ -214,7 +255,10 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
     }
     let v = settings.variability;
     if !(v.cov.is_finite() && (0.0..=2.0).contains(&v.cov)) {
-        return Err(Error::input(format!("ballast variability cov = {}: allowed 0 to 2", v.cov)));
+        return Err(Error::input(format!(
+            "ballast variability cov = {}: allowed 0 to 2",
+            v.cov
+        )));
     }
     if !(v.correlation_m.is_finite() && v.correlation_m >= 0.0) {
         return Err(Error::input(format!(
@@ -247,7 +291,9 @@ fn route_sleepers<R: Rng + ?Sized>(
             end - profile.x0_m
         )));
     }
-    let x_m: Vec<f64> = (first..=last).map(|i| offset + i as f64 * spacing).collect();
+    let x_m: Vec<f64> = (first..=last)
+        .map(|i| offset + i as f64 * spacing)
+        .collect();
     let geometry = Geometry::new(profile.x0_m, profile.dx_m, base.to_vec(), Vec::new(), &[]);
     let base_m = x_m.iter().map(|&x| geometry.elevation_m(x)).collect();
     let factors = field::lognormal_factors(
@@ -307,11 +353,26 @@ fn cycle_forces(
         let axles = result.sleepers.axles;
         for (s, &x) in sleepers.x_m.iter().enumerate() {
             let section = section_of(x, profile, ranges);
-            let largest = peak[s * axles..(s + 1) * axles].iter().fold(0.0, |m: f64, v| m.max(*v));
+            let largest = peak[s * axles..(s + 1) * axles]
+                .iter()
+                .fold(0.0, |m: f64, v| m.max(*v));
             forces.section_ballast_n[section] = forces.section_ballast_n[section].max(largest);
         }
-        section_wheel_peaks(&result, offsets, profile, ranges, &mut forces.section_wheel_n);
-        forces.static_axle_n.push(result.summary.static_wheel_force_n.iter().map(|w| 2.0 * w).collect());
+        section_wheel_peaks(
+            &result,
+            offsets,
+            profile,
+            ranges,
+            &mut forces.section_wheel_n,
+        );
+        forces.static_axle_n.push(
+            result
+                .summary
+                .static_wheel_force_n
+                .iter()
+                .map(|w| 2.0 * w)
+                .collect(),
+        );
         forces.peak_n.push(peak);
         forces.static_n.push(statics);
     }
@@ -325,16 +386,17 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
     let mut peak = Vec::with_capacity(sleepers.x_m.len() * axles);
     let mut statics = Vec::with_capacity(sleepers.x_m.len() * axles);
     for &x in &sleepers.x_m {
-        let index = loads
-            .x_m
-            .partition_point(|&v| v < x - 1e-6);
+        let index = loads.x_m.partition_point(|&v| v < x - 1e-6);
         if index >= loads.x_m.len() || (loads.x_m[index] - x).abs() > 1e-6 {
             return Err(Error::Numerics(format!(
                 "the pass did not report the sleeper at {x:.3} m; the run-in may be too short"
             )));
         }
         for axle in 0..axles {
-            let (p, s) = (loads.peak_ballast_n[index * axles + axle], loads.static_n[index * axles + axle]);
+            let (p, s) = (
+                loads.peak_ballast_n[index * axles + axle],
+                loads.static_n[index * axles + axle],
+            );
             if !(p.is_finite() && s.is_finite() && s > 0.0) {
                 return Err(Error::Numerics(format!(
                     "sleeper at {x:.3} m, axle {}: peak {p} N / static {s} N not usable; \
@@ -366,7 +428,9 @@ fn section_wheel_peaks(
     ranges: &[(usize, usize)],
     out: &mut [f64],
 ) {
-    let Some(histories) = &result.histories else { return };
+    let Some(histories) = &result.histories else {
+        return;
+    };
     let end = profile.x0_m + (profile.len() - 1) as f64 * profile.dx_m;
     for (j, forces) in histories.wheel_force_n.iter().enumerate() {
         for (step, &force) in forces.iter().enumerate() {
@@ -405,12 +469,14 @@ fn settle(
             }
         }
         let (load, passes) = mix.finish();
-        let increment = law.advance(&mut sleepers.states[s], load, passes).map_err(|e| {
-            Error::Numerics(format!(
-                "cycle {cycle}, sleeper at {:.2} m: {e}",
-                sleepers.x_m[s]
-            ))
-        })?;
+        let increment = law
+            .advance(&mut sleepers.states[s], load, passes)
+            .map_err(|e| {
+                Error::Numerics(format!(
+                    "cycle {cycle}, sleeper at {:.2} m: {e}",
+                    sleepers.x_m[s]
+                ))
+            })?;
         sleepers.change_m[s] -= increment;
     }
     Ok(())
@@ -437,7 +503,11 @@ fn maintain<R: Rng + ?Sized>(
     let Some(policy) = &settings.maintenance else {
         return Ok(tamped);
     };
-    let spacing = if sleepers.x_m.len() > 1 { sleepers.x_m[1] - sleepers.x_m[0] } else { 1.0 };
+    let spacing = if sleepers.x_m.len() > 1 {
+        sleepers.x_m[1] - sleepers.x_m[0]
+    } else {
+        1.0
+    };
     let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
     for (section, _) in ranges.iter().enumerate() {
         let members: Vec<usize> = (0..sleepers.x_m.len())
@@ -447,7 +517,9 @@ fn maintain<R: Rng + ?Sized>(
             continue;
         }
         let (a, b) = (members[0], members[members.len() - 1] + 1);
-        let mut levels: Vec<f64> = (a..b).map(|s| sleepers.base_m[s] + sleepers.change_m[s]).collect();
+        let mut levels: Vec<f64> = (a..b)
+            .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
+            .collect();
         let filtered = quality::band_pass(&levels, spacing, &Band::D1);
         let condition = SectionCondition {
             sd_mm: 1e3 * quality::standard_deviation(&filtered),
@@ -482,7 +554,13 @@ fn maintain<R: Rng + ?Sized>(
 }
 
 /// The running surface: base profile plus the spline of the sleeper level changes.
-fn surface(profile: &Profile, base: &[f64], sleepers: &Sleepers, vertical: &mut [f64], settlement: &mut [f64]) {
+fn surface(
+    profile: &Profile,
+    base: &[f64],
+    sleepers: &Sleepers,
+    vertical: &mut [f64],
+    settlement: &mut [f64],
+) {
     let spline = CubicSpline::new(&sleepers.x_m, &sleepers.change_m);
     spline.sample_into(profile.x0_m, profile.dx_m, settlement);
     for ((v, s), b) in vertical.iter_mut().zip(settlement.iter_mut()).zip(base) {
@@ -513,7 +591,13 @@ fn record(
     tamped: &[bool],
     settings: &Settings,
 ) -> Result<()> {
-    let indices = quality::sections(vertical, profile.x0_m, profile.dx_m, settings.section_m, Default::default())?;
+    let indices = quality::sections(
+        vertical,
+        profile.x0_m,
+        profile.dx_m,
+        settings.section_m,
+        Default::default(),
+    )?;
     for (section, quality) in indices.into_iter().enumerate() {
         let settlements: Vec<f64> = (0..sleepers.x_m.len())
             .filter(|&s| section_of(sleepers.x_m[s], profile, ranges) == section)

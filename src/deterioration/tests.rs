@@ -11,7 +11,10 @@ fn flat_profile(length_m: f64, defects: &[&str]) -> Profile {
         band: Band::new(1.0, 70.0).unwrap(),
         vertical: None,
         lateral: None,
-        defects: defects.iter().map(|d| DefectSpec::parse(d).unwrap()).collect(),
+        defects: defects
+            .iter()
+            .map(|d| DefectSpec::parse(d).unwrap())
+            .collect(),
         amplitudes: Amplitudes::Fixed,
     };
     generate(&spec, 1, &[]).unwrap()
@@ -32,7 +35,11 @@ fn settings(cycles: usize, feedback: bool) -> Settings {
 }
 
 fn solver(track: &str) -> Solver {
-    Solver::new(SolverKind::Lumped, Track::load(track).unwrap(), Options::default())
+    Solver::new(
+        SolverKind::Lumped,
+        Track::load(track).unwrap(),
+        Options::default(),
+    )
 }
 
 fn wagon(vehicles: f64) -> Vec<Traffic> {
@@ -47,12 +54,23 @@ fn wagon(vehicles: f64) -> Vec<Traffic> {
 fn flat_track_settles_uniformly_by_the_law() {
     let profile = flat_profile(60.0, &[]);
     let mut rng = crate::rng::stream(1, &["test".into()]);
-    let outcome = run(&profile, &solver("hunt-standard"), &wagon(200_000.0), &settings(1, true), &mut rng).unwrap();
+    let outcome = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(200_000.0),
+        &settings(1, true),
+        &mut rng,
+    )
+    .unwrap();
     // Shenton eq. 5.1 at the static 25 t axle load and 800 000 axle passes, evaluated here.
     let n: f64 = 800_000.0;
     let expected_mm = 1.1 * (25.0 / 20.0) * (0.69 * n.powf(0.2) + 2.7e-6 * n);
     for s in &outcome.sleeper_settlement_m {
-        assert!((1e3 * s / expected_mm - 1.0).abs() < 0.01, "{} mm vs {expected_mm} mm", 1e3 * s);
+        assert!(
+            (1e3 * s / expected_mm - 1.0).abs() < 0.01,
+            "{} mm vs {expected_mm} mm",
+            1e3 * s
+        );
     }
 }
 
@@ -62,13 +80,26 @@ fn a_dipped_weld_deepens_and_the_sd_grows_with_traffic() {
     let mut rng = crate::rng::stream(1, &["test".into()]);
     let mut s = settings(4, true);
     s.section_m = 80.0;
-    let outcome = run(&profile, &solver("hunt-standard"), &wagon(50_000.0), &s, &mut rng).unwrap();
+    let outcome = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(50_000.0),
+        &s,
+        &mut rng,
+    )
+    .unwrap();
     let sd: Vec<f64> = outcome.rows.iter().map(|r| r.quality.sd_d1_m).collect();
     assert!(sd.windows(2).all(|w| w[1] > w[0]), "{sd:?}");
     // The settlement is largest near the weld and the final dip is deeper than the weld's 11.25 mm.
     let (x, settlement) = (&outcome.sleeper_x_m, &outcome.sleeper_settlement_m);
-    let worst = (0..x.len()).max_by(|&a, &b| settlement[a].total_cmp(&settlement[b])).unwrap();
-    assert!((x[worst] - 40.0).abs() < 3.0, "worst settlement at {} m", x[worst]);
+    let worst = (0..x.len())
+        .max_by(|&a, &b| settlement[a].total_cmp(&settlement[b]))
+        .unwrap();
+    assert!(
+        (x[worst] - 40.0).abs() < 3.0,
+        "worst settlement at {} m",
+        x[worst]
+    );
     let last = outcome.snapshots.last().unwrap();
     let minimum = last.vertical_m.iter().fold(f64::INFINITY, |m, v| m.min(*v));
     let far = 1e3 * settlement[0];
@@ -79,9 +110,23 @@ fn a_dipped_weld_deepens_and_the_sd_grows_with_traffic() {
 fn one_cycle_with_feedback_equals_the_one_shot_procedure() {
     let profile = flat_profile(60.0, &["cusp:depth_mm=3,length_m=1,at_m=30"]);
     let mut rng = crate::rng::stream(1, &["a".into()]);
-    let a = run(&profile, &solver("hunt-standard"), &wagon(10_000.0), &settings(1, true), &mut rng).unwrap();
+    let a = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(10_000.0),
+        &settings(1, true),
+        &mut rng,
+    )
+    .unwrap();
     let mut rng = crate::rng::stream(1, &["a".into()]);
-    let b = run(&profile, &solver("hunt-standard"), &wagon(10_000.0), &settings(1, false), &mut rng).unwrap();
+    let b = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(10_000.0),
+        &settings(1, false),
+        &mut rng,
+    )
+    .unwrap();
     assert_eq!(a, b);
 }
 
@@ -89,10 +134,28 @@ fn one_cycle_with_feedback_equals_the_one_shot_procedure() {
 fn without_feedback_the_traffic_may_be_split_into_cycles() {
     let profile = flat_profile(60.0, &["cusp:depth_mm=3,length_m=1,at_m=30"]);
     let mut rng = crate::rng::stream(1, &["a".into()]);
-    let one = run(&profile, &solver("hunt-standard"), &wagon(100_000.0), &settings(1, false), &mut rng).unwrap();
+    let one = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(100_000.0),
+        &settings(1, false),
+        &mut rng,
+    )
+    .unwrap();
     let mut rng = crate::rng::stream(1, &["a".into()]);
-    let ten = run(&profile, &solver("hunt-standard"), &wagon(10_000.0), &settings(10, false), &mut rng).unwrap();
-    for (a, b) in one.sleeper_settlement_m.iter().zip(&ten.sleeper_settlement_m) {
+    let ten = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(10_000.0),
+        &settings(10, false),
+        &mut rng,
+    )
+    .unwrap();
+    for (a, b) in one
+        .sleeper_settlement_m
+        .iter()
+        .zip(&ten.sleeper_settlement_m)
+    {
         assert!((a - b).abs() < 1e-9 * a.abs().max(1e-6), "{a} vs {b}");
     }
 }

@@ -37,7 +37,13 @@ pub fn read_profile(path: &Path, resample_dx_m: Option<f64>) -> Result<Profile> 
     })?;
     let to_m = |values: &[f64]| values.iter().map(|v| v * 1e-3).collect::<Vec<f64>>();
     let lateral = column("lateral_mm")?.map(to_m);
-    Profile::from_samples(x, &to_m(vertical_mm), lateral.as_deref(), resample_dx_m, &context)
+    Profile::from_samples(
+        x,
+        &to_m(vertical_mm),
+        lateral.as_deref(),
+        resample_dx_m,
+        &context,
+    )
 }
 
 /// The table of a profile as written to files: `x_m`, `vertical_mm`, `lateral_mm` (zero when
@@ -49,7 +55,10 @@ pub fn profile_table(profile: &Profile) -> Table {
         .unwrap_or_else(|| vec![0.0; profile.len()]);
     Table::new()
         .with("x_m", Column::F64(profile.x_m()))
-        .with("vertical_mm", Column::F64(to_mm(profile.vertical_with_defects())))
+        .with(
+            "vertical_mm",
+            Column::F64(to_mm(profile.vertical_with_defects())),
+        )
         .with("lateral_mm", Column::F64(to_mm(lateral)))
 }
 

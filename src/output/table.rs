@@ -276,7 +276,8 @@ fn write_xlsx(file: &mut fs::File, table: &Table, path: &Path) -> Result<()> {
             table.rows()
         )));
     }
-    let xlsx_error = |e: rust_xlsxwriter::XlsxError| Error::Format(format!("{}: {e}", path.display()));
+    let xlsx_error =
+        |e: rust_xlsxwriter::XlsxError| Error::Format(format!("{}: {e}", path.display()));
     let mut workbook = rust_xlsxwriter::Workbook::new();
     let sheet = workbook.add_worksheet();
     for (c, (name, column)) in table.names.iter().zip(&table.columns).enumerate() {
@@ -290,7 +291,9 @@ fn write_xlsx(file: &mut fs::File, table: &Table, path: &Path) -> Result<()> {
                 }
                 Column::F64(_) => {}
                 Column::I64(v) => {
-                    sheet.write_number(r, c, v[row] as f64).map_err(xlsx_error)?;
+                    sheet
+                        .write_number(r, c, v[row] as f64)
+                        .map_err(xlsx_error)?;
                 }
                 Column::Bool(v) => {
                     sheet.write_boolean(r, c, v[row]).map_err(xlsx_error)?;
@@ -384,7 +387,10 @@ mod tests {
             .with("x_m", Column::F64(vec![0.0, 0.1, 0.2]))
             .with("section", Column::I64(vec![1, 2, 3]))
             .with("tamped", Column::Bool(vec![true, false, true]))
-            .with("policy", Column::Str(vec!["a".into(), "b,c".into(), "d".into()]))
+            .with(
+                "policy",
+                Column::Str(vec!["a".into(), "b,c".into(), "d".into()]),
+            )
     }
 
     #[test]
@@ -404,7 +410,10 @@ mod tests {
         let path = dir.path().join("p.csv");
         fs::write(&path, "x_m,vertical_mm\n0,1\n0.1,abc\n").unwrap();
         let message = read_table(&path).unwrap_err().to_string();
-        assert!(message.contains("line 3") && message.contains("vertical_mm"), "{message}");
+        assert!(
+            message.contains("line 3") && message.contains("vertical_mm"),
+            "{message}"
+        );
     }
 
     #[test]

@@ -417,7 +417,8 @@ impl DefectSpec {
                     at_m: params.required("at_m", f64::MIN, f64::MAX)?,
                     wavelength_m: params.required_open("wavelength_m", 0.0, 1.0)?,
                     depth_m: 1e-3 * depth_mm,
-                    long_depth_m: 1e-3 * params.optional("long_depth_mm", default_long, -50.0, 50.0)?,
+                    long_depth_m: 1e-3
+                        * params.optional("long_depth_mm", default_long, -50.0, 50.0)?,
                 })
             }
             "xiao-swi" => DefectSpec::Single(Defect::XiaoSingle {
@@ -439,7 +440,8 @@ impl DefectSpec {
             "periodic-welds" | "periodic-joints" => {
                 let every_m = params.required_open("every_m", 0.0, 1e4)?;
                 let joints = shape == "periodic-joints";
-                let length_m = params.optional("length_m", DEFAULT_PERIODIC_LENGTH_M, 0.05, 50.0)?;
+                let length_m =
+                    params.optional("length_m", DEFAULT_PERIODIC_LENGTH_M, 0.05, 50.0)?;
                 let reach = if joints { length_m / 2.0 } else { length_m };
                 if 2.0 * reach > every_m {
                     return Err(Error::input(format!(
@@ -605,10 +607,7 @@ impl<'a> Params<'a> {
     }
 
     fn missing(&self, key: &str) -> Error {
-        Error::input(format!(
-            "{}: {} needs {}",
-            self.context, self.shape, key
-        ))
+        Error::input(format!("{}: {} needs {}", self.context, self.shape, key))
     }
 
     fn finish(self) -> Result<()> {

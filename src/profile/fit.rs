@@ -62,11 +62,23 @@ impl Family {
             Family::HuntVertical => {
                 let p = HuntVertical::default();
                 let knee = p.hump_knee.powf(-1.0 / p.hump_exponent);
-                vec![p.hump_gain, knee, p.hump_exponent, p.trend_gain, p.trend_exponent]
+                vec![
+                    p.hump_gain,
+                    knee,
+                    p.hump_exponent,
+                    p.trend_gain,
+                    p.trend_exponent,
+                ]
             }
             Family::HuntLateral => {
                 let p = HuntLateral::default();
-                vec![p.long_gain, p.long_knee_m, p.mid_gain, p.mid_exponent, p.floor_gain]
+                vec![
+                    p.long_gain,
+                    p.long_knee_m,
+                    p.mid_gain,
+                    p.mid_exponent,
+                    p.floor_gain,
+                ]
             }
             Family::Fra => vec![0.5376, 0.8245],
             Family::German => vec![4.032e-7, 0.8246, 0.0206],
@@ -211,7 +223,12 @@ fn residuals(family: Family, ln_parameters: &[f64], groups: &Groups) -> Option<D
         .then(|| DVector::from_vec(values))
 }
 
-fn jacobian(family: Family, theta: &[f64], groups: &Groups, base: &DVector<f64>) -> Option<DMatrix<f64>> {
+fn jacobian(
+    family: Family,
+    theta: &[f64],
+    groups: &Groups,
+    base: &DVector<f64>,
+) -> Option<DMatrix<f64>> {
     let step = 1e-6;
     let mut jacobian = DMatrix::zeros(base.len(), theta.len());
     for j in 0..theta.len() {

@@ -44,7 +44,9 @@ impl SampledChannel {
             0 => 0.0,
             1 => self.values_m[0],
             _ if index < 0 => 2.0 * self.values_m[0] - self.values_m[1],
-            _ if index >= n => 2.0 * self.values_m[(n - 1) as usize] - self.values_m[(n - 2) as usize],
+            _ if index >= n => {
+                2.0 * self.values_m[(n - 1) as usize] - self.values_m[(n - 2) as usize]
+            }
             _ => self.values_m[index as usize],
         }
     }

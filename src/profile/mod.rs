@@ -133,7 +133,11 @@ fn uniform(x: &[f64], vertical: &[f64], lateral: Option<&[f64]>, context: &str) 
             x.len()
         )));
     }
-    let channels = [("x_m", Some(x)), ("vertical_mm", Some(vertical)), ("lateral_mm", lateral)];
+    let channels = [
+        ("x_m", Some(x)),
+        ("vertical_mm", Some(vertical)),
+        ("lateral_mm", lateral),
+    ];
     for (name, values) in channels {
         if let Some(row) = values.and_then(|v| v.iter().position(|value| !value.is_finite())) {
             return Err(Error::input(format!(
@@ -184,9 +188,7 @@ fn resample(
     }
     let keep: Vec<usize> = (0..x.len())
         .filter(|&i| {
-            x[i].is_finite()
-                && vertical[i].is_finite()
-                && lateral.is_none_or(|l| l[i].is_finite())
+            x[i].is_finite() && vertical[i].is_finite() && lateral.is_none_or(|l| l[i].is_finite())
         })
         .collect();
     if keep.len() < 4 {
@@ -250,7 +252,8 @@ pub fn generate(spec: &ProfileSpec, seed: u64, prefix: &[Label]) -> Result<Profi
             })
             .transpose()
     };
-    let vertical = channel(&spec.vertical, "profile/vertical")?.unwrap_or_else(|| vec![0.0; samples]);
+    let vertical =
+        channel(&spec.vertical, "profile/vertical")?.unwrap_or_else(|| vec![0.0; samples]);
     let lateral = channel(&spec.lateral, "profile/lateral")?;
     let mut defect_stream = stream("profile/defects");
     let mut defects = Vec::new();

@@ -36,7 +36,8 @@ pub fn band_gain(band: &Band, n: f64) -> f64 {
         return 0.0;
     }
     let ln = n.ln();
-    edge((ln - band.low().0.ln()) / EDGE_HALF_WIDTH) * edge((band.high().0.ln() - ln) / EDGE_HALF_WIDTH)
+    edge((ln - band.low().0.ln()) / EDGE_HALF_WIDTH)
+        * edge((band.high().0.ln() - ln) / EDGE_HALF_WIDTH)
 }
 
 /// Removes the least-squares straight line from `values`.
@@ -229,7 +230,10 @@ mod tests {
         let q = sections(&values, 0.0, 0.1, 200.0, Limits::default()).unwrap();
         assert_eq!(q.len(), 10);
         for s in &q[1..9] {
-            assert!((s.sd_d1_m / (2e-3 / 2f64.sqrt()) - 1.0).abs() < 1e-3, "{s:?}");
+            assert!(
+                (s.sd_d1_m / (2e-3 / 2f64.sqrt()) - 1.0).abs() < 1e-3,
+                "{s:?}"
+            );
             assert!(s.sd_d2_m < 1e-5, "{s:?}");
             assert!((s.max_abs_d1_m / 2e-3 - 1.0).abs() < 2e-3);
         }

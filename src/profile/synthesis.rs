@@ -188,7 +188,10 @@ mod tests {
             let band = Band::new(1.0, 70.0).unwrap();
             let total = synthesis_variance(&psd, &band, 2000.0, 0.1);
             let exact = psd.band_variance(&band);
-            assert!((total / exact - 1.0).abs() < 1e-4, "{name}: {total} vs {exact}");
+            assert!(
+                (total / exact - 1.0).abs() < 1e-4,
+                "{name}: {total} vs {exact}"
+            );
         }
     }
 }

@@ -28,12 +28,24 @@ fn sd(values: &[f64]) -> f64 {
 #[test]
 fn long_profiles_match_the_band_rms_for_every_family() {
     let band = Band::new(1.0, 70.0).unwrap();
-    for name in ["hunt-vertical", "fra-4-vertical", "german-high-alignment", "china-vertical", "sncf-good"] {
+    for name in [
+        "hunt-vertical",
+        "fra-4-vertical",
+        "german-high-alignment",
+        "china-vertical",
+        "sncf-good",
+    ] {
         let profile = generate(&spec(name, 50_000.0, band), 3, &[]).unwrap();
         let target = builtin(name).unwrap().band_rms_m(&band);
         let got = sd(&profile.vertical_m);
-        assert!((got / target - 1.0).abs() < 0.03, "{name}: sd {got:e} vs band rms {target:e}");
-        assert!(mean(&profile.vertical_m).abs() < 0.05 * target, "{name}: mean");
+        assert!(
+            (got / target - 1.0).abs() < 0.03,
+            "{name}: sd {got:e} vs band rms {target:e}"
+        );
+        assert!(
+            mean(&profile.vertical_m).abs() < 0.05 * target,
+            "{name}: mean"
+        );
     }
 }
 
@@ -52,12 +64,21 @@ fn welch_estimate_matches_the_target_psd_across_the_band() {
     let band = Band::new(0.5, 200.0).unwrap();
     let psd = builtin("hunt-vertical").unwrap();
     let profile = generate(&spec("hunt-vertical", 40_000.0, band), 11, &[]).unwrap();
-    let estimate = welch(&profile.vertical_m, 0.1, WelchOptions::default_for(profile.len())).unwrap();
+    let estimate = welch(
+        &profile.vertical_m,
+        0.1,
+        WelchOptions::default_for(profile.len()),
+    )
+    .unwrap();
     // Compare octave averages between 1 m and 70 m.
     let mut low = 1.0 / 70.0;
     while low * 2.0 <= 1.0 {
         let (mut got, mut want, mut count) = (0.0, 0.0, 0);
-        for (&n, &s) in estimate.cycles_per_m.iter().zip(&estimate.density_m2_per_cycle_per_m) {
+        for (&n, &s) in estimate
+            .cycles_per_m
+            .iter()
+            .zip(&estimate.density_m2_per_cycle_per_m)
+        {
             if n >= low && n < 2.0 * low {
                 got += s;
                 want += psd.density(CyclesPerMetre(n));
@@ -65,7 +86,11 @@ fn welch_estimate_matches_the_target_psd_across_the_band() {
             }
         }
         assert!(count > 0);
-        assert!((got / want - 1.0).abs() < 0.15, "octave from {low}: {} ", got / want);
+        assert!(
+            (got / want - 1.0).abs() < 0.15,
+            "octave from {low}: {} ",
+            got / want
+        );
         low *= 2.0;
     }
 }
@@ -112,13 +137,24 @@ fn check_derivatives(defect: &Defect) {
         let curvature =
             (defect.value(x + h) - 2.0 * defect.value(x) + defect.value(x - h)) / (h * h);
         let scale = local.slope.abs().max(1e-6);
-        assert!((slope - local.slope).abs() < 1e-5 * scale.max(1e-3), "{defect:?} slope at {x}");
+        assert!(
+            (slope - local.slope).abs() < 1e-5 * scale.max(1e-3),
+            "{defect:?} slope at {x}"
+        );
         let cscale = local.curvature.abs().max(1e-3);
-        assert!((curvature - local.curvature).abs() < 2e-3 * cscale, "{defect:?} curvature at {x}: {curvature} vs {}", local.curvature);
+        assert!(
+            (curvature - local.curvature).abs() < 2e-3 * cscale,
+            "{defect:?} curvature at {x}: {curvature} vs {}",
+            local.curvature
+        );
     }
     for kink in kinks {
         let jump = defect.local(kink.x_m + 1e-10).slope - defect.local(kink.x_m - 1e-10).slope;
-        assert!((jump - kink.angle_rad).abs() < 1e-9 + 1e-6 * kink.angle_rad.abs(), "{defect:?} kink {jump} vs {}", kink.angle_rad);
+        assert!(
+            (jump - kink.angle_rad).abs() < 1e-9 + 1e-6 * kink.angle_rad.abs(),
+            "{defect:?} kink {jump} vs {}",
+            kink.angle_rad
+        );
     }
 }
 
@@ -141,7 +177,9 @@ fn hunt_dipped_weld_has_its_closed_form() {
     // Curvature impulse: the regular curvature integrates to -alpha, cancelling the kink.
     let steps = 90_000;
     let h = 9.0 / steps as f64;
-    let regular: f64 = (0..steps).map(|i| weld.local(45.5 + (i as f64 + 0.5) * h).curvature * h).sum();
+    let regular: f64 = (0..steps)
+        .map(|i| weld.local(45.5 + (i as f64 + 0.5) * h).curvature * h)
+        .sum();
     assert!((regular + 0.010).abs() < 1e-9, "{regular}");
     assert_eq!(weld.kinks()[0].angle_rad, 0.010);
     check_derivatives(&weld);
@@ -158,7 +196,9 @@ fn xiao_shapes_have_their_closed_forms() {
 
     let swi = parse("xiao-swi:wavelength_m=0.1,depth_mm=-0.3,at_m=30");
     assert!((swi.value(30.0) + 0.3e-3).abs() < 1e-15);
-    let max_slope = (0..1000).map(|i| swi.local(29.95 + i as f64 * 1e-4).slope.abs()).fold(0.0, f64::max);
+    let max_slope = (0..1000)
+        .map(|i| swi.local(29.95 + i as f64 * 1e-4).slope.abs())
+        .fold(0.0, f64::max);
     assert!((max_slope / (PI * 0.3e-3 / 0.1) - 1.0).abs() < 1e-4);
     assert!((swi.local(30.0).curvature - 2.0 * PI * PI * 0.3e-3 / 0.01).abs() < 1e-9);
     check_derivatives(&swi);
@@ -195,7 +235,8 @@ fn cusp_and_lateral_kink_have_their_closed_forms() {
 
 #[test]
 fn periodic_welds_draw_their_angles_from_the_distribution() {
-    let spec = DefectSpec::parse("periodic-welds:every_m=18.3,angle_mrad_mean=3,angle_mrad_sd=1").unwrap();
+    let spec =
+        DefectSpec::parse("periodic-welds:every_m=18.3,angle_mrad_mean=3,angle_mrad_sd=1").unwrap();
     let mut rng = crate::rng::stream(1, &["test".into()]);
     let welds = spec.realise(183_000.0, &mut rng);
     assert_eq!(welds.len(), 10_000);
@@ -217,12 +258,24 @@ fn periodic_welds_draw_their_angles_from_the_distribution() {
 fn defect_specs_reject_bad_input_with_the_key() {
     for (text, needle) in [
         ("dipped-weld:angle_mrad=10,length_m=4.5", "at_m"),
-        ("dipped-weld:angle_mrad=-1,length_m=4.5,at_m=3", "angle_mrad"),
-        ("dipped-weld:angle_mrad=1,length_m=4.5,at_m=3,colour=2", "colour"),
+        (
+            "dipped-weld:angle_mrad=-1,length_m=4.5,at_m=3",
+            "angle_mrad",
+        ),
+        (
+            "dipped-weld:angle_mrad=1,length_m=4.5,at_m=3,colour=2",
+            "colour",
+        ),
         ("weld:at_m=3", "unknown defect shape"),
         ("cusp:depth_mm=abc,length_m=1,at_m=3", "not a number"),
-        ("xiao-cwi:wavelength_m=1.5,depth_mm=0.3,at_m=30", "wavelength_m"),
-        ("periodic-welds:every_m=3,angle_mrad_mean=3,length_m=2", "overlap"),
+        (
+            "xiao-cwi:wavelength_m=1.5,depth_mm=0.3,at_m=30",
+            "wavelength_m",
+        ),
+        (
+            "periodic-welds:every_m=3,angle_mrad_mean=3,length_m=2",
+            "overlap",
+        ),
     ] {
         let message = DefectSpec::parse(text).unwrap_err().to_string();
         assert!(message.contains(needle), "{text}: {message}");
@@ -233,10 +286,12 @@ fn defect_specs_reject_bad_input_with_the_key() {
 fn geometry_interpolation_is_exact_for_quadratics_and_adds_defects() {
     // z = 0.3 x^2 - x + 2: the parabolas reproduce value, slope and curvature.
     let dx = 0.1;
-    let samples: Vec<f64> = (0..100).map(|j| {
-        let x = j as f64 * dx;
-        0.3 * x * x - x + 2.0
-    }).collect();
+    let samples: Vec<f64> = (0..100)
+        .map(|j| {
+            let x = j as f64 * dx;
+            0.3 * x * x - x + 2.0
+        })
+        .collect();
     let geometry = Geometry::new(0.0, dx, samples, Vec::new(), &[]);
     for x in [0.55, 1.234, 5.0, 7.77] {
         let s = geometry.vertical(x);
@@ -262,7 +317,10 @@ fn geometry_interpolation_error_on_a_cubic_is_the_blended_parabola_error() {
         let u = x - (x / dx).floor() * dx;
         let expected_error = u * (u - dx) * (dx - 2.0 * u);
         let error = x * x * x - geometry.vertical(x).value_m;
-        assert!((error - expected_error).abs() < 1e-10, "{x}: {error} vs {expected_error}");
+        assert!(
+            (error - expected_error).abs() < 1e-10,
+            "{x}: {error} vs {expected_error}"
+        );
     }
 }
 
@@ -279,10 +337,14 @@ fn bay_mean_curvature_of_a_sampled_sinusoid_follows_its_transfer_function() {
         let gain = ((kl / 2.0).cos() - (1.5 * kl).cos()) / (kl * kl);
         for bay in [500, 777, 1234] {
             let x0 = bay as f64 * dx;
-            let mean_curvature =
-                (geometry.vertical(x0 + dx - 1e-12).slope - geometry.vertical(x0 + 1e-12).slope) / dx;
+            let mean_curvature = (geometry.vertical(x0 + dx - 1e-12).slope
+                - geometry.vertical(x0 + 1e-12).slope)
+                / dx;
             let exact = -k * k * (k * (x0 + dx / 2.0)).sin();
-            assert!((mean_curvature - gain * exact).abs() < 1e-6 * k * k, "{points_per_cycle} bay {bay}");
+            assert!(
+                (mean_curvature - gain * exact).abs() < 1e-6 * k * k,
+                "{points_per_cycle} bay {bay}"
+            );
         }
     }
 }
@@ -291,14 +353,21 @@ fn bay_mean_curvature_of_a_sampled_sinusoid_follows_its_transfer_function() {
 fn measured_profiles_are_checked_or_resampled() {
     let x = [0.0, 0.1, 0.2, 0.35, 0.4];
     let v = [0.0, 1.0, 2.0, 3.0, 4.0];
-    let error = Profile::from_samples(&x, &v, None, None, "p.csv").unwrap_err().to_string();
-    assert!(error.contains("uneven") && error.contains("p.csv"), "{error}");
+    let error = Profile::from_samples(&x, &v, None, None, "p.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("uneven") && error.contains("p.csv"),
+        "{error}"
+    );
     let resampled = Profile::from_samples(&x, &v, None, Some(0.1), "p.csv").unwrap();
     assert_eq!(resampled.len(), 5);
     assert!((resampled.vertical_m[3] - (2.0 + 1.0 / 1.5)).abs() < 1e-12);
     let nan = [0.0, 1.0, f64::NAN, 3.0, 4.0];
     let x_even = [0.0, 0.1, 0.2, 0.3, 0.4];
-    let error = Profile::from_samples(&x_even, &nan, None, None, "p.csv").unwrap_err().to_string();
+    let error = Profile::from_samples(&x_even, &nan, None, None, "p.csv")
+        .unwrap_err()
+        .to_string();
     assert!(error.contains("row 3"), "{error}");
 }
 
@@ -306,7 +375,10 @@ fn measured_profiles_are_checked_or_resampled() {
 fn fitting_round_trips_on_synthetic_profiles() {
     let generation = Band::new(0.4, 250.0).unwrap();
     let fitted = Band::new(1.0, 70.0).unwrap();
-    for (name, family) in [("fra-4-vertical", Family::Fra), ("german-low-vertical", Family::German)] {
+    for (name, family) in [
+        ("fra-4-vertical", Family::Fra),
+        ("german-low-vertical", Family::German),
+    ] {
         let profile = generate(&spec(name, 30_000.0, generation), 21, &[]).unwrap();
         let options = WelchOptions {
             segment_samples: 8192,
@@ -315,20 +387,41 @@ fn fitting_round_trips_on_synthetic_profiles() {
         };
         let estimate = welch(&profile.vertical_m, 0.1, options).unwrap();
         let first = fit(&estimate, &fitted, family).unwrap();
-        assert!(first.r_squared_log > 0.95, "{name}: r2 {}", first.r_squared_log);
+        assert!(
+            first.r_squared_log > 0.95,
+            "{name}: r2 {}",
+            first.r_squared_log
+        );
         let truth = family_values(&builtin(name).unwrap());
         for (p, t) in first.parameters.iter().zip(&truth) {
             let z = (p.value - t) / p.standard_error;
-            assert!(z.abs() < 4.0, "{name} {}: {} vs {t} (se {})", p.name, p.value, p.standard_error);
+            assert!(
+                z.abs() < 4.0,
+                "{name} {}: {} vs {t} (se {})",
+                p.name,
+                p.value,
+                p.standard_error
+            );
         }
         // Regenerate from the fit with another seed and re-fit: the same within uncertainty.
         let mut again = spec(name, 30_000.0, generation);
         again.vertical = Some(first.psd.clone());
         let profile = generate(&again, 22, &[]).unwrap();
-        let second = fit(&welch(&profile.vertical_m, 0.1, options).unwrap(), &fitted, family).unwrap();
+        let second = fit(
+            &welch(&profile.vertical_m, 0.1, options).unwrap(),
+            &fitted,
+            family,
+        )
+        .unwrap();
         for (a, b) in first.parameters.iter().zip(&second.parameters) {
             let combined = (a.standard_error.powi(2) + b.standard_error.powi(2)).sqrt();
-            assert!(((a.value - b.value) / combined).abs() < 4.0, "{name} {}: {} vs {}", a.name, a.value, b.value);
+            assert!(
+                ((a.value - b.value) / combined).abs() < 4.0,
+                "{name} {}: {} vs {}",
+                a.name,
+                a.value,
+                b.value
+            );
         }
     }
 }
@@ -338,11 +431,15 @@ fn hunt_fit_recovers_the_band_rms() {
     let generation = Band::new(0.4, 250.0).unwrap();
     let fitted = Band::new(1.0, 70.0).unwrap();
     let profile = generate(&spec("hunt-vertical", 30_000.0, generation), 5, &[]).unwrap();
-    let estimate = welch(&profile.vertical_m, 0.1, WelchOptions {
-        segment_samples: 8192,
-        overlap: 0.5,
-        window: welch::Window::Hann,
-    })
+    let estimate = welch(
+        &profile.vertical_m,
+        0.1,
+        WelchOptions {
+            segment_samples: 8192,
+            overlap: 0.5,
+            window: welch::Window::Hann,
+        },
+    )
     .unwrap();
     let result = fit(&estimate, &fitted, Family::HuntVertical).unwrap();
     let truth = builtin("hunt-vertical").unwrap().band_rms_m(&fitted);
@@ -353,7 +450,9 @@ fn hunt_fit_recovers_the_band_rms() {
 fn family_values(psd: &crate::psd::Psd) -> Vec<f64> {
     match psd {
         crate::psd::Psd::Fra(p) => vec![p.a_cm2_rad_per_m, p.omega_c_rad_per_m],
-        crate::psd::Psd::German(p) => vec![p.a_m2_rad_per_m, p.omega_c_rad_per_m, p.omega_r_rad_per_m],
+        crate::psd::Psd::German(p) => {
+            vec![p.a_m2_rad_per_m, p.omega_c_rad_per_m, p.omega_r_rad_per_m]
+        }
         other => panic!("{other:?}"),
     }
 }

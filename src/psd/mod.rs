@@ -31,7 +31,8 @@ pub struct Entry {
 }
 
 const HUNT: &str = "Hunt 1986, eq. 2.22 / after eq. 2.26 (irregularities.md §2-3)";
-const FRA: &str = "FRA classes, Hamid & Yang 1981; Garg & Dukkipati 1984 (irregularities.md §4); k = 0.25";
+const FRA: &str =
+    "FRA classes, Hamid & Yang 1981; Garg & Dukkipati 1984 (irregularities.md §4); k = 0.25";
 const GERMAN: &str = "ORE/ERRI B176 (irregularities.md §5); treated as one-sided";
 const CHINA: &str = "China TB/T 3352-2014 ballastless track (irregularities.md §6)";
 const SNCF: &str = "SNCF via TTB-2D (Cantero 2022) citing Berawi (irregularities.md §7) [M]";
@@ -48,8 +49,8 @@ pub fn catalogue() -> Vec<Entry> {
         },
         Entry {
             name: "hunt-lateral".into(),
-            description: "Hunt's lateral PSD, reading B; cap the band (2 mm rms from 1 m needs ~31 m)"
-                .into(),
+            description:
+                "Hunt's lateral PSD, reading B; cap the band (2 mm rms from 1 m needs ~31 m)".into(),
             source: HUNT,
             valid_m: (1.0, 31.0),
             psd: Psd::HuntLateral(HuntLateral::default()),
@@ -70,7 +71,8 @@ pub fn catalogue() -> Vec<Entry> {
             });
         }
     }
-    for (level, vertical, alignment) in [("low", 4.032e-7, 2.119e-7), ("high", 1.080e-6, 6.125e-7)] {
+    for (level, vertical, alignment) in [("low", 4.032e-7, 2.119e-7), ("high", 1.080e-6, 6.125e-7)]
+    {
         for (channel, a) in [("vertical", vertical), ("alignment", alignment)] {
             entries.push(Entry {
                 name: format!("german-{level}-{channel}"),

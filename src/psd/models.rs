@@ -80,8 +80,7 @@ impl Default for HuntLateral {
 impl HuntLateral {
     fn density(&self, n: CyclesPerMetre) -> f64 {
         let lambda = n.wavelength_m();
-        let bracket = self.long_gain * lambda.powi(8)
-            / (1.0 + (lambda / self.long_knee_m).powi(6))
+        let bracket = self.long_gain * lambda.powi(8) / (1.0 + (lambda / self.long_knee_m).powi(6))
             + self.mid_gain * lambda.powf(self.mid_exponent)
             + self.floor_gain;
         let per_wavelength = bracket * lambda * lambda * self.scale_m2_per_m;
@@ -392,7 +391,11 @@ pub fn china_vertical() -> PiecewisePower {
 pub fn china_alignment() -> PiecewisePower {
     PiecewisePower::china(
         &[0.0450, 0.1234],
-        &[(3.9513e-3, 1.8670), (1.1047e-2, 1.5354), (7.5633e-4, 2.8171)],
+        &[
+            (3.9513e-3, 1.8670),
+            (1.1047e-2, 1.5354),
+            (7.5633e-4, 2.8171),
+        ],
     )
 }
 

@@ -53,9 +53,9 @@ fn fra_density_in_both_units_follows_the_printed_formula() {
 #[test]
 fn hunt_vertical_follows_equation_2_22() {
     let lambda: f64 = 10.0;
-    let per_wavelength =
-        (0.448 * lambda * lambda / (1.0 + 1.71e-5 * lambda.powf(7.5)) + 0.063 * lambda.powf(1.317))
-            * 1e-8;
+    let per_wavelength = (0.448 * lambda * lambda / (1.0 + 1.71e-5 * lambda.powf(7.5))
+        + 0.063 * lambda.powf(1.317))
+        * 1e-8;
     let psd = builtin("hunt-vertical").unwrap();
     let value = psd.density(CyclesPerMetre::from_wavelength_m(lambda));
     assert!((value - lambda * lambda * per_wavelength).abs() / value < 1e-12);
@@ -67,7 +67,10 @@ fn china_segments_join_within_half_a_percent() {
         for (i, &b) in psd.breakpoints_cycles_per_m.iter().enumerate() {
             let left = psd.coefficients_m2_per_cycle_per_m[i] * b.powf(-psd.exponents[i]);
             let right = psd.coefficients_m2_per_cycle_per_m[i + 1] * b.powf(-psd.exponents[i + 1]);
-            assert!((left / right - 1.0).abs() < 0.005, "breakpoint {b}: {left} vs {right}");
+            assert!(
+                (left / right - 1.0).abs() < 0.005,
+                "breakpoint {b}: {left} vs {right}"
+            );
         }
     }
 }
@@ -105,18 +108,31 @@ fn tabulated_power_law_integrates_exactly() {
 
 #[test]
 fn toml_round_trip_and_errors() {
-    for name in ["hunt-vertical", "hunt-lateral", "fra-2-alignment", "german-high-vertical", "china-vertical", "sncf-poor"] {
+    for name in [
+        "hunt-vertical",
+        "hunt-lateral",
+        "fra-2-alignment",
+        "german-high-vertical",
+        "china-vertical",
+        "sncf-poor",
+    ] {
         let psd = builtin(name).unwrap();
         let text = to_toml(&psd).unwrap();
         assert_eq!(from_toml(&text, name).unwrap(), psd, "{text}");
     }
-    let unknown = from_toml("family = \"fra\"\na_cm2_rad_per_m = 1\nbogus = 2\n", "f.toml");
+    let unknown = from_toml(
+        "family = \"fra\"\na_cm2_rad_per_m = 1\nbogus = 2\n",
+        "f.toml",
+    );
     assert!(unknown.unwrap_err().to_string().contains("bogus"));
     let missing = from_toml("a_cm2_rad_per_m = 1\n", "f.toml");
     assert!(missing.unwrap_err().to_string().contains("family"));
     let negative = from_toml("family = \"fra\"\na_cm2_rad_per_m = -1\n", "f.toml");
     let message = negative.unwrap_err().to_string();
-    assert!(message.contains("a_cm2_rad_per_m") && message.contains("positive"), "{message}");
+    assert!(
+        message.contains("a_cm2_rad_per_m") && message.contains("positive"),
+        "{message}"
+    );
     let with_fit = "family = \"german\"\na_m2_rad_per_m = 1e-6\n[fit]\npoints = 3\n";
     assert!(from_toml(with_fit, "f.toml").is_ok());
 }
