@@ -60,7 +60,7 @@ if need_install; then
     ok=0
     for attempt in 1 2 3; do
         if timeout 300 apt-get update -q >&2 &&
-            timeout 600 apt-get install -y -q --no-install-recommends slurm-wlm munge >&2; then
+            timeout 600 apt-get install -y -q slurm-wlm munge >&2; then
             ok=1
             break
         fi
