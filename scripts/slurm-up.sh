@@ -46,6 +46,7 @@ slurmd_port=${SLURMD_PORT:-6818}
 cpus=${SLURM_UP_CPUS:-2}
 
 # --- install (only what is missing) -----------------------------------------------------------
+export PATH="$PATH:/usr/sbin:/sbin"
 need_install() {
     for c in munged slurmctld slurmd sbatch sinfo squeue scontrol; do
         command -v "$c" >/dev/null 2>&1 || [ -x "/usr/sbin/$c" ] || return 0
@@ -57,20 +58,24 @@ if need_install; then
     [ "$(id -u)" = 0 ] || die "Slurm/munge not installed and not root: apt-get install slurm-wlm munge"
     log "installing slurm-wlm munge (apt-get)"
     export DEBIAN_FRONTEND=noninteractive
+    # Bounded: 3 attempts, each step under `timeout`; wait up to 120 s for another apt's lock.
+    # `apt-get update` runs once (again only if it is what failed).
+    apt_opts=(-q -o DPkg::Lock::Timeout=120 -o Acquire::Retries=3)
     ok=0
+    updated=0
     for attempt in 1 2 3; do
-        if timeout 300 apt-get update -q >&2 &&
-            timeout 600 apt-get install -y -q slurm-wlm munge >&2; then
-            ok=1
-            break
+        if [ "$updated" = 1 ] || timeout 300 apt-get "${apt_opts[@]}" update >&2; then
+            updated=1
+            if timeout 600 apt-get "${apt_opts[@]}" install -y slurm-wlm munge >&2; then
+                ok=1
+                break
+            fi
         fi
         log "apt attempt $attempt failed; retrying in $((attempt * 10)) s"
         sleep $((attempt * 10))
     done
     [ "$ok" = 1 ] || die "apt-get install slurm-wlm munge failed 3 times"
 fi
-export PATH="$PATH:/usr/sbin:/sbin"
-
 # --- run dir ----------------------------------------------------------------------------------
 if [ $# -ge 1 ]; then
     run_dir=$1
