@@ -15,7 +15,7 @@
 #   SLURM_UP_TIMEOUT      seconds to wait for the node to become idle (default 60)
 #   SLURM_UP_NO_INSTALL=1 do not apt-get install missing packages (fail instead)
 #   SLURMCTLD_PORT / SLURMD_PORT   ports (default 6817 / 6818)
-#   SLURM_UP_CPUS         CPUs the node offers (default 2)
+#   SLURM_UP_CPUS         CPUs the node offers (default 2, or nproc if smaller)
 #
 # What this machine needed, and why (found by trying; Debian 12, slurm-wlm 22.05, munge 0.5.15,
 # running as root in a container without systemd and with only partial cgroups):
@@ -43,7 +43,9 @@ die() { echo "slurm-up: error: $*" >&2; exit 1; }
 timeout_s=${SLURM_UP_TIMEOUT:-60}
 ctld_port=${SLURMCTLD_PORT:-6817}
 slurmd_port=${SLURMD_PORT:-6818}
-cpus=${SLURM_UP_CPUS:-2}
+# 2 CPUs, or fewer on a smaller machine: slurmd drains a node configured with more than it has.
+ncpu=$(nproc)
+cpus=${SLURM_UP_CPUS:-$((ncpu < 2 ? ncpu : 2))}
 
 # --- install (only what is missing) -----------------------------------------------------------
 export PATH="$PATH:/usr/sbin:/sbin"
