@@ -44,9 +44,7 @@ fn scripts() -> PathBuf {
 
 fn on_path(program: &str) -> bool {
     let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path)
-        .chain([PathBuf::from("/usr/sbin"), PathBuf::from("/usr/bin")])
-        .any(|dir| dir.join(program).is_file())
+    std::env::split_paths(&path).any(|dir| dir.join(program).is_file())
 }
 
 fn text(output: &Output) -> String {
@@ -113,7 +111,9 @@ impl Cluster {
         if !in_ci() {
             up.env("SLURM_UP_NO_INSTALL", "1");
         }
-        let output = up.output().unwrap();
+        let output = up
+            .output()
+            .unwrap_or_else(|e| panic!("could not run scripts/slurm-up.sh: {e}"));
         assert!(
             output.status.success(),
             "could not bring up Slurm with scripts/slurm-up.sh{}\n{}",
