@@ -4,6 +4,9 @@
 //! | layer | module | owns |
 //! | --- | --- | --- |
 //! | interface | [`cli`] | clap commands; the only module that prints |
+//! | orchestration | [`engine`] | realisations x policies on rayon, seeding, shards, resume, summaries |
+//! | | [`scenario`] | TOML schema, validation with precise messages, examples, hashing |
+//! | | [`deterioration`] | the cycle loop: forces, settlement, running surface, tamping |
 //! | domain | [`maintenance`] | tamping policies (triggers, delay, cap, renewal), recovery models, events |
 //! | | [`settlement`] | `SettlementLaw` trait + laws, per-sleeper state, effective and equivalent loads |
 //! | | [`solver`] | `lumped` and `beam` vertical time-domain solvers, contact, friction, integrator, statics |
@@ -15,12 +18,14 @@
 
 pub mod cli;
 pub mod deterioration;
+pub mod engine;
 pub mod error;
 pub mod maintenance;
 pub mod output;
 pub mod profile;
 pub mod psd;
 pub mod rng;
+pub mod scenario;
 pub mod settlement;
 pub mod solver;
 pub mod track;

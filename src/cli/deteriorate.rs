@@ -211,8 +211,16 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
         keep_profiles: args.keep_profiles,
         run_in_m: longest + 30.0,
     };
-    let mut rng = crate::rng::stream(args.seed, &["deterioration".into()]);
-    let outcome = deterioration::run(&profile, &solver, &traffic, &settings, &mut rng)?;
+    let mut ballast = crate::rng::stream(args.seed, &["ballast".into()]);
+    let mut tamping = crate::rng::stream(args.seed, &["maintenance".into()]);
+    let outcome = deterioration::run(
+        &profile,
+        &solver,
+        &traffic,
+        &settings,
+        &mut ballast,
+        &mut tamping,
+    )?;
     write_outputs(&args.out, &profile, &outcome)?;
     Ok(summary(&outcome, args))
 }

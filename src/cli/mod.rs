@@ -4,6 +4,7 @@
 mod deteriorate;
 mod dynamics;
 mod profiles;
+mod run;
 
 use std::process::ExitCode;
 
@@ -22,6 +23,14 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Forecast deterioration under each traffic policy of a scenario over many realisations
+    /// (no SCENARIO: the embedded default).
+    Run(run::RunArgs),
+    /// Merge the part directories of a sharded run into the files an unsharded run writes.
+    Merge(run::MergeArgs),
+    /// Show a shipped scenario or check a scenario file.
+    #[command(subcommand)]
+    Scenario(run::ScenarioCommand),
     /// Generate a track profile from PSDs and discrete defects (CSV or Parquet).
     Profile(profiles::ProfileArgs),
     /// Per-section quality indices (SD D1/D2, max, exceedances) and the Welch PSD of a profile.
@@ -58,6 +67,9 @@ pub fn main() -> ExitCode {
 
 fn run(command: &Command) -> crate::Result<String> {
     match command {
+        Command::Run(args) => run::run_forecast(args),
+        Command::Merge(args) => run::run_merge(args),
+        Command::Scenario(command) => run::run_scenario(command),
         Command::Profile(args) => profiles::run_profile(args),
         Command::Analyse(args) => profiles::run_analyse(args),
         Command::Fit(args) => profiles::run_fit(args),

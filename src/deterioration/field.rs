@@ -158,3 +158,77 @@ mod tests {
         assert_eq!(lognormal_factors(3, 0.7, 0.0, 3.0, &mut rng), vec![1.0; 3]);
     }
 }
+
+/// The running surface under load from the sleeper level changes, by Maxwell-Betti reciprocity:
+/// the rail level under a wheel at x equals the reaction-weighted mean of the support levels,
+/// with the reactions of a beam on elastic foundation (Hetényi),
+/// R_j(x) proportional to e^(-b|x - x_j|) (cos b|x - x_j| + sin b|x - x_j|), b = (k/(4EI))^(1/4),
+/// normalised to sum to one. It is the beam's own smoothing of the support field: a sleeper that
+/// settled more than its neighbours lowers the loaded rail over about 1/b either side instead
+/// of making a sleeper-scale kink (the rail cannot follow one; settlement.md §7 asks for an
+/// interpolation that respects rail bending). Supports are assumed to stay in contact (no voids).
+pub fn loaded_surface(
+    sleeper_x_m: &[f64],
+    change_m: &[f64],
+    beta_per_m: f64,
+    x0_m: f64,
+    dx_m: f64,
+    out: &mut [f64],
+) {
+    let reach = 5.0 / beta_per_m;
+    let mut first = 0;
+    for (j, value) in out.iter_mut().enumerate() {
+        let x = x0_m + j as f64 * dx_m;
+        while first < sleeper_x_m.len() && sleeper_x_m[first] < x - reach {
+            first += 1;
+        }
+        let (mut sum, mut weights) = (0.0, 0.0);
+        for (&xs, &c) in sleeper_x_m[first..].iter().zip(&change_m[first..]) {
+            if xs > x + reach {
+                break;
+            }
+            let xi = beta_per_m * (x - xs).abs();
+            let w = (-xi).exp() * (xi.cos() + xi.sin());
+            sum += w * c;
+            weights += w;
+        }
+        *value = if weights > 0.0 {
+            sum / weights
+        } else {
+            // Beyond the sleepers: hold the nearest level.
+            let nearest = first.min(change_m.len().saturating_sub(1));
+            change_m.get(nearest).copied().unwrap_or(0.0)
+        };
+    }
+}
+
+#[cfg(test)]
+mod surface_tests {
+    use super::loaded_surface;
+
+    #[test]
+    fn uniform_changes_stay_uniform_and_a_single_sleeper_is_spread() {
+        let x: Vec<f64> = (0..60).map(|i| 0.7 * i as f64).collect();
+        let beta = 1.306;
+        let mut out = vec![0.0; 400];
+        loaded_surface(&x, &vec![-0.01; 60], beta, 0.0, 0.1, &mut out);
+        assert!(out.iter().all(|v| (v + 0.01).abs() < 1e-12));
+        // One sleeper 1 mm lower: the loaded rail dips by less, spread over about 1/beta.
+        let mut change = vec![0.0; 60];
+        change[30] = -0.001;
+        let mut out = vec![0.0; 421];
+        loaded_surface(&x, &change, beta, 0.0, 0.1, &mut out);
+        let at = out[210];
+        // Weight of the sleeper under the wheel: w(0) / sum_j w(j l beta) (Hetényi, evaluated here).
+        let w = |xi: f64| (-xi).exp() * (xi.cos() + xi.sin());
+        let total: f64 = (-5..=5)
+            .map(|j: i32| w((j as f64 * 0.7 * beta).abs()))
+            .sum();
+        assert!((at + 0.001 / total).abs() < 1e-6, "{at}");
+        let slope = out
+            .windows(2)
+            .map(|p| (p[1] - p[0]).abs() / 0.1)
+            .fold(0.0, f64::max);
+        assert!(slope < 0.001 * beta, "slope {slope}");
+    }
+}

@@ -8,7 +8,12 @@
 //! initial geometry, for all cycles (Hunt's one-shot procedure).
 //!
 //! Geometry: the route's own profile (random part, measured samples and defects) plus the level
-//! change of each sleeper (settlement down, tamping lift up) interpolated between sleepers.
+//! change of each sleeper (settlement down, tamping lift up) as the loaded rail sees it: the
+//! reaction-weighted mean of the support levels (Maxwell-Betti with the Hetényi reactions,
+//! [`field::loaded_surface`]). A cubic spline through the sleepers (the reference's first
+//! suggestion, kept in [`field::CubicSpline`]) was tried first: it lets sleeper-to-sleeper
+//! differences of a few mm become 8-16 mrad kinks after one 20 MGT cycle, which a loaded rail
+//! cannot form and which drove the 8.5 t coach at 200 km/h past 20 x its static wheel force.
 //! Each pass runs over the route extended at both ends by a level run-in (`run_in_m`, holding
 //! the end elevation), so every route sleeper is passed by every axle and start-up transients
 //! have decayed before the route begins.
@@ -28,7 +33,6 @@ use crate::psd::Band;
 use crate::settlement::{EffectiveLoad, Law, SettlementLaw, SleeperState};
 use crate::solver::{PassResult, Prepared, Solver};
 use crate::vehicle::Vehicle;
-use field::CubicSpline;
 
 /// One vehicle type of the traffic.
 #[derive(Debug, Clone)]
@@ -113,6 +117,8 @@ struct Sleepers {
     /// Level change since the start (m, up positive).
     change_m: Vec<f64>,
     states: Vec<SleeperState>,
+    /// Beam-on-foundation wavenumber of the track (1/m), for the loaded running surface.
+    beta_per_m: f64,
 }
 
 /// Forces of one cycle, per vehicle type, on the route's sleepers.
@@ -127,17 +133,20 @@ struct CycleForces {
 }
 
 /// Runs the deterioration loop over `profile`.
-pub fn run<R: Rng + ?Sized>(
+/// `ballast_rng` draws the per-sleeper variability (a property of the route, so a Monte-Carlo can
+/// share it between policies); `maintenance_rng` draws the tamping scatter.
+pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     profile: &Profile,
     solver: &Solver,
     traffic: &[Traffic],
     settings: &Settings,
-    rng: &mut R,
+    ballast_rng: &mut R,
+    maintenance_rng: &mut M,
 ) -> Result<Outcome> {
     check(settings, traffic)?;
     let base = profile.vertical_with_defects();
     let ranges = quality::section_ranges(profile.len(), profile.dx_m, settings.section_m)?;
-    let mut sleepers = route_sleepers(profile, solver, &base, settings, rng)?;
+    let mut sleepers = route_sleepers(profile, solver, &base, settings, ballast_rng)?;
     // Histories give the wheel forces per section.
     let mut solver = solver.clone();
     solver.options.record_histories = true;
@@ -203,7 +212,7 @@ pub fn run<R: Rng + ?Sized>(
             settings,
             cycle,
             years,
-            rng,
+            maintenance_rng,
             &mut outcome.events,
         )?;
         surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
@@ -303,7 +312,10 @@ fn route_sleepers<R: Rng + ?Sized>(
         settings.variability.correlation_m,
         rng,
     );
+    let foundation = solver.track.series_foundation_n_per_m2();
+    let bending = solver.track.data.rail.bending_stiffness_n_m2;
     Ok(Sleepers {
+        beta_per_m: (foundation / (4.0 * bending)).powf(0.25),
         change_m: vec![0.0; x_m.len()],
         states: factors.into_iter().map(SleeperState::new).collect(),
         x_m,
@@ -553,7 +565,7 @@ fn maintain<R: Rng + ?Sized>(
     Ok(tamped)
 }
 
-/// The running surface: base profile plus the spline of the sleeper level changes.
+/// The running surface: base profile plus the loaded-rail level of the sleeper level changes.
 fn surface(
     profile: &Profile,
     base: &[f64],
@@ -561,8 +573,14 @@ fn surface(
     vertical: &mut [f64],
     settlement: &mut [f64],
 ) {
-    let spline = CubicSpline::new(&sleepers.x_m, &sleepers.change_m);
-    spline.sample_into(profile.x0_m, profile.dx_m, settlement);
+    field::loaded_surface(
+        &sleepers.x_m,
+        &sleepers.change_m,
+        sleepers.beta_per_m,
+        profile.x0_m,
+        profile.dx_m,
+        settlement,
+    );
     for ((v, s), b) in vertical.iter_mut().zip(settlement.iter_mut()).zip(base) {
         *v = b + *s;
         *s = -*s;

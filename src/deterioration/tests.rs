@@ -59,6 +59,7 @@ fn flat_track_settles_uniformly_by_the_law() {
         &solver("hunt-standard"),
         &wagon(200_000.0),
         &settings(1, true),
+        &mut rng.clone(),
         &mut rng,
     )
     .unwrap();
@@ -85,6 +86,7 @@ fn a_dipped_weld_deepens_and_the_sd_grows_with_traffic() {
         &solver("hunt-standard"),
         &wagon(50_000.0),
         &s,
+        &mut rng.clone(),
         &mut rng,
     )
     .unwrap();
@@ -115,6 +117,7 @@ fn one_cycle_with_feedback_equals_the_one_shot_procedure() {
         &solver("hunt-standard"),
         &wagon(10_000.0),
         &settings(1, true),
+        &mut rng.clone(),
         &mut rng,
     )
     .unwrap();
@@ -124,6 +127,7 @@ fn one_cycle_with_feedback_equals_the_one_shot_procedure() {
         &solver("hunt-standard"),
         &wagon(10_000.0),
         &settings(1, false),
+        &mut rng.clone(),
         &mut rng,
     )
     .unwrap();
@@ -139,6 +143,7 @@ fn without_feedback_the_traffic_may_be_split_into_cycles() {
         &solver("hunt-standard"),
         &wagon(100_000.0),
         &settings(1, false),
+        &mut rng.clone(),
         &mut rng,
     )
     .unwrap();
@@ -148,6 +153,7 @@ fn without_feedback_the_traffic_may_be_split_into_cycles() {
         &solver("hunt-standard"),
         &wagon(10_000.0),
         &settings(10, false),
+        &mut rng.clone(),
         &mut rng,
     )
     .unwrap();

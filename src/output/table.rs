@@ -131,6 +131,72 @@ impl Table {
         }
     }
 
+    /// The rows at `indices`, in that order.
+    pub fn select_rows(&self, indices: &[usize]) -> Table {
+        let mut table = Table::new();
+        for (name, column) in self.names.iter().zip(&self.columns) {
+            let picked = match column {
+                Column::F64(v) => Column::F64(indices.iter().map(|&i| v[i]).collect()),
+                Column::I64(v) => Column::I64(indices.iter().map(|&i| v[i]).collect()),
+                Column::Bool(v) => Column::Bool(indices.iter().map(|&i| v[i]).collect()),
+                Column::Str(v) => Column::Str(indices.iter().map(|&i| v[i].clone()).collect()),
+            };
+            table.push(name.clone(), picked);
+        }
+        table
+    }
+
+    /// Tables with the same columns, one after the other. `template` gives the columns when
+    /// `tables` is empty.
+    pub fn concat(tables: &[Table], template: &Table) -> Result<Table> {
+        let first = tables.first().unwrap_or(template);
+        let mut out = Table::new();
+        for (c, name) in first.names.iter().enumerate() {
+            let mut column = match &first.columns[c] {
+                Column::F64(_) => Column::F64(Vec::new()),
+                Column::I64(_) => Column::I64(Vec::new()),
+                Column::Bool(_) => Column::Bool(Vec::new()),
+                Column::Str(_) => Column::Str(Vec::new()),
+            };
+            for table in tables {
+                if table.names.get(c) != Some(name) {
+                    return Err(Error::Format(format!(
+                        "tables to join differ in column {c} ({name})"
+                    )));
+                }
+                match (&mut column, &table.columns[c]) {
+                    (Column::F64(a), Column::F64(b)) => a.extend_from_slice(b),
+                    (Column::I64(a), Column::I64(b)) => a.extend_from_slice(b),
+                    (Column::Bool(a), Column::Bool(b)) => a.extend_from_slice(b),
+                    (Column::Str(a), Column::Str(b)) => a.extend_from_slice(b),
+                    _ => {
+                        return Err(Error::Format(format!(
+                            "tables to join differ in the type of column {name}"
+                        )));
+                    }
+                }
+            }
+            out.push(name.clone(), column);
+        }
+        Ok(out)
+    }
+
+    /// The i64 column called `name`, if it exists with that type.
+    pub fn i64s(&self, name: &str) -> Option<&[i64]> {
+        match self.get(name) {
+            Some(Column::I64(values)) => Some(values),
+            _ => None,
+        }
+    }
+
+    /// The string column called `name`, if it exists with that type.
+    pub fn strs(&self, name: &str) -> Option<&[String]> {
+        match self.get(name) {
+            Some(Column::Str(values)) => Some(values),
+            _ => None,
+        }
+    }
+
     fn to_frame(&self) -> Result<DataFrame> {
         let series: Vec<polars::prelude::Column> = self
             .names

@@ -1,0 +1,511 @@
+//! The Monte-Carlo engine: realisations x policies of the deterioration loop, in parallel on
+//! rayon, with seeding that makes every result a pure function of the scenario and its seed;
+//! shards (for cluster arrays), resume, and the assembly of the output tables.
+//!
+//! **Streams** (see `rng`): a realisation's route — random profile, defect sizes, ballast
+//! variability — comes from (seed, "scenario", name, "realisation", r, purpose), shared by all
+//! policies (common random numbers: policies are compared on the same track, which makes their
+//! differences far less noisy); the tamping scatter comes from (seed, "scenario", name,
+//! "policy", policy name, "realisation", r, "maintenance"). No stream depends on thread order,
+//! thread count or shard.
+//!
+//! **Shards**: work items are the (policy, realisation) pairs in scenario order; shard K of N
+//! (0 <= K < N) takes the items whose index is K mod N. Output rows are always in item order, so
+//! merging parts gives the same bytes as an unsharded run.
+//!
+//! Depends on `scenario`, `deterioration` and below, and on `output` for tables; never prints
+//! (progress goes through a callback).
+
+mod summary;
+
+pub use summary::summary_table;
+
+use rayon::prelude::*;
+
+use crate::deterioration::{self, Outcome, Settings, Traffic, Variability};
+use crate::error::{Error, Result};
+use crate::output::{Column, Table};
+use crate::profile::{self, Amplitudes, ProfileSpec};
+use crate::psd::{Band, Psd};
+use crate::rng::{self, Label};
+use crate::scenario::{Scenario, SolverName};
+use crate::solver::{Options, Solver, SolverKind};
+use crate::track::Track;
+use crate::vehicle::Vehicle;
+
+/// Output schema version (bump when a column changes).
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// One policy, resolved: vehicles loaded, volumes turned into vehicles per cycle.
+#[derive(Debug, Clone)]
+pub struct PolicyPlan {
+    pub name: String,
+    pub traffic: Vec<Traffic>,
+    pub cycles: usize,
+    pub years_per_cycle: f64,
+    pub settings: Settings,
+}
+
+/// A scenario resolved into everything a realisation needs.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub scenario: Scenario,
+    pub profile: ProfileSpec,
+    pub solver: Solver,
+    pub policies: Vec<PolicyPlan>,
+}
+
+/// A (policy, realisation) pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Item {
+    pub policy: usize,
+    pub realisation: u64,
+}
+
+/// A shard of the items: index K of N, 0 <= K < N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// Parses `K/N` (0 <= K < N).
+    pub fn parse(text: &str) -> Result<Shard> {
+        let bad = || {
+            Error::input(format!(
+                "--shard {text}: give K/N with 0 <= K < N (e.g. 0/4), or auto"
+            ))
+        };
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count): (u64, u64) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The shard of a Slurm array task: K = SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN (MIN
+    /// defaults to 0), N = SLURM_ARRAY_TASK_COUNT.
+    pub fn from_slurm(env: impl Fn(&str) -> Option<String>) -> Result<Shard> {
+        let read = |name: &str| -> Result<Option<u64>> {
+            env(name)
+                .map(|v| {
+                    v.trim().parse::<u64>().map_err(|_| {
+                        Error::input(format!(
+                            "--shard auto: {name} = '{v}' is not a whole number"
+                        ))
+                    })
+                })
+                .transpose()
+        };
+        let id = read("SLURM_ARRAY_TASK_ID")?.ok_or_else(|| {
+            Error::input("--shard auto: SLURM_ARRAY_TASK_ID is not set (not inside a Slurm array job); give --shard K/N")
+        })?;
+        let count = read("SLURM_ARRAY_TASK_COUNT")?
+            .ok_or_else(|| Error::input("--shard auto: SLURM_ARRAY_TASK_COUNT is not set"))?;
+        let min = read("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+        let index = id.checked_sub(min).ok_or_else(|| {
+            Error::input(format!(
+                "--shard auto: task id {id} is below the array minimum {min}"
+            ))
+        })?;
+        if count == 0 || index >= count {
+            return Err(Error::input(format!(
+                "--shard auto: task {index} (id {id} - min {min}) is not below the task count {count}; \
+                 submit a contiguous array such as --array=0-{}",
+                count.saturating_sub(1)
+            )));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// Resolves a scenario: PSD, track, vehicles and volumes. `file` names it in messages.
+pub fn plan(scenario: Scenario, file: &str) -> Result<Plan> {
+    let route = &scenario.route;
+    let [low, high] = route.irregularity.band_m;
+    let vertical: Option<Psd> = crate::output::resolve_psd(
+        &route.irregularity.vertical_psd,
+        &format!("{file}: route.irregularity.vertical_psd"),
+    )?;
+    let profile = ProfileSpec {
+        length_m: route.length_m,
+        dx_m: route.dx_m,
+        band: Band::new(low, high)?,
+        vertical,
+        lateral: None,
+        defects: scenario.defect_specs(file)?,
+        amplitudes: Amplitudes::Fixed,
+    };
+    let track =
+        Track::load(&route.track).map_err(|e| Error::input(format!("{file}: route.track: {e}")))?;
+    let kind = match route.solver {
+        SolverName::Lumped => SolverKind::Lumped,
+        SolverName::Beam => SolverKind::Beam,
+    };
+    let solver = Solver::new(kind, track, Options::default());
+    let policies = scenario
+        .policies
+        .iter()
+        .enumerate()
+        .map(|(i, _)| plan_policy(&scenario, i, file))
+        .collect::<Result<Vec<_>>>()?;
+    // Each vehicle must run on this track at its speed: prepare once to surface errors early.
+    for policy in &policies {
+        for traffic in &policy.traffic {
+            solver
+                .prepare(&traffic.vehicle, traffic.speed_m_s, route.dx_m)
+                .map_err(|e| Error::input(format!("{file}: policy '{}': {e}", policy.name)))?;
+        }
+    }
+    Ok(Plan {
+        scenario,
+        profile,
+        solver,
+        policies,
+    })
+}
+
+fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPlan> {
+    let policy = &scenario.policies[index];
+    let mut vehicles = Vec::new();
+    for (j, spec) in policy.traffic.iter().enumerate() {
+        let vehicle = Vehicle::load(&spec.vehicle).map_err(|e| {
+            Error::input(format!("{file}: policy[{index}].traffic[{j}].vehicle: {e}"))
+        })?;
+        let tonnes = vehicle.total_mass_kg() / 1000.0;
+        let per_year = match (spec.per_year, spec.mgt_per_year) {
+            (Some(n), _) => n,
+            (None, Some(mgt)) => mgt * 1e6 / tonnes,
+            (None, None) => 0.0,
+        };
+        vehicles.push((vehicle, spec.speed_kmh / 3.6, per_year, tonnes));
+    }
+    let mgt_per_year: f64 = vehicles.iter().map(|(_, _, n, t)| n * t * 1e-6).sum();
+    let nominal_years = match (scenario.cycle.years, scenario.cycle.mgt) {
+        (Some(years), _) => years,
+        (None, Some(mgt)) if mgt_per_year > 0.0 => mgt / mgt_per_year,
+        _ => scenario.horizon_years,
+    };
+    // Whole cycles that end exactly at the horizon.
+    let cycles = ((scenario.horizon_years / nominal_years) - 1e-9)
+        .ceil()
+        .max(1.0) as usize;
+    let years_per_cycle = scenario.horizon_years / cycles as f64;
+    let longest = vehicles
+        .iter()
+        .map(|(v, ..)| v.rail_model().length_m())
+        .fold(0.0, f64::max);
+    let traffic = vehicles
+        .into_iter()
+        .map(|(vehicle, speed_m_s, per_year, _)| Traffic {
+            vehicle,
+            speed_m_s,
+            vehicles_per_cycle: per_year * years_per_cycle,
+        })
+        .collect();
+    let settings = Settings {
+        cycles,
+        feedback: true,
+        section_m: scenario.route.section_m,
+        law: scenario.settlement.clone(),
+        maintenance: policy.maintenance.clone(),
+        variability: Variability {
+            cov: scenario.route.ballast.variability_cov,
+            correlation_m: scenario.route.ballast.correlation_m,
+        },
+        years_per_cycle,
+        keep_profiles: false,
+        run_in_m: longest + 30.0,
+    };
+    Ok(PolicyPlan {
+        name: policy.name.clone(),
+        traffic,
+        cycles,
+        years_per_cycle,
+        settings,
+    })
+}
+
+impl Plan {
+    /// Every item in canonical order: policies in scenario order, realisations ascending.
+    pub fn items(&self) -> Vec<Item> {
+        (0..self.policies.len())
+            .flat_map(|policy| {
+                (0..self.scenario.realisations).map(move |realisation| Item {
+                    policy,
+                    realisation,
+                })
+            })
+            .collect()
+    }
+
+    /// The items of one shard.
+    pub fn shard_items(&self, shard: Option<Shard>) -> Vec<Item> {
+        self.items()
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| shard.is_none_or(|s| *i as u64 % s.count == s.index))
+            .map(|(_, item)| item)
+            .collect()
+    }
+
+    fn route_prefix(&self, realisation: u64) -> Vec<Label<'_>> {
+        vec![
+            Label::Text("scenario"),
+            Label::Text(&self.scenario.name),
+            Label::Text("realisation"),
+            Label::Number(realisation),
+        ]
+    }
+
+    /// Runs one item.
+    pub fn run_item(&self, item: Item) -> Result<Outcome> {
+        let policy = &self.policies[item.policy];
+        let seed = self.scenario.seed;
+        let prefix = self.route_prefix(item.realisation);
+        let profile = profile::generate(&self.profile, seed, &prefix)?;
+        let mut ballast_path = prefix.clone();
+        ballast_path.push(Label::Text("ballast"));
+        let mut ballast = rng::stream(seed, &ballast_path);
+        let mut maintenance = rng::stream(
+            seed,
+            &[
+                Label::Text("scenario"),
+                Label::Text(&self.scenario.name),
+                Label::Text("policy"),
+                Label::Text(&policy.name),
+                Label::Text("realisation"),
+                Label::Number(item.realisation),
+                Label::Text("maintenance"),
+            ],
+        );
+        deterioration::run(
+            &profile,
+            &self.solver,
+            &policy.traffic,
+            &policy.settings,
+            &mut ballast,
+            &mut maintenance,
+        )
+        .map_err(|e| {
+            Error::Numerics(format!(
+                "policy '{}', realisation {}: {e}",
+                policy.name, item.realisation
+            ))
+        })
+    }
+
+    /// Runs `items` on `threads` threads (0 = all cores), calling `progress(done, total)` as
+    /// items finish. `cached` returns the tables of an item already complete (resume).
+    pub fn run_items(
+        &self,
+        items: &[Item],
+        threads: usize,
+        cached: &(dyn Fn(Item) -> Option<ItemTables> + Sync),
+        store: &(dyn Fn(Item, &ItemTables) -> Result<()> + Sync),
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Result<Vec<ItemTables>> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::input(format!("--threads {threads}: {e}")))?;
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let total = items.len();
+        progress(0, total);
+        let results: Vec<Result<ItemTables>> = pool.install(|| {
+            items
+                .par_iter()
+                .map(|&item| {
+                    let tables = match cached(item) {
+                        Some(tables) => tables,
+                        None => {
+                            let outcome = self.run_item(item)?;
+                            let tables = self.item_tables(item, &outcome);
+                            store(item, &tables)?;
+                            tables
+                        }
+                    };
+                    let finished = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(finished, total);
+                    Ok(tables)
+                })
+                .collect()
+        });
+        results.into_iter().collect()
+    }
+
+    /// The cycles and events rows of one item.
+    pub fn item_tables(&self, item: Item, outcome: &Outcome) -> ItemTables {
+        let name = &self.policies[item.policy].name;
+        let rows = &outcome.rows;
+        let n = rows.len();
+        let f = |get: &dyn Fn(&deterioration::SectionRow) -> f64| {
+            Column::F64(rows.iter().map(get).collect())
+        };
+        let cycles = Table::new()
+            .with("policy", Column::Str(vec![name.clone(); n]))
+            .with("realisation", Column::I64(vec![item.realisation as i64; n]))
+            .with(
+                "cycle",
+                Column::I64(rows.iter().map(|r| r.cycle as i64).collect()),
+            )
+            .with("years", f(&|r| r.years))
+            .with("mgt", f(&|r| r.mgt))
+            .with("axles", f(&|r| r.axles))
+            .with(
+                "section",
+                Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+            )
+            .with("start_m", f(&|r| r.quality.start_m))
+            .with("end_m", f(&|r| r.quality.end_m))
+            .with("sd_d1_mm", f(&|r| 1e3 * r.quality.sd_d1_m))
+            .with("sd_d2_mm", f(&|r| 1e3 * r.quality.sd_d2_m))
+            .with("max_abs_d1_mm", f(&|r| 1e3 * r.quality.max_abs_d1_m))
+            .with("mean_settlement_mm", f(&|r| 1e3 * r.mean_settlement_m))
+            .with("max_settlement_mm", f(&|r| 1e3 * r.max_settlement_m))
+            .with("peak_wheel_force_kn", f(&|r| 1e-3 * r.peak_wheel_force_n))
+            .with(
+                "peak_ballast_force_kn",
+                f(&|r| 1e-3 * r.peak_ballast_force_n),
+            )
+            .with(
+                "tamped",
+                Column::Bool(rows.iter().map(|r| r.tamped).collect()),
+            );
+        let events = &outcome.events;
+        let m = events.len();
+        let years_per_cycle = self.policies[item.policy].years_per_cycle;
+        let e = |get: &dyn Fn(&crate::maintenance::Event) -> f64| {
+            Column::F64(events.iter().map(get).collect())
+        };
+        let events_table = Table::new()
+            .with("policy", Column::Str(vec![name.clone(); m]))
+            .with("realisation", Column::I64(vec![item.realisation as i64; m]))
+            .with(
+                "cycle",
+                Column::I64(events.iter().map(|ev| ev.cycle as i64).collect()),
+            )
+            .with("years", e(&|ev| ev.cycle as f64 * years_per_cycle))
+            .with(
+                "section",
+                Column::I64(events.iter().map(|ev| ev.section as i64).collect()),
+            )
+            .with(
+                "kind",
+                Column::Str(
+                    events
+                        .iter()
+                        .map(|ev| ev.kind.as_str().to_string())
+                        .collect(),
+                ),
+            )
+            .with("sd_before_mm", e(&|ev| ev.sd_before_mm))
+            .with("sd_after_mm", e(&|ev| ev.sd_after_mm))
+            .with("mean_lift_mm", e(&|ev| ev.mean_lift_mm))
+            .with("max_lift_mm", e(&|ev| ev.max_lift_mm));
+        ItemTables {
+            cycles,
+            events: events_table,
+        }
+    }
+
+    /// Empty tables with the output columns (for joining zero items).
+    pub fn empty_tables(&self) -> ItemTables {
+        self.item_tables(
+            Item {
+                policy: 0,
+                realisation: 0,
+            },
+            &Outcome {
+                rows: Vec::new(),
+                events: Vec::new(),
+                snapshots: Vec::new(),
+                sleeper_x_m: Vec::new(),
+                sleeper_settlement_m: Vec::new(),
+            },
+        )
+    }
+
+    /// Joins item tables (in the given order) into the cycles, events and summary tables.
+    pub fn assemble(&self, items: &[ItemTables]) -> Result<(Table, Table, Table)> {
+        let empty = self.empty_tables();
+        let cycles: Vec<Table> = items.iter().map(|t| t.cycles.clone()).collect();
+        let events: Vec<Table> = items.iter().map(|t| t.events.clone()).collect();
+        let cycles = Table::concat(&cycles, &empty.cycles)?;
+        let events = Table::concat(&events, &empty.events)?;
+        let summary = summary_table(self, &cycles, &events)?;
+        Ok((cycles, events, summary))
+    }
+}
+
+/// The output rows of one item.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ItemTables {
+    pub cycles: Table,
+    pub events: Table,
+}
+
+/// Splits joined cycles and events tables back into items (rows keep their order).
+pub fn split_items(
+    plan: &Plan,
+    cycles: &Table,
+    events: &Table,
+    context: &str,
+) -> Result<Vec<(Item, ItemTables)>> {
+    let index_of = |name: &str| {
+        plan.policies
+            .iter()
+            .position(|p| p.name == name)
+            .ok_or_else(|| {
+                Error::input(format!("{context}: policy '{name}' is not in the scenario"))
+            })
+    };
+    let group = |table: &Table| -> Result<std::collections::BTreeMap<Item, Vec<usize>>> {
+        let policies = table
+            .strs("policy")
+            .ok_or_else(|| Error::input(format!("{context}: no policy column")))?;
+        let realisations = table
+            .i64s("realisation")
+            .ok_or_else(|| Error::input(format!("{context}: no realisation column")))?;
+        let mut groups: std::collections::BTreeMap<Item, Vec<usize>> = Default::default();
+        for row in 0..table.rows() {
+            let item = Item {
+                policy: index_of(&policies[row])?,
+                realisation: realisations[row] as u64,
+            };
+            groups.entry(item).or_default().push(row);
+        }
+        Ok(groups)
+    };
+    let cycle_groups = group(cycles)?;
+    let event_groups = group(events)?;
+    for item in event_groups.keys() {
+        if !cycle_groups.contains_key(item) {
+            return Err(Error::input(format!(
+                "{context}: events for policy {} realisation {} without cycles",
+                plan.policies[item.policy].name, item.realisation
+            )));
+        }
+    }
+    Ok(cycle_groups
+        .into_iter()
+        .map(|(item, rows)| {
+            let events = event_groups
+                .get(&item)
+                .map(|rows| events.select_rows(rows))
+                .unwrap_or_else(|| events.select_rows(&[]));
+            (
+                item,
+                ItemTables {
+                    cycles: cycles.select_rows(&rows),
+                    events,
+                },
+            )
+        })
+        .collect())
+}

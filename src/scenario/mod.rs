@@ -1,0 +1,428 @@
+//! Scenarios: the TOML schema of a forecast (route, irregularity, defects, ballast, settlement
+//! law, cycle definition, horizon, realisations, seed and traffic policies), validation with
+//! messages naming the file, the key path and the allowed range, the embedded examples and the
+//! scenario hash.
+//!
+//! Unknown keys are errors (serde `deny_unknown_fields`). Depends on `psd`, `profile`,
+//! `settlement` and `maintenance` for their parameter types; resolves no files itself (PSD
+//! files, vehicles and tracks are resolved by the engine).
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::maintenance::Policy as MaintenancePolicy;
+use crate::profile::DefectSpec;
+use crate::psd::Band;
+use crate::settlement::Law;
+
+/// The embedded examples: (name, TOML text). The first is the default of `trackdet run`.
+pub const EXAMPLES: &[(&str, &str)] = &[
+    ("default", include_str!("../../scenarios/default.toml")),
+    (
+        "high-speed",
+        include_str!("../../scenarios/high-speed.toml"),
+    ),
+    (
+        "heavy-haul",
+        include_str!("../../scenarios/heavy-haul.toml"),
+    ),
+    (
+        "weld-quality",
+        include_str!("../../scenarios/weld-quality.toml"),
+    ),
+];
+
+/// A forecast scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub seed: u64,
+    pub realisations: u64,
+    pub horizon_years: f64,
+    pub cycle: Cycle,
+    pub route: Route,
+    pub settlement: Law,
+    #[serde(rename = "policy")]
+    pub policies: Vec<PolicySpec>,
+}
+
+/// The traffic increment after which the geometry is updated: a tonnage or a calendar period.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cycle {
+    pub mgt: Option<f64>,
+    pub years: Option<f64>,
+}
+
+/// The route: length, sections, track model and its geometry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Route {
+    pub length_m: f64,
+    #[serde(default = "default_section_m")]
+    pub section_m: f64,
+    #[serde(default = "default_dx_m")]
+    pub dx_m: f64,
+    pub track: String,
+    #[serde(default = "default_solver")]
+    pub solver: SolverName,
+    pub irregularity: Irregularity,
+    #[serde(default)]
+    pub defects: Vec<toml::Table>,
+    #[serde(default)]
+    pub ballast: Ballast,
+}
+
+fn default_section_m() -> f64 {
+    200.0
+}
+
+fn default_dx_m() -> f64 {
+    0.1
+}
+
+fn default_solver() -> SolverName {
+    SolverName::Lumped
+}
+
+/// Track model of the passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverName {
+    Lumped,
+    Beam,
+}
+
+/// Random vertical irregularity of the route.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Irregularity {
+    /// Built-in PSD name, `none`, or a PSD file path (relative to the working directory).
+    pub vertical_psd: String,
+    pub band_m: [f64; 2],
+}
+
+/// Per-sleeper ballast variability.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ballast {
+    #[serde(default)]
+    pub variability_cov: f64,
+    #[serde(default = "default_correlation")]
+    pub correlation_m: f64,
+}
+
+impl Default for Ballast {
+    fn default() -> Self {
+        Ballast {
+            variability_cov: 0.0,
+            correlation_m: default_correlation(),
+        }
+    }
+}
+
+fn default_correlation() -> f64 {
+    3.0
+}
+
+/// A traffic policy: a mix of vehicles and a maintenance policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicySpec {
+    pub name: String,
+    #[serde(default)]
+    pub maintenance: Option<MaintenancePolicy>,
+    pub traffic: Vec<TrafficSpec>,
+}
+
+/// One vehicle type of a policy: its speed and its volume (vehicles or MGT per year).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrafficSpec {
+    pub vehicle: String,
+    pub speed_kmh: f64,
+    pub per_year: Option<f64>,
+    pub mgt_per_year: Option<f64>,
+}
+
+/// Where a scenario came from, for messages.
+fn context_error(file: &str, path: &str, message: impl std::fmt::Display) -> Error {
+    Error::input(format!("{file}: {path}: {message}"))
+}
+
+fn check_range(
+    file: &str,
+    path: &str,
+    value: f64,
+    min: f64,
+    max: f64,
+    open_min: bool,
+) -> Result<()> {
+    let below = if open_min { value <= min } else { value < min };
+    if !value.is_finite() || below || value > max {
+        let bracket = if open_min { "(" } else { "[" };
+        return Err(context_error(
+            file,
+            path,
+            format!("{value} is out of range; allowed {bracket}{min}, {max}]"),
+        ));
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// Parses and validates scenario TOML; `file` names its source in messages.
+    pub fn from_toml(text: &str, file: &str) -> Result<Scenario> {
+        let scenario: Scenario =
+            toml::from_str(text).map_err(|e| Error::input(format!("{file}: {e}")))?;
+        scenario.validate(file)?;
+        Ok(scenario)
+    }
+
+    /// An embedded example by name.
+    pub fn example(name: &str) -> Result<(Scenario, &'static str)> {
+        let (_, text) = EXAMPLES.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
+            Error::input(format!(
+                "no shipped scenario '{name}'; shipped: {}",
+                names.join(", ")
+            ))
+        })?;
+        Ok((
+            Scenario::from_toml(text, &format!("scenarios/{name}.toml"))?,
+            text,
+        ))
+    }
+
+    /// Checks every value, naming the key path and its allowed range.
+    pub fn validate(&self, file: &str) -> Result<()> {
+        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
+            return Err(context_error(
+                file,
+                "name",
+                "must be a non-empty name without slashes",
+            ));
+        }
+        if self.realisations == 0 || self.realisations > 1_000_000 {
+            return Err(context_error(
+                file,
+                "realisations",
+                format!(
+                    "{} is out of range; allowed 1 to 1000000",
+                    self.realisations
+                ),
+            ));
+        }
+        check_range(file, "horizon_years", self.horizon_years, 0.0, 200.0, true)?;
+        match (self.cycle.mgt, self.cycle.years) {
+            (Some(mgt), None) => check_range(file, "cycle.mgt", mgt, 0.0, 1000.0, true)?,
+            (None, Some(years)) => {
+                check_range(file, "cycle.years", years, 0.0, self.horizon_years, true)?
+            }
+            _ => {
+                return Err(context_error(
+                    file,
+                    "cycle",
+                    "give exactly one of mgt or years, e.g. cycle = { mgt = 1.0 }",
+                ));
+            }
+        }
+        let route = &self.route;
+        check_range(file, "route.length_m", route.length_m, 10.0, 1e6, false)?;
+        check_range(file, "route.dx_m", route.dx_m, 0.0, 1.0, true)?;
+        check_range(
+            file,
+            "route.section_m",
+            route.section_m,
+            2.0 * route.dx_m,
+            route.length_m,
+            false,
+        )?;
+        let [low, high] = route.irregularity.band_m;
+        Band::new(low, high).map_err(|e| context_error(file, "route.irregularity.band_m", e))?;
+        check_range(
+            file,
+            "route.ballast.variability_cov",
+            route.ballast.variability_cov,
+            0.0,
+            2.0,
+            false,
+        )?;
+        check_range(
+            file,
+            "route.ballast.correlation_m",
+            route.ballast.correlation_m,
+            0.0,
+            1e4,
+            false,
+        )?;
+        self.defect_specs(file)?;
+        self.settlement.validate(&format!("{file}: settlement"))?;
+        if self.policies.is_empty() {
+            return Err(context_error(
+                file,
+                "policy",
+                "at least one [[policy]] is needed",
+            ));
+        }
+        for (i, policy) in self.policies.iter().enumerate() {
+            let path = format!("policy[{i}]");
+            if policy.name.trim().is_empty() {
+                return Err(context_error(
+                    file,
+                    &format!("{path}.name"),
+                    "must not be empty",
+                ));
+            }
+            if self.policies[..i].iter().any(|p| p.name == policy.name) {
+                return Err(context_error(
+                    file,
+                    &format!("{path}.name"),
+                    format!("'{}' is used by two policies", policy.name),
+                ));
+            }
+            if policy.traffic.is_empty() {
+                return Err(context_error(
+                    file,
+                    &format!("{path}.traffic"),
+                    "the policy has no traffic; give at least one { vehicle, speed_kmh, per_year }",
+                ));
+            }
+            if let Some(maintenance) = &policy.maintenance {
+                maintenance.validate(&format!("{file}: {path}.maintenance"))?;
+            }
+            for (j, traffic) in policy.traffic.iter().enumerate() {
+                let path = format!("{path}.traffic[{j}]");
+                check_range(
+                    file,
+                    &format!("{path}.speed_kmh"),
+                    traffic.speed_kmh,
+                    0.0,
+                    540.0,
+                    true,
+                )?;
+                match (traffic.per_year, traffic.mgt_per_year) {
+                    (Some(n), None) => {
+                        check_range(file, &format!("{path}.per_year"), n, 0.0, 1e8, false)?
+                    }
+                    (None, Some(m)) => {
+                        check_range(file, &format!("{path}.mgt_per_year"), m, 0.0, 1e4, false)?
+                    }
+                    _ => {
+                        return Err(context_error(
+                            file,
+                            &path,
+                            "give exactly one of per_year (vehicles) or mgt_per_year",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The route's defects as specs (same keys as the CLI's SHAPE:key=value form).
+    pub fn defect_specs(&self, file: &str) -> Result<Vec<DefectSpec>> {
+        self.route
+            .defects
+            .iter()
+            .enumerate()
+            .map(|(i, table)| {
+                let path = format!("{file}: route.defects[{i}]");
+                let shape = table
+                    .get("shape")
+                    .and_then(|v| v.as_str())
+                    .ok_or_else(|| Error::input(format!("{path}: needs shape = \"...\"")))?;
+                let pairs = table
+                    .iter()
+                    .filter(|(k, _)| k.as_str() != "shape")
+                    .map(|(k, v)| {
+                        let number = v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+                        number
+                            .map(|n| (k.clone(), n))
+                            .ok_or_else(|| Error::input(format!("{path}.{k}: must be a number")))
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                DefectSpec::from_pairs(shape, &pairs, &path)
+            })
+            .collect()
+    }
+
+    /// Hash of the effective scenario (after overrides): SHA-256 of its canonical JSON form.
+    pub fn hash(&self) -> String {
+        let json = serde_json::to_string(self).expect("a scenario serialises");
+        let digest = Sha256::digest(json.as_bytes());
+        digest.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// The effective scenario as TOML (for the manifest).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_shipped_example_is_valid() {
+        for (name, _) in EXAMPLES {
+            let (scenario, _) = Scenario::example(name).unwrap();
+            assert!(scenario.policies.len() >= 2 || *name != "default");
+            assert_eq!(scenario.hash().len(), 64);
+        }
+    }
+
+    fn default_text() -> &'static str {
+        EXAMPLES[0].1
+    }
+
+    #[test]
+    fn bad_scenarios_name_the_key() {
+        let cases = [
+            (
+                default_text().replace("realisations =", "colour = 3\nrealisations ="),
+                "colour",
+            ),
+            (
+                default_text().replacen("speed_kmh = 96", "speed_kmh = -96", 1),
+                "speed_kmh",
+            ),
+            (
+                default_text().replacen(
+                    "vehicle = \"hunt-freight-25t\"",
+                    "vehicle = \"hunt-freight-25t\"\nwheels = 3",
+                    1,
+                ),
+                "wheels",
+            ),
+            (
+                default_text().replacen("length_m = 1000", "length_m = -5", 1),
+                "route.length_m",
+            ),
+        ];
+        for (text, needle) in cases {
+            let message = Scenario::from_toml(&text, "s.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                message.contains(needle) && message.contains("s.toml"),
+                "{needle}: {message}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_hash_changes_with_the_content() {
+        let (a, _) = Scenario::example("default").unwrap();
+        let mut b = a.clone();
+        b.seed += 1;
+        assert_ne!(a.hash(), b.hash());
+        assert_eq!(a.hash(), a.clone().hash());
+    }
+}

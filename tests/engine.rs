@@ -1,0 +1,235 @@
+//! `trackdet run`, `merge` and `scenario` end to end: determinism across threads and shards,
+//! resume, the output schema (also read from Python when pyarrow is available) and bad
+//! scenarios.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn trackdet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_trackdet"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = trackdet(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The default scenario cut down to a fast test: 300 m, 3 realisations, two 2-year cycles.
+fn small_scenario(dir: &Path) -> PathBuf {
+    let text = ok(&["scenario", "show"])
+        .replace("realisations = 8", "realisations = 3")
+        .replace("length_m = 1000", "length_m = 300")
+        .replace("section_m = 200", "section_m = 100")
+        .replace("horizon_years = 10", "horizon_years = 4");
+    let path = dir.join("small.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn bytes(dir: &Path, file: &str) -> Vec<u8> {
+    std::fs::read(dir.join(file)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))
+}
+
+const TABLES: [&str; 3] = ["cycles.parquet", "events.parquet", "summary.parquet"];
+
+#[test]
+fn threads_and_shards_give_bit_identical_parquet() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = small_scenario(dir.path());
+    let s = scenario.to_str().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    ok(&["run", s, "--out", &path("one"), "--threads", "1", "--quiet"]);
+    ok(&["run", s, "--out", &path("two"), "--threads", "2", "--quiet"]);
+    ok(&[
+        "run",
+        s,
+        "--out",
+        &path("part0"),
+        "--shard",
+        "0/2",
+        "--quiet",
+    ]);
+    ok(&[
+        "run",
+        s,
+        "--out",
+        &path("part1"),
+        "--shard",
+        "1/2",
+        "--quiet",
+    ]);
+    let merged = ok(&[
+        "merge",
+        &path("part0"),
+        &path("part1"),
+        "--out",
+        &path("merged"),
+    ]);
+    assert!(merged.contains("merged 2 parts"), "{merged}");
+    for table in TABLES {
+        let reference = bytes(&dir.path().join("one"), table);
+        assert_eq!(
+            reference,
+            bytes(&dir.path().join("two"), table),
+            "{table}: 1 vs 2 threads"
+        );
+        assert_eq!(
+            reference,
+            bytes(&dir.path().join("merged"), table),
+            "{table}: merged shards"
+        );
+    }
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("one/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    for key in [
+        "trackdet_version",
+        "scenario_hash",
+        "scenario",
+        "seed",
+        "schema_version",
+        "wall_time_s",
+    ] {
+        assert!(!manifest[key].is_null(), "{key}");
+    }
+    // Missing or duplicated parts are refused.
+    let missing = trackdet(&["merge", &path("part0"), "--out", &path("bad")]);
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("missing"));
+    let twice = trackdet(&[
+        "merge",
+        &path("part0"),
+        &path("part0"),
+        &path("part1"),
+        "--out",
+        &path("bad"),
+    ]);
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("duplicated"));
+    python_schema_check(&dir.path().join("one"));
+}
+
+fn python_schema_check(dir: &Path) {
+    let script = r#"
+import sys
+try:
+    import pyarrow.parquet as pq
+except ImportError:
+    print("skipped: pyarrow not installed"); sys.exit(0)
+d = sys.argv[1]
+cycles = pq.read_table(d + "/cycles.parquet")
+need = ["policy", "realisation", "cycle", "years", "mgt", "section", "sd_d1_mm", "sd_d2_mm",
+        "mean_settlement_mm", "max_settlement_mm", "peak_wheel_force_kn", "peak_ballast_force_kn", "tamped"]
+missing = [c for c in need if c not in cycles.column_names]
+assert not missing, missing
+assert str(cycles.schema.field("tamped").type) == "bool"
+assert "string" in str(cycles.schema.field("policy").type)
+events = pq.read_table(d + "/events.parquet")
+for c in ["policy", "realisation", "cycle", "section", "kind", "sd_before_mm", "sd_after_mm"]:
+    assert c in events.column_names, c
+summary = pq.read_table(d + "/summary.parquet").to_pydict()
+for c in ["policy", "section", "cycle", "metric", "mean", "p10", "p50", "p90", "count"]:
+    assert c in summary, c
+assert all(a <= b <= c for a, b, c in zip(summary["p10"], summary["p50"], summary["p90"]))
+assert "years_to_first_intervention" in summary["metric"]
+print("schema ok")
+"#;
+    match Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(dir)
+        .output()
+    {
+        Ok(out) => assert!(
+            out.status.success(),
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+        Err(_) => eprintln!("skipped: python3 not found"),
+    }
+}
+
+#[test]
+fn resume_keeps_finished_realisations() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = small_scenario(dir.path());
+    let s = scenario.to_str().unwrap();
+    let out = dir.path().join("run");
+    let o = out.to_str().unwrap();
+    ok(&["run", s, "--out", o, "--quiet"]);
+    let reference: Vec<Vec<u8>> = TABLES.iter().map(|t| bytes(&out, t)).collect();
+    // Mark one realisation's work file so a recomputation would be visible, drop another.
+    let work = out.join("work");
+    std::fs::remove_file(work.join("p1-r2.cycles.parquet")).unwrap();
+    let stamp = std::fs::metadata(work.join("p0-r0.cycles.parquet"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    ok(&["run", s, "--out", o, "--quiet", "--resume"]);
+    assert_eq!(
+        stamp,
+        std::fs::metadata(work.join("p0-r0.cycles.parquet"))
+            .unwrap()
+            .modified()
+            .unwrap()
+    );
+    assert!(work.join("p1-r2.cycles.parquet").exists());
+    for (table, expected) in TABLES.iter().zip(&reference) {
+        assert_eq!(&bytes(&out, table), expected, "{table}");
+    }
+    // Resuming another scenario into the same directory is refused.
+    let other = ok(&["scenario", "show"]).replace("seed = 20261214", "seed = 5");
+    let other_path = dir.path().join("other.toml");
+    std::fs::write(&other_path, other).unwrap();
+    let refused = trackdet(&[
+        "run",
+        other_path.to_str().unwrap(),
+        "--out",
+        o,
+        "--resume",
+        "--quiet",
+    ]);
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("another scenario"));
+}
+
+#[test]
+fn bad_scenarios_fail_with_the_key_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ok(&["scenario", "show"]);
+    for (edit, needle) in [
+        (base.replace("realisations = 8", "realisations = 8\ncolour = \"red\""), "colour"),
+        (base.replacen("speed_kmh = 96", "speed_kmh = -96", 1), "speed_kmh"),
+        (base.replacen("vehicle = \"hunt-freight-25t\"", "vehicle = \"no-such-wagon\"", 1), "no-such-wagon"),
+        (
+            base.replacen(
+                "traffic = [\n  { vehicle = \"hunt-freight-25t\", speed_kmh = 96, mgt_per_year = 6.0 },\n  { vehicle = \"passenger-coach-8.5t\", speed_kmh = 200, mgt_per_year = 6.0 },\n]",
+                "traffic = []",
+                1,
+            ),
+            "no traffic",
+        ),
+    ] {
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, &edit).unwrap();
+        let out = trackdet(&["scenario", "check", path.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{needle}: {stderr}");
+        assert!(stderr.contains(needle) && stderr.contains("bad.toml"), "{needle}: {stderr}");
+        let run = trackdet(&["run", path.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+        assert_eq!(run.status.code(), Some(2));
+    }
+    for example in ["default", "high-speed", "heavy-haul", "weld-quality"] {
+        let text = ok(&["scenario", "show", example]);
+        let path = dir.path().join(format!("{example}.toml"));
+        std::fs::write(&path, text).unwrap();
+        assert!(ok(&["scenario", "check", path.to_str().unwrap()]).contains("ok"));
+    }
+}
