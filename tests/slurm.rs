@@ -111,19 +111,26 @@ impl Cluster {
         if !in_ci() {
             up.env("SLURM_UP_NO_INSTALL", "1");
         }
-        let output = up
-            .output()
-            .unwrap_or_else(|e| panic!("could not run scripts/slurm-up.sh: {e}"));
-        assert!(
-            output.status.success(),
-            "could not bring up Slurm with scripts/slurm-up.sh{}\n{}",
-            if in_ci() {
-                " (CI=true: the Slurm test must run, not skip)"
-            } else {
-                ""
-            },
-            text(&output)
-        );
+        match up.output() {
+            Ok(o) if o.status.success() => {}
+            other => {
+                // slurm-up.sh has stopped whatever it started and printed the daemons' logs
+                // (captured below); the directory goes.
+                let _ = std::fs::remove_dir_all(&run_dir);
+                panic!(
+                    "could not bring up Slurm with scripts/slurm-up.sh{}\n{}",
+                    if in_ci() {
+                        " (CI=true: the Slurm test must run, not skip)"
+                    } else {
+                        ""
+                    },
+                    match other {
+                        Ok(o) => text(&o),
+                        Err(e) => format!("could not run it: {e}"),
+                    }
+                );
+            }
+        }
         say(&format!(
             "slurm test: cluster up in {:.1} s ({})",
             started.elapsed().as_secs_f64(),
