@@ -114,6 +114,18 @@ fn threads_and_shards_give_bit_identical_parquet() {
     ]);
     assert!(String::from_utf8_lossy(&twice.stderr).contains("duplicated"));
     python_schema_check(&dir.path().join("one"));
+    ok(&["export", &path("one"), "--format", "xlsx"]);
+    ok(&[
+        "export",
+        &path("one"),
+        "--format",
+        "csv",
+        "--to",
+        &path("csv"),
+    ]);
+    assert_eq!(&bytes(&dir.path().join("one"), "summary.xlsx")[..2], b"PK");
+    let csv = std::fs::read_to_string(dir.path().join("csv/summary.csv")).unwrap();
+    assert!(csv.starts_with("policy,section,cycle,years,mgt,metric,mean,p10,p50,p90,count"));
 }
 
 fn python_schema_check(dir: &Path) {

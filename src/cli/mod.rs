@@ -28,6 +28,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Merge the part directories of a sharded run into the files an unsharded run writes.
     Merge(run::MergeArgs),
+    /// Export a run's tables as XLSX or CSV for spreadsheets and cost models.
+    Export(run::ExportArgs),
     /// Show a shipped scenario or check a scenario file.
     #[command(subcommand)]
     Scenario(run::ScenarioCommand),
@@ -69,6 +71,7 @@ fn run(command: &Command) -> crate::Result<String> {
     match command {
         Command::Run(args) => run::run_forecast(args),
         Command::Merge(args) => run::run_merge(args),
+        Command::Export(args) => run::run_export(args),
         Command::Scenario(command) => run::run_scenario(command),
         Command::Profile(args) => profiles::run_profile(args),
         Command::Analyse(args) => profiles::run_analyse(args),

@@ -389,3 +389,48 @@ pub fn run_scenario(command: &ScenarioCommand) -> Result<String> {
         }
     }
 }
+
+/// Options of `trackdet export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// A run's output directory (cycles.parquet, events.parquet, summary.parquet).
+    pub dir: PathBuf,
+    /// Spreadsheet format: one .xlsx file per table, or plain .csv files.
+    #[arg(long, value_enum, default_value = "xlsx")]
+    pub format: ExportFormat,
+    /// Where to write the exports; default: the run directory itself.
+    #[arg(long)]
+    pub to: Option<PathBuf>,
+}
+
+/// Export format.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ExportFormat {
+    Xlsx,
+    Csv,
+}
+
+/// Runs `trackdet export`: the run's Parquet tables as CSV or XLSX for spreadsheets and cost
+/// models (same columns and units).
+pub fn run_export(args: &ExportArgs) -> Result<String> {
+    let to = args.to.clone().unwrap_or_else(|| args.dir.clone());
+    let extension = match args.format {
+        ExportFormat::Xlsx => "xlsx",
+        ExportFormat::Csv => "csv",
+    };
+    let mut written = Vec::new();
+    for name in ["summary", "events", "cycles"] {
+        let source = args.dir.join(format!("{name}.parquet"));
+        if !source.exists() {
+            return Err(Error::input(format!(
+                "{}: not found; export takes the output directory of `trackdet run` or `merge`",
+                source.display()
+            )));
+        }
+        let table = output::read_table(&source)?;
+        let target = to.join(format!("{name}.{extension}"));
+        output::write_table(&target, &table)?;
+        written.push(target.display().to_string());
+    }
+    Ok(format!("wrote {}", written.join(", ")))
+}
