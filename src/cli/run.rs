@@ -164,16 +164,15 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
 fn prepare_work(out: &Path, hash: &str, resume: bool) -> Result<()> {
     let work = out.join("work");
     let marker = work.join("scenario.sha256");
+    let previous = std::fs::read_to_string(&marker).ok();
     if resume {
-        if let Ok(previous) = std::fs::read_to_string(&marker) {
-            if previous.trim() != hash {
-                return Err(Error::input(format!(
-                    "--resume: {} holds work of another scenario (hash {}); this one is {hash}. \
-                     Use another --out or drop --resume",
-                    work.display(),
-                    previous.trim()
-                )));
-            }
+        if let Some(previous) = previous.filter(|p| p.trim() != hash) {
+            return Err(Error::input(format!(
+                "--resume: {} holds work of another scenario (hash {}); this one is {hash}. \
+                 Use another --out or drop --resume",
+                work.display(),
+                previous.trim()
+            )));
         }
     } else if work.exists() {
         std::fs::remove_dir_all(&work).map_err(|e| Error::io(&work, e))?;
