@@ -202,7 +202,7 @@ impl LumpedPass {
             {
                 let index = low + slot as i64;
                 let axle = nearest_axle(offset + index as f64 * spacing, &axle_x);
-                sleepers.record(index, axle, force, force, reference);
+                sleepers.record(index, axle, force, force, reference, contact[axle]);
                 summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(force);
             }
             vehicle.step(model, &contact, &acceleration, dt);

@@ -48,7 +48,8 @@ pub struct Options {
     pub window_margin_m: f64,
     /// Steps per period of the highest natural frequency for the lumped solver (accuracy).
     pub steps_per_period: f64,
-    /// Fraction of the central-difference stability limit 2/ω_max used by the beam solver.
+    /// Fraction of the explicit stability limit used by the beam solver (see `beam`: the limit
+    /// of its mixed scheme, set by the explicitly coupled pad, sleeper and contact modes).
     pub stability_safety: f64,
 }
 
@@ -118,6 +119,10 @@ pub struct SleeperLoads {
     pub static_n: Vec<f64>,
     /// Minimum rail-seat force over the pass (negative = uplift), per sleeper.
     pub min_rail_seat_n: Vec<f64>,
+    /// Peak wheel/rail force of each axle (its wheel on this rail) while that axle is the one
+    /// nearest the sleeper (the same attribution as the other per-axle arrays), so the largest
+    /// value over a sleeper's entries of one axle over all sleepers is that wheel's summary peak.
+    pub peak_wheel_n: Vec<f64>,
 }
 
 /// Everything a pass produces.
@@ -298,11 +303,13 @@ pub(crate) fn sleeper_grid(geometry: &Geometry, track: &Track, axles: usize) -> 
         peak_ballast_n: vec![f64::NEG_INFINITY; count * axles],
         static_n: vec![f64::NEG_INFINITY; count * axles],
         min_rail_seat_n: vec![f64::INFINITY; count],
+        peak_wheel_n: vec![f64::NEG_INFINITY; count * axles],
     }
 }
 
 impl SleeperLoads {
-    /// Records forces at sleeper `index` (track grid) attributed to `axle`.
+    /// Records forces at sleeper `index` (track grid) attributed to `axle`, with that axle's
+    /// wheel/rail force `wheel`.
     #[inline]
     pub(crate) fn record(
         &mut self,
@@ -311,6 +318,7 @@ impl SleeperLoads {
         rail_seat: f64,
         ballast: f64,
         static_force: f64,
+        wheel: f64,
     ) {
         let local = index - self.first_index;
         if local < 0 || local as usize >= self.x_m.len() {
@@ -320,6 +328,7 @@ impl SleeperLoads {
         self.peak_rail_seat_n[k] = self.peak_rail_seat_n[k].max(rail_seat);
         self.peak_ballast_n[k] = self.peak_ballast_n[k].max(ballast);
         self.static_n[k] = self.static_n[k].max(static_force);
+        self.peak_wheel_n[k] = self.peak_wheel_n[k].max(wheel);
         let minimum = &mut self.min_rail_seat_n[local as usize];
         *minimum = minimum.min(rail_seat);
     }
@@ -340,6 +349,7 @@ impl SleeperLoads {
             .chain(self.peak_ballast_n.iter_mut())
             .chain(self.static_n.iter_mut())
             .chain(self.min_rail_seat_n.iter_mut())
+            .chain(self.peak_wheel_n.iter_mut())
         {
             if value.is_infinite() {
                 *value = 0.0;
