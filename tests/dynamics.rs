@@ -318,6 +318,90 @@ fn a_user_step_above_the_stability_limit_is_an_error() {
     assert!(error.to_string().contains("stability"), "{error}");
 }
 
+#[test]
+fn per_sleeper_peak_wheel_force_is_static_on_flat_track_and_the_summary_peak_at_a_weld() {
+    let wagon = Vehicle::load("hunt-freight-25t").unwrap();
+    let flat = Geometry::flat(40.0, 0.1, &[]);
+    // Flat track: every entry of an interior sleeper is its axle's static wheel force (lumped:
+    // exactly up to the start-up; beam: modulated only by sleeper passing, < 2 %).
+    for (kind, tolerance) in [(SolverKind::Lumped, 1e-3), (SolverKind::Beam, 0.02)] {
+        let result = solver(kind, "hunt-standard", Options::default())
+            .pass(&flat, &wagon, 25.0)
+            .unwrap();
+        let s = &result.sleepers;
+        assert_eq!(s.peak_wheel_n.len(), s.x_m.len() * s.axles);
+        for (i, x) in s.x_m.iter().enumerate() {
+            if *x < 14.0 || *x > 28.0 {
+                continue;
+            }
+            for j in 0..s.axles {
+                let ratio =
+                    s.peak_wheel_n[i * s.axles + j] / result.summary.static_wheel_force_n[j];
+                assert!(
+                    (ratio - 1.0).abs() < tolerance,
+                    "{kind:?} sleeper {i} axle {j}: {ratio}"
+                );
+            }
+        }
+    }
+    // At a weld the largest per-sleeper entry of each axle is that wheel's peak of the pass.
+    let geometry = weld(40.0, 25.0, 6.0);
+    for kind in [SolverKind::Lumped, SolverKind::Beam] {
+        let result = solver(kind, "hunt-standard", Options::default())
+            .pass(&geometry, &wagon, 25.0)
+            .unwrap();
+        let s = &result.sleepers;
+        for j in 0..s.axles {
+            let largest = (0..s.x_m.len())
+                .map(|i| s.peak_wheel_n[i * s.axles + j])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let peak = result.summary.peak_wheel_force_n[j];
+            assert_eq!(largest, peak, "{kind:?} axle {j}");
+            assert!(peak > 1.2 * result.summary.static_wheel_force_n[j]);
+        }
+    }
+}
+
+#[test]
+fn doubling_the_beam_window_changes_weld_peak_forces_by_under_half_a_percent() {
+    // numerics.md §8: the modelled length must not matter. The window is the vehicle plus a
+    // margin each side; doubling its length L adds L/2 to each margin. Same Δt for both runs.
+    let wagon = Vehicle::load("hunt-freight-25t").unwrap();
+    let geometry = weld(40.0, 25.0, 6.0);
+    let base = solver(SolverKind::Beam, "hunt-standard", Options::default());
+    let short = base.pass(&geometry, &wagon, 25.0).unwrap();
+    let spacing = 0.7;
+    let margin = Options::default().window_margin_m;
+    let length = ((wagon.rail_model().length_m() + 2.0 * margin) / spacing).ceil() * spacing;
+    let options = Options {
+        window_margin_m: margin + 0.5 * length,
+        dt_s: Some(short.summary.dt_s),
+        ..Options::default()
+    };
+    let long = solver(SolverKind::Beam, "hunt-standard", options)
+        .pass(&geometry, &wagon, 25.0)
+        .unwrap();
+    for (a, b) in short
+        .summary
+        .peak_wheel_force_n
+        .iter()
+        .zip(&long.summary.peak_wheel_force_n)
+    {
+        let change = (a / b - 1.0).abs();
+        eprintln!(
+            "window {length:.1} m -> {:.1} m: peak {a:.0} -> {b:.0} N, change {change:.2e}",
+            2.0 * length
+        );
+        assert!(change < 0.005, "{a} vs {b}");
+    }
+    let (a, b) = (
+        short.summary.peak_ballast_force_n,
+        long.summary.peak_ballast_force_n,
+    );
+    eprintln!("ballast {a:.0} -> {b:.0} N");
+    assert!((a / b - 1.0).abs() < 0.005, "ballast {a} vs {b}");
+}
+
 fn trackdet(args: &[&str]) -> (bool, String, String) {
     let output = Command::new(env!("CARGO_BIN_EXE_trackdet"))
         .args(args)
