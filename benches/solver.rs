@@ -1,5 +1,5 @@
 //! Reference case of issue 3: a 4-axle vehicle (hunt-freight-25t) over 200 m at 200 km/h on
-//! hunt-standard with a dipped weld, for both solvers. Reports the time of one pass (the
+//! hunt-standard with a dipped weld, for both solvers (beam: Timoshenko and Euler rail). Reports the time of one pass (the
 //! prepared part reused, as the deterioration loop does); steps per second and ns per step per
 //! DOF follow from `steps` and `dofs` printed once per solver.
 
@@ -7,7 +7,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 use trackdet::profile::{DefectSpec, Geometry};
-use trackdet::solver::{Options, Solver, SolverKind};
+use trackdet::solver::{BeamTheory, Options, Solver, SolverKind};
 use trackdet::track::Track;
 use trackdet::vehicle::Vehicle;
 
@@ -19,12 +19,16 @@ fn reference_case(c: &mut Criterion) {
     let speed = 200.0 / 3.6;
     let mut group = c.benchmark_group("pass_200m_200kmh");
     group.sample_size(10);
-    for (name, kind) in [("lumped", SolverKind::Lumped), ("beam", SolverKind::Beam)] {
-        let solver = Solver::new(
-            kind,
-            Track::load("hunt-standard").unwrap(),
-            Options::default(),
-        );
+    for (name, kind, beam_theory) in [
+        ("lumped", SolverKind::Lumped, BeamTheory::Timoshenko),
+        ("beam", SolverKind::Beam, BeamTheory::Timoshenko),
+        ("beam-euler", SolverKind::Beam, BeamTheory::Euler),
+    ] {
+        let options = Options {
+            beam_theory,
+            ..Options::default()
+        };
+        let solver = Solver::new(kind, Track::load("hunt-standard").unwrap(), options);
         let prepared = solver.prepare(&vehicle, speed, geometry.dx_m()).unwrap();
         let steps = prepared.run(&geometry).unwrap().summary.steps;
         let dofs = prepared.degrees_of_freedom();
