@@ -35,8 +35,19 @@ fn a_dipped_weld_deteriorates_with_and_without_feedback() {
             "--out",
             out.to_str().unwrap(),
         ];
+        let spectrum = out.join("spectrum.csv");
+        let spectrum_s = spectrum.to_str().unwrap().to_string();
         if !feedback {
             args.push("--no-feedback");
+        } else {
+            args.extend([
+                "--traffic",
+                "passenger-coach-8.5t@200:100000",
+                "--spectrum-out",
+                &spectrum_s,
+                "--alert-mm",
+                "5",
+            ]);
         }
         let result = trackdet(&args);
         assert!(
@@ -63,9 +74,11 @@ fn a_dipped_weld_deteriorates_with_and_without_feedback() {
         let sd = cycles.f64s("sd_d1_mm").unwrap();
         assert_eq!(sd.len(), 6);
         assert!(sd.windows(2).all(|w| w[1] > w[0]), "{sd:?}");
-        // 200 000 four-axle vehicles of 100 t: 800 000 axles and 20 MGT.
+        // 200 000 four-axle wagons of 100 t: 20 MGT; with feedback also 100 000 coaches of
+        // 4 x 8.5 t: 3.4 MGT more.
         let mgt = cycles.f64s("mgt").unwrap();
-        assert!((mgt[5] - 20.0).abs() < 0.01, "{mgt:?}");
+        let expected = if feedback { 23.4 } else { 20.0 };
+        assert!((mgt[5] - expected).abs() < 0.01, "{mgt:?}");
         let wheel = cycles.f64s("peak_wheel_force_kn").unwrap();
         assert!(
             wheel[0] > 122.6,
@@ -79,6 +92,30 @@ fn a_dipped_weld_deteriorates_with_and_without_feedback() {
         match profiles.get("cycle") {
             Some(Column::I64(c)) => assert_eq!((c[0], c[c.len() - 1]), (0, 5)),
             other => panic!("{other:?}"),
+        }
+        let forces = read_table(&out.join("forces.parquet")).unwrap();
+        let types = if feedback { 2 } else { 1 };
+        assert_eq!(forces.rows(), 6 * types);
+        let by_type = forces.f64s("peak_wheel_force_kn").unwrap();
+        for (row, overall) in wheel.iter().enumerate() {
+            let largest = by_type[row * types..(row + 1) * types]
+                .iter()
+                .fold(0.0, |m: f64, v| m.max(*v));
+            assert!((largest - overall).abs() < 1e-9, "{largest} vs {overall}");
+        }
+        assert_eq!(cycles.get("alert_exceedances").is_some(), feedback);
+        if feedback {
+            // The 11.25 mm weld dip exceeds a 5 mm alert limit on D1 from the start.
+            match cycles.get("alert_exceedances") {
+                Some(Column::I64(counts)) => assert!(counts.iter().all(|&c| c >= 1), "{counts:?}"),
+                other => panic!("{other:?}"),
+            }
+            let text = std::fs::read_to_string(&spectrum).unwrap();
+            assert!(text.starts_with("cycle,wavelength_m,cycles_per_m,density_m2_per_cycle_per_m"));
+            assert!(
+                text.lines().any(|l| l.starts_with("5,"))
+                    && text.lines().any(|l| l.starts_with("0,"))
+            );
         }
         sd_final.push(sd[5]);
     }

@@ -10,6 +10,7 @@ use crate::deterioration::{self, Outcome, Settings, Traffic, Variability};
 use crate::error::{Error, Result};
 use crate::maintenance::Policy;
 use crate::output::{self, Column, Table};
+use crate::profile::quality::Limits;
 use crate::profile::{self, Amplitudes, DefectSpec, Profile, ProfileSpec};
 use crate::psd::Band;
 use crate::settlement::Law;
@@ -77,12 +78,42 @@ pub struct DeteriorateArgs {
     /// Correlation length of the ballast variability (m).
     #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub ballast_correlation_m: f64,
+    /// Share of sleepers (0-1) with an initial void (a support level lowered by --void-depth-mm).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub void_fraction: f64,
+    /// Depth of each initial void (mm).
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    pub void_depth_mm: f64,
+    /// Alert limit on |D1| (mm): excursions beyond it are counted per section and cycle.
+    #[arg(long, allow_negative_numbers = true)]
+    pub alert_mm: Option<f64>,
+    /// Intervention limit on |D1| (mm): excursions beyond it are counted per section and cycle.
+    #[arg(long, allow_negative_numbers = true)]
+    pub intervention_mm: Option<f64>,
     /// Write the profile of every cycle to profiles.parquet (default: initial and final).
     #[arg(long)]
     pub keep_profiles: bool,
-    /// Output directory (cycles.parquet, profiles.parquet, events.parquet).
+    /// Also write the Welch PSD of the initial and final profile to this file (.csv, .parquet
+    /// or .xlsx; columns cycle, wavelength_m, cycles_per_m, density_m2_per_cycle_per_m).
+    #[arg(long)]
+    pub spectrum_out: Option<PathBuf>,
+    /// Output directory (cycles.parquet, forces.parquet, profiles.parquet, events.parquet).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Isolated-defect limits from millimetres.
+pub fn limits(alert_mm: Option<f64>, intervention_mm: Option<f64>) -> Result<Limits> {
+    let metres = |value: Option<f64>, option: &str| match value {
+        Some(mm) if !(mm.is_finite() && mm > 0.0) => Err(Error::input(format!(
+            "{option} {mm}: give a positive limit in millimetres"
+        ))),
+        other => Ok(other.map(|mm| 1e-3 * mm)),
+    };
+    Ok(Limits {
+        alert_m: metres(alert_mm, "--alert-mm")?,
+        intervention_m: metres(intervention_mm, "--intervention-mm")?,
+    })
 }
 
 /// Parses `VEHICLE@SPEED_KMH:COUNT`.
@@ -206,7 +237,10 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
         variability: Variability {
             cov: args.ballast_cov,
             correlation_m: args.ballast_correlation_m,
+            void_fraction: args.void_fraction,
+            void_depth_m: 1e-3 * args.void_depth_mm,
         },
+        limits: limits(args.alert_mm, args.intervention_mm)?,
         years_per_cycle: 0.0,
         keep_profiles: args.keep_profiles,
         run_in_m: longest + 30.0,
@@ -221,11 +255,15 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
         &mut ballast,
         &mut tamping,
     )?;
-    write_outputs(&args.out, &profile, &outcome)?;
+    write_outputs(&args.out, &profile, &outcome, settings.limits)?;
+    write_forces(&args.out, &outcome, &traffic, &args.traffic)?;
+    if let Some(path) = &args.spectrum_out {
+        write_spectra(path, &profile, &outcome)?;
+    }
     Ok(summary(&outcome, args))
 }
 
-fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()> {
+fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome, limits: Limits) -> Result<()> {
     let rows = &outcome.rows;
     let f =
         |get: fn(&deterioration::SectionRow) -> f64| Column::F64(rows.iter().map(get).collect());
@@ -256,6 +294,8 @@ fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()>
             "tamped",
             Column::Bool(rows.iter().map(|r| r.tamped).collect()),
         );
+    let mut cycles = cycles;
+    push_exceedances(&mut cycles, rows, limits);
     output::write_table(&dir.join("cycles.parquet"), &cycles)?;
     let x = profile.x_m();
     let mut table = Table::new();
@@ -302,6 +342,110 @@ fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome) -> Result<()>
             Column::F64(events.iter().map(|e| e.max_lift_mm).collect()),
         );
     output::write_table(&dir.join("events.parquet"), &events_table)
+}
+
+/// Exceedance counts, as columns only when their limit is set.
+pub fn push_exceedances(
+    table: &mut Table,
+    rows: &[crate::deterioration::SectionRow],
+    limits: Limits,
+) {
+    if limits.alert_m.is_some() {
+        table.push(
+            "alert_exceedances",
+            Column::I64(
+                rows.iter()
+                    .map(|r| r.quality.alert_exceedances as i64)
+                    .collect(),
+            ),
+        );
+    }
+    if limits.intervention_m.is_some() {
+        table.push(
+            "intervention_exceedances",
+            Column::I64(
+                rows.iter()
+                    .map(|r| r.quality.intervention_exceedances as i64)
+                    .collect(),
+            ),
+        );
+    }
+}
+
+/// `forces.parquet`: the peak forces of each vehicle type per cycle and section.
+fn write_forces(
+    dir: &Path,
+    outcome: &Outcome,
+    traffic: &[Traffic],
+    specs: &[String],
+) -> Result<()> {
+    let rows = &outcome.type_rows;
+    let table = Table::new()
+        .with(
+            "cycle",
+            Column::I64(rows.iter().map(|r| r.cycle as i64).collect()),
+        )
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
+        .with(
+            "traffic",
+            Column::Str(rows.iter().map(|r| specs[r.vehicle].clone()).collect()),
+        )
+        .with(
+            "vehicle",
+            Column::Str(
+                rows.iter()
+                    .map(|r| traffic[r.vehicle].vehicle.name.clone())
+                    .collect(),
+            ),
+        )
+        .with(
+            "speed_kmh",
+            Column::F64(
+                rows.iter()
+                    .map(|r| traffic[r.vehicle].speed_m_s * 3.6)
+                    .collect(),
+            ),
+        )
+        .with(
+            "peak_wheel_force_kn",
+            Column::F64(rows.iter().map(|r| 1e-3 * r.peak_wheel_force_n).collect()),
+        )
+        .with(
+            "peak_ballast_force_kn",
+            Column::F64(rows.iter().map(|r| 1e-3 * r.peak_ballast_force_n).collect()),
+        );
+    output::write_table(&dir.join("forces.parquet"), &table)
+}
+
+/// Welch spectra of the initial and the final profile (Hunt compared spectra before and after).
+fn write_spectra(path: &Path, profile: &Profile, outcome: &Outcome) -> Result<()> {
+    let mut tables = Vec::new();
+    for snapshot in [outcome.snapshots.first(), outcome.snapshots.last()]
+        .into_iter()
+        .flatten()
+    {
+        let options = crate::profile::welch::WelchOptions::default_for(snapshot.vertical_m.len());
+        let estimate = crate::profile::welch::welch(&snapshot.vertical_m, profile.dx_m, options)?;
+        let n = estimate.cycles_per_m.len();
+        tables.push(
+            Table::new()
+                .with("cycle", Column::I64(vec![snapshot.cycle as i64; n]))
+                .with(
+                    "wavelength_m",
+                    Column::F64(estimate.cycles_per_m.iter().map(|f| 1.0 / f).collect()),
+                )
+                .with("cycles_per_m", Column::F64(estimate.cycles_per_m.clone()))
+                .with(
+                    "density_m2_per_cycle_per_m",
+                    Column::F64(estimate.density_m2_per_cycle_per_m),
+                ),
+        );
+    }
+    let joined = Table::concat(&tables, &tables[0])?;
+    output::write_table(path, &joined)
 }
 
 fn summary(outcome: &Outcome, args: &DeteriorateArgs) -> String {

@@ -23,11 +23,11 @@
 
 pub mod field;
 
-use rand::Rng;
+use rand::{Rng, RngExt};
 
 use crate::error::{Error, Result};
 use crate::maintenance::{Action, Event, Policy, Section, SectionCondition, SectionMaintenance};
-use crate::profile::quality::{self, SectionQuality};
+use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
 use crate::psd::Band;
 use crate::settlement::{EffectiveLoad, Law, SettlementLaw, SleeperState};
@@ -50,6 +50,12 @@ pub struct Traffic {
 pub struct Variability {
     pub cov: f64,
     pub correlation_m: f64,
+    /// Share of sleepers with an initial void (0 to 1).
+    pub void_fraction: f64,
+    /// Depth of each initial void (m). A void is modelled as a support level lowered by its
+    /// depth under a rail that stays in contact (a closed gap) [L]: the unilateral opening of
+    /// the gap under an unloaded rail is not modelled, so shallow voids are represented best.
+    pub void_depth_m: f64,
 }
 
 /// Settings of a deterioration run.
@@ -69,6 +75,8 @@ pub struct Settings {
     pub keep_profiles: bool,
     /// Level run-in before and after the route (m).
     pub run_in_m: f64,
+    /// Isolated-defect limits on |D1| for the exceedance counts.
+    pub limits: Limits,
 }
 
 /// Indices of one section after one cycle (SI units).
@@ -90,6 +98,17 @@ pub struct SectionRow {
     pub tamped: bool,
 }
 
+/// The largest forces one vehicle type of the traffic put on one section in one cycle (N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TypeRow {
+    pub cycle: usize,
+    pub section: usize,
+    /// Index into the traffic list.
+    pub vehicle: usize,
+    pub peak_wheel_force_n: f64,
+    pub peak_ballast_force_n: f64,
+}
+
 /// The profile after a cycle (m on the route's grid).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
@@ -104,6 +123,8 @@ pub struct Outcome {
     pub rows: Vec<SectionRow>,
     pub events: Vec<Event>,
     pub snapshots: Vec<Snapshot>,
+    /// Peak forces per vehicle type, section and cycle.
+    pub type_rows: Vec<TypeRow>,
     /// Sleeper positions (m) and their final settlement (m, down positive).
     pub sleeper_x_m: Vec<f64>,
     pub sleeper_settlement_m: Vec<f64>,
@@ -127,9 +148,11 @@ struct CycleForces {
     peak_n: Vec<Vec<f64>>,
     static_n: Vec<Vec<f64>>,
     static_axle_n: Vec<Vec<f64>>,
-    /// Per section: largest wheel and ballast force (N).
+    /// Per section: largest wheel and ballast force (N), over all types and per type.
     section_wheel_n: Vec<f64>,
     section_ballast_n: Vec<f64>,
+    type_wheel_n: Vec<Vec<f64>>,
+    type_ballast_n: Vec<Vec<f64>>,
 }
 
 /// Runs the deterioration loop over `profile`.
@@ -147,24 +170,10 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let base = profile.vertical_with_defects();
     let ranges = quality::section_ranges(profile.len(), profile.dx_m, settings.section_m)?;
     let mut sleepers = route_sleepers(profile, solver, &base, settings, ballast_rng)?;
-    // Histories give the wheel forces per section.
-    let mut solver = solver.clone();
-    solver.options.record_histories = true;
     let prepared = traffic
         .iter()
-        .map(|t| {
-            let offsets = t
-                .vehicle
-                .rail_model()
-                .wheels
-                .iter()
-                .map(|w| w.offset_m)
-                .collect();
-            solver
-                .prepare(&t.vehicle, t.speed_m_s, profile.dx_m)
-                .map(|pass| (pass, offsets))
-        })
-        .collect::<Result<Vec<(Prepared, Vec<f64>)>>>()?;
+        .map(|t| solver.prepare(&t.vehicle, t.speed_m_s, profile.dx_m))
+        .collect::<Result<Vec<Prepared>>>()?;
     let axles_per_cycle: f64 = traffic
         .iter()
         .map(|t| t.vehicles_per_cycle * t.vehicle.axles() as f64)
@@ -178,12 +187,15 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         rows: Vec::new(),
         events: Vec::new(),
         snapshots: Vec::new(),
+        type_rows: Vec::new(),
         sleeper_x_m: sleepers.x_m.clone(),
         sleeper_settlement_m: Vec::new(),
     };
+    // The initial surface carries the initial voids, if any.
     let mut vertical = base.clone();
-    let mut forces = cycle_forces(profile, &vertical, &prepared, &sleepers, &ranges, settings)?;
     let mut settlement = vec![0.0; base.len()];
+    surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+    let mut forces = cycle_forces(profile, &vertical, &prepared, &sleepers, &ranges, settings)?;
     record(
         &mut outcome,
         0,
@@ -275,6 +287,18 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
             v.correlation_m
         )));
     }
+    if !(v.void_fraction.is_finite() && (0.0..=1.0).contains(&v.void_fraction)) {
+        return Err(Error::input(format!(
+            "void fraction = {}: allowed 0 to 1",
+            v.void_fraction
+        )));
+    }
+    if !(v.void_depth_m.is_finite() && (0.0..=0.05).contains(&v.void_depth_m)) {
+        return Err(Error::input(format!(
+            "void depth = {} mm: allowed 0 to 50 mm",
+            1e3 * v.void_depth_m
+        )));
+    }
     if !(settings.run_in_m.is_finite() && settings.run_in_m >= 0.0) {
         return Err(Error::input("run-in length must be non-negative"));
     }
@@ -312,11 +336,23 @@ fn route_sleepers<R: Rng + ?Sized>(
         settings.variability.correlation_m,
         rng,
     );
+    // Voids are drawn after the factors, so adding voids leaves the factors unchanged.
+    let change_m = (0..x_m.len())
+        .map(|_| {
+            let void = settings.variability.void_fraction > 0.0
+                && rng.random::<f64>() < settings.variability.void_fraction;
+            if void {
+                -settings.variability.void_depth_m
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let foundation = solver.track.series_foundation_n_per_m2();
     let bending = solver.track.data.rail.bending_stiffness_n_m2;
     Ok(Sleepers {
         beta_per_m: (foundation / (4.0 * bending)).powf(0.25),
-        change_m: vec![0.0; x_m.len()],
+        change_m,
         states: factors.into_iter().map(SleeperState::new).collect(),
         x_m,
         base_m,
@@ -346,7 +382,7 @@ fn pass_geometry(profile: &Profile, vertical: &[f64], run_in_m: f64) -> Geometry
 fn cycle_forces(
     profile: &Profile,
     vertical: &[f64],
-    prepared: &[(Prepared, Vec<f64>)],
+    prepared: &[Prepared],
     sleepers: &Sleepers,
     ranges: &[(usize, usize)],
     settings: &Settings,
@@ -358,25 +394,33 @@ fn cycle_forces(
         static_axle_n: Vec::new(),
         section_wheel_n: vec![0.0; ranges.len()],
         section_ballast_n: vec![0.0; ranges.len()],
+        type_wheel_n: Vec::new(),
+        type_ballast_n: Vec::new(),
     };
-    for (pass, offsets) in prepared {
+    for pass in prepared {
         let result = pass.run(&geometry)?;
-        let (peak, statics) = route_loads(&result, sleepers)?;
+        let (peak, statics, wheel) = route_loads(&result, sleepers)?;
         let axles = result.sleepers.axles;
+        let mut type_wheel = vec![0.0; ranges.len()];
+        let mut type_ballast = vec![0.0; ranges.len()];
         for (s, &x) in sleepers.x_m.iter().enumerate() {
             let section = section_of(x, profile, ranges);
-            let largest = peak[s * axles..(s + 1) * axles]
-                .iter()
-                .fold(0.0, |m: f64, v| m.max(*v));
-            forces.section_ballast_n[section] = forces.section_ballast_n[section].max(largest);
+            let largest = |values: &[f64]| {
+                values[s * axles..(s + 1) * axles]
+                    .iter()
+                    .fold(0.0, |m: f64, v| m.max(*v))
+            };
+            type_ballast[section] = f64::max(type_ballast[section], largest(&peak));
+            type_wheel[section] = f64::max(type_wheel[section], largest(&wheel));
         }
-        section_wheel_peaks(
-            &result,
-            offsets,
-            profile,
-            ranges,
-            &mut forces.section_wheel_n,
-        );
+        for section in 0..ranges.len() {
+            forces.section_ballast_n[section] =
+                forces.section_ballast_n[section].max(type_ballast[section]);
+            forces.section_wheel_n[section] =
+                forces.section_wheel_n[section].max(type_wheel[section]);
+        }
+        forces.type_wheel_n.push(type_wheel);
+        forces.type_ballast_n.push(type_ballast);
         forces.static_axle_n.push(
             result
                 .summary
@@ -391,12 +435,14 @@ fn cycle_forces(
     Ok(forces)
 }
 
-/// Peak and static ballast forces of one pass on the route's sleepers, aligned by position.
-fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Vec<f64>)> {
+/// Peak and static ballast forces and peak wheel forces of one pass on the route's sleepers
+/// (per sleeper and axle), aligned by position.
+fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let loads = &result.sleepers;
     let axles = loads.axles;
     let mut peak = Vec::with_capacity(sleepers.x_m.len() * axles);
     let mut statics = Vec::with_capacity(sleepers.x_m.len() * axles);
+    let mut wheel = Vec::with_capacity(sleepers.x_m.len() * axles);
     for &x in &sleepers.x_m {
         let index = loads.x_m.partition_point(|&v| v < x - 1e-6);
         if index >= loads.x_m.len() || (loads.x_m[index] - x).abs() > 1e-6 {
@@ -418,9 +464,10 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
             }
             peak.push(p);
             statics.push(s);
+            wheel.push(loads.peak_wheel_n[index * axles + axle].max(0.0));
         }
     }
-    Ok((peak, statics))
+    Ok((peak, statics, wheel))
 }
 
 fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> usize {
@@ -429,31 +476,6 @@ fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> usize {
         .iter()
         .position(|&(_, b)| sample < b)
         .unwrap_or(ranges.len() - 1)
-}
-
-/// Largest wheel force per section from the pass's histories (wheel j is `offset_j` behind the
-/// front axle).
-fn section_wheel_peaks(
-    result: &PassResult,
-    offsets: &[f64],
-    profile: &Profile,
-    ranges: &[(usize, usize)],
-    out: &mut [f64],
-) {
-    let Some(histories) = &result.histories else {
-        return;
-    };
-    let end = profile.x0_m + (profile.len() - 1) as f64 * profile.dx_m;
-    for (j, forces) in histories.wheel_force_n.iter().enumerate() {
-        for (step, &force) in forces.iter().enumerate() {
-            let x = histories.x_m[step] - offsets[j];
-            if x < profile.x0_m || x > end {
-                continue;
-            }
-            let section = section_of(x, profile, ranges);
-            out[section] = out[section].max(force);
-        }
-    }
 }
 
 /// Advances every sleeper's law by one cycle of traffic.
@@ -614,7 +636,7 @@ fn record(
         profile.x0_m,
         profile.dx_m,
         settings.section_m,
-        Default::default(),
+        settings.limits,
     )?;
     for (section, quality) in indices.into_iter().enumerate() {
         let settlements: Vec<f64> = (0..sleepers.x_m.len())
@@ -642,6 +664,20 @@ fn record(
             )));
         }
         outcome.rows.push(row);
+        for (vehicle, (wheel, ballast)) in forces
+            .type_wheel_n
+            .iter()
+            .zip(&forces.type_ballast_n)
+            .enumerate()
+        {
+            outcome.type_rows.push(TypeRow {
+                cycle,
+                section,
+                vehicle,
+                peak_wheel_force_n: wheel[section],
+                peak_ballast_force_n: ballast[section],
+            });
+        }
     }
     Ok(())
 }

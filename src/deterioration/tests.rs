@@ -31,6 +31,7 @@ fn settings(cycles: usize, feedback: bool) -> Settings {
         years_per_cycle: 0.0,
         keep_profiles: false,
         run_in_m: 40.0,
+        limits: Default::default(),
     }
 }
 
@@ -164,4 +165,42 @@ fn without_feedback_the_traffic_may_be_split_into_cycles() {
     {
         assert!((a - b).abs() < 1e-9 * a.abs().max(1e-6), "{a} vs {b}");
     }
+}
+
+#[test]
+fn initial_voids_lower_their_sleepers_and_roughen_the_track() {
+    let profile = flat_profile(200.0, &[]);
+    let mut s = settings(1, true);
+    s.section_m = 200.0;
+    s.variability.void_fraction = 0.2;
+    s.variability.void_depth_m = 0.002;
+    s.limits.alert_m = Some(0.0002);
+    let mut rng = crate::rng::stream(4, &["voids".into()]);
+    let outcome = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(1000.0),
+        &s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap();
+    let initial = &outcome.rows[0];
+    assert!(initial.quality.sd_d1_m > 5e-5, "{initial:?}");
+    assert!(initial.quality.alert_exceedances > 0);
+    // About a fifth of the sleepers start 2 mm low (they count as settled by the void depth).
+    let voided = outcome
+        .sleeper_settlement_m
+        .iter()
+        .filter(|&&v| {
+            v > 0.0019
+                + outcome
+                    .sleeper_settlement_m
+                    .iter()
+                    .cloned()
+                    .fold(f64::INFINITY, f64::min)
+        })
+        .count();
+    let share = voided as f64 / outcome.sleeper_settlement_m.len() as f64;
+    assert!((share - 0.2).abs() < 0.08, "{share}");
 }

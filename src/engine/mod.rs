@@ -25,6 +25,7 @@ use rayon::prelude::*;
 use crate::deterioration::{self, Outcome, Settings, Traffic, Variability};
 use crate::error::{Error, Result};
 use crate::output::{Column, Table};
+use crate::profile::quality::Limits;
 use crate::profile::{self, Amplitudes, ProfileSpec};
 use crate::psd::{Band, Psd};
 use crate::rng::{self, Label};
@@ -217,6 +218,12 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
         variability: Variability {
             cov: scenario.route.ballast.variability_cov,
             correlation_m: scenario.route.ballast.correlation_m,
+            void_fraction: scenario.route.ballast.void_fraction,
+            void_depth_m: 1e-3 * scenario.route.ballast.void_depth_mm,
+        },
+        limits: Limits {
+            alert_m: scenario.route.limits.alert_mm.map(|mm| 1e-3 * mm),
+            intervention_m: scenario.route.limits.intervention_mm.map(|mm| 1e-3 * mm),
         },
         years_per_cycle,
         keep_profiles: false,
@@ -425,6 +432,7 @@ impl Plan {
                 rows: Vec::new(),
                 events: Vec::new(),
                 snapshots: Vec::new(),
+                type_rows: Vec::new(),
                 sleeper_x_m: Vec::new(),
                 sleeper_settlement_m: Vec::new(),
             },

@@ -75,6 +75,17 @@ pub struct Route {
     pub defects: Vec<toml::Table>,
     #[serde(default)]
     pub ballast: Ballast,
+    /// Isolated-defect limits on |D1| for exceedance counts (columns appear when set).
+    #[serde(default)]
+    pub limits: DefectLimits,
+}
+
+/// Isolated-defect limits (mm, mean to peak of the D1 signal).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DefectLimits {
+    pub alert_mm: Option<f64>,
+    pub intervention_mm: Option<f64>,
 }
 
 fn default_section_m() -> f64 {
@@ -114,6 +125,15 @@ pub struct Ballast {
     pub variability_cov: f64,
     #[serde(default = "default_correlation")]
     pub correlation_m: f64,
+    /// Share of sleepers with an initial void, and the void depth (mm).
+    #[serde(default)]
+    pub void_fraction: f64,
+    #[serde(default = "default_void_depth")]
+    pub void_depth_mm: f64,
+}
+
+fn default_void_depth() -> f64 {
+    2.0
 }
 
 impl Default for Ballast {
@@ -121,6 +141,8 @@ impl Default for Ballast {
         Ballast {
             variability_cov: 0.0,
             correlation_m: default_correlation(),
+            void_fraction: 0.0,
+            void_depth_mm: default_void_depth(),
         }
     }
 }
@@ -260,6 +282,37 @@ impl Scenario {
             1e4,
             false,
         )?;
+        check_range(
+            file,
+            "route.ballast.void_fraction",
+            route.ballast.void_fraction,
+            0.0,
+            1.0,
+            false,
+        )?;
+        check_range(
+            file,
+            "route.ballast.void_depth_mm",
+            route.ballast.void_depth_mm,
+            0.0,
+            50.0,
+            false,
+        )?;
+        for (key, value) in [
+            ("alert_mm", route.limits.alert_mm),
+            ("intervention_mm", route.limits.intervention_mm),
+        ] {
+            if let Some(value) = value {
+                check_range(
+                    file,
+                    &format!("route.limits.{key}"),
+                    value,
+                    0.0,
+                    1000.0,
+                    true,
+                )?;
+            }
+        }
         self.defect_specs(file)?;
         self.settlement.validate(&format!("{file}: settlement"))?;
         if self.policies.is_empty() {
