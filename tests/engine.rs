@@ -131,9 +131,12 @@ fn threads_and_shards_give_bit_identical_parquet() {
 fn python_schema_check(dir: &Path) {
     let script = r#"
 import sys
+import os
 try:
     import pyarrow.parquet as pq
 except ImportError:
+    if os.environ.get("CI") == "true":
+        sys.exit("pyarrow is missing under CI: .ci/run installs it")
     print("skipped: pyarrow not installed"); sys.exit(0)
 d = sys.argv[1]
 cycles = pq.read_table(d + "/cycles.parquet")
