@@ -134,20 +134,18 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
     }
     let (cycles, events, summary) = plan.assemble(&tables)?;
     write_results(&out, &cycles, &events, &summary)?;
-    let manifest = serde_json::json!({
-        "trackdet_version": env!("CARGO_PKG_VERSION"),
-        "schema_version": SCHEMA_VERSION,
-        "scenario_name": plan.scenario.name,
-        "scenario_hash": hash,
-        "scenario": plan.scenario.to_toml(),
-        "seed": plan.scenario.seed,
-        "realisations": plan.scenario.realisations,
-        "policies": plan.policies.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
-        "shard": shard.map(|s| serde_json::json!({"index": s.index, "count": s.count})),
-        "items": items.len(),
-        "threads": args.threads,
-        "wall_time_s": started.elapsed().as_secs_f64(),
-    });
+    let mut manifest = manifest_base(&plan, &hash);
+    manifest.insert(
+        "shard".into(),
+        serde_json::json!(shard.map(|s| serde_json::json!({"index": s.index, "count": s.count}))),
+    );
+    manifest.insert("items".into(), serde_json::json!(items.len()));
+    manifest.insert("threads".into(), serde_json::json!(args.threads));
+    manifest.insert(
+        "wall_time_s".into(),
+        serde_json::json!(started.elapsed().as_secs_f64()),
+    );
+    let manifest = serde_json::Value::Object(manifest);
     write_manifest(&out, &manifest)?;
     if args.quiet {
         return Ok(String::new());
@@ -187,6 +185,24 @@ fn write_results(out: &Path, cycles: &Table, events: &Table, summary: &Table) ->
     output::write_table(&out.join("cycles.parquet"), cycles)?;
     output::write_table(&out.join("events.parquet"), events)?;
     output::write_table(&out.join("summary.parquet"), summary)
+}
+
+/// The manifest fields every run and merge writes.
+fn manifest_base(plan: &Plan, hash: &str) -> serde_json::Map<String, serde_json::Value> {
+    let value = serde_json::json!({
+        "trackdet_version": env!("CARGO_PKG_VERSION"),
+        "schema_version": SCHEMA_VERSION,
+        "scenario_name": plan.scenario.name,
+        "scenario_hash": hash,
+        "scenario": plan.scenario.to_toml(),
+        "seed": plan.scenario.seed,
+        "realisations": plan.scenario.realisations,
+        "policies": plan.policies.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+    });
+    match value {
+        serde_json::Value::Object(map) => map,
+        _ => unreachable!("a JSON object literal"),
+    }
 }
 
 fn write_manifest(out: &Path, manifest: &serde_json::Value) -> Result<()> {
@@ -332,21 +348,33 @@ pub fn run_merge(args: &MergeArgs) -> Result<String> {
         .collect();
     let (cycles, events, summary) = plan.assemble(&tables)?;
     write_results(&args.out, &cycles, &events, &summary)?;
-    let manifest = serde_json::json!({
-        "trackdet_version": env!("CARGO_PKG_VERSION"),
-        "schema_version": SCHEMA_VERSION,
-        "scenario_name": plan.scenario.name,
-        "scenario_hash": hash,
-        "scenario": plan.scenario.to_toml(),
-        "seed": plan.scenario.seed,
-        "realisations": plan.scenario.realisations,
-        "policies": plan.policies.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
-        "shard": serde_json::Value::Null,
-        "merged_from": args.parts.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "part_shards": manifests.iter().map(|m| m["shard"].clone()).collect::<Vec<_>>(),
-        "items": tables.len(),
-        "wall_time_s": manifests.iter().map(|m| m["wall_time_s"].as_f64().unwrap_or(0.0)).sum::<f64>(),
-    });
+    let mut manifest = manifest_base(&plan, &hash);
+    manifest.insert("shard".into(), serde_json::Value::Null);
+    manifest.insert(
+        "merged_from".into(),
+        serde_json::json!(
+            args.parts
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+        ),
+    );
+    manifest.insert(
+        "part_shards".into(),
+        serde_json::json!(
+            manifests
+                .iter()
+                .map(|m| m["shard"].clone())
+                .collect::<Vec<_>>()
+        ),
+    );
+    manifest.insert("items".into(), serde_json::json!(tables.len()));
+    let wall: f64 = manifests
+        .iter()
+        .map(|m| m["wall_time_s"].as_f64().unwrap_or(0.0))
+        .sum();
+    manifest.insert("wall_time_s".into(), serde_json::json!(wall));
+    let manifest = serde_json::Value::Object(manifest);
     write_manifest(&args.out, &manifest)?;
     Ok(format!(
         "merged {} parts ({} realisations x policies) into {}",
