@@ -1,86 +1,8 @@
-//! Per-sleeper fields: the natural cubic spline that turns sleeper settlements into a rail
-//! profile, and the spatially correlated lognormal ballast variability.
+//! Per-sleeper fields: the loaded running surface from sleeper level changes, and the
+//! spatially correlated lognormal ballast variability.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
-
-/// A natural cubic spline through (x_i, y_i), x strictly increasing. The rail bends smoothly
-/// between its supports, so settlements at sleepers become a C^2 running-surface change
-/// (`settlement.md` §7, the reference's recommended interpolation). Knots one sleeper pitch
-/// apart cannot carry wavelengths below two pitches; the spline's smoothness is the low-pass.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CubicSpline {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    /// Second derivatives at the knots.
-    second: Vec<f64>,
-}
-
-impl CubicSpline {
-    /// Builds the spline by the Thomas algorithm on the tridiagonal system for the knot second
-    /// derivatives, with zero second derivative at both ends (natural spline).
-    pub fn new(x: &[f64], y: &[f64]) -> Self {
-        let n = x.len();
-        let mut second = vec![0.0; n];
-        if n >= 3 {
-            let mut diagonal = vec![0.0; n];
-            let mut rhs = vec![0.0; n];
-            let mut upper = vec![0.0; n];
-            for i in 1..n - 1 {
-                let (h0, h1) = (x[i] - x[i - 1], x[i + 1] - x[i]);
-                let lower = h0 / 6.0;
-                diagonal[i] = (h0 + h1) / 3.0;
-                upper[i] = h1 / 6.0;
-                rhs[i] = (y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0;
-                if i > 1 {
-                    let factor = lower / diagonal[i - 1];
-                    diagonal[i] -= factor * upper[i - 1];
-                    rhs[i] -= factor * rhs[i - 1];
-                }
-            }
-            for i in (1..n - 1).rev() {
-                let next = if i + 1 < n - 1 { second[i + 1] } else { 0.0 };
-                second[i] = (rhs[i] - upper[i] * next) / diagonal[i];
-            }
-        }
-        CubicSpline {
-            x: x.to_vec(),
-            y: y.to_vec(),
-            second,
-        }
-    }
-
-    /// Value at `t`; the end values are held beyond the knots.
-    pub fn value(&self, t: f64) -> f64 {
-        let n = self.x.len();
-        match n {
-            0 => return 0.0,
-            1 => return self.y[0],
-            _ => {}
-        }
-        if t <= self.x[0] {
-            return self.y[0];
-        }
-        if t >= self.x[n - 1] {
-            return self.y[n - 1];
-        }
-        let i = self.x.partition_point(|&v| v <= t).clamp(1, n - 1);
-        let (x0, x1) = (self.x[i - 1], self.x[i]);
-        let h = x1 - x0;
-        let (a, b) = ((x1 - t) / h, (t - x0) / h);
-        a * self.y[i - 1]
-            + b * self.y[i]
-            + ((a * a * a - a) * self.second[i - 1] + (b * b * b - b) * self.second[i]) * h * h
-                / 6.0
-    }
-
-    /// Values on the grid x0 + j dx, j < count (a sequential walk, no search per point).
-    pub fn sample_into(&self, x0_m: f64, dx_m: f64, out: &mut [f64]) {
-        for (j, value) in out.iter_mut().enumerate() {
-            *value = self.value(x0_m + j as f64 * dx_m);
-        }
-    }
-}
 
 /// Per-sleeper lognormal settlement factors with mean 1 and coefficient of variation `cov`,
 /// spatially correlated: the underlying Gaussian is a first-order autoregression along the
@@ -120,25 +42,6 @@ pub fn lognormal_factors<R: Rng + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn spline_passes_through_knots_and_is_exact_for_lines() {
-        let x: Vec<f64> = (0..20).map(|i| 0.7 * i as f64).collect();
-        let line: Vec<f64> = x.iter().map(|v| 2.0 - 0.3 * v).collect();
-        let spline = CubicSpline::new(&x, &line);
-        for t in [0.1, 3.33, 9.0, 13.2] {
-            assert!((spline.value(t) - (2.0 - 0.3 * t)).abs() < 1e-12);
-        }
-        let wave: Vec<f64> = x.iter().map(|v| (v / 2.0).sin()).collect();
-        let spline = CubicSpline::new(&x, &wave);
-        for (xi, yi) in x.iter().zip(&wave) {
-            assert!((spline.value(*xi) - yi).abs() < 1e-12);
-        }
-        // A 12.6 m wave sampled every 0.7 m: interior interpolation error well below 1 %.
-        for t in [4.05, 6.3, 8.88] {
-            assert!((spline.value(t) - (t / 2.0).sin()).abs() < 2e-3, "{t}");
-        }
-    }
 
     #[test]
     fn lognormal_factors_have_mean_one_the_cov_and_the_correlation() {

@@ -11,7 +11,7 @@
 //! change of each sleeper (settlement down, tamping lift up) as the loaded rail sees it: the
 //! reaction-weighted mean of the support levels (Maxwell-Betti with the Hetényi reactions,
 //! [`field::loaded_surface`]). A cubic spline through the sleepers (the reference's first
-//! suggestion, kept in [`field::CubicSpline`]) was tried first: it lets sleeper-to-sleeper
+//! suggestion) was tried first: it lets sleeper-to-sleeper
 //! differences of a few mm become 8-16 mrad kinks after one 20 MGT cycle, which a loaded rail
 //! cannot form and which drove the 8.5 t coach at 200 km/h past 20 x its static wheel force.
 //! Each pass runs over the route extended at both ends by a level run-in (`run_in_m`, holding
