@@ -101,13 +101,19 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
         Some("auto") => Some(Shard::from_slurm(|name| std::env::var(name).ok())?),
         Some(text) => Some(Shard::parse(text)?),
     };
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    // Shards default to their own part directory, so array tasks never share one.
+    let out = args.out.clone().unwrap_or_else(|| {
+        let base = PathBuf::from("out").join(&scenario.name);
+        match shard {
+            Some(s) => base.join(format!("part-{}-of-{}", s.index, s.count)),
+            None => base,
+        }
+    });
     let plan = engine::plan(scenario, &file)?;
     let hash = plan.scenario.hash();
-    prepare_work(&out, &hash, args.resume)?;
+    // From here on the directory no longer holds a finished run.
+    let _ = std::fs::remove_file(out.join("manifest.json"));
+    prepare_work(&out, &plan.fingerprint(), args.resume)?;
     let items = plan.shard_items(shard);
     let bar = progress_bar(items.len(), args.quiet);
     let cached = |item: Item| -> Option<ItemTables> {
@@ -161,13 +167,13 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
 
 fn prepare_work(out: &Path, hash: &str, resume: bool) -> Result<()> {
     let work = out.join("work");
-    let marker = work.join("scenario.sha256");
+    let marker = work.join("fingerprint.sha256");
     let previous = std::fs::read_to_string(&marker).ok();
     if resume {
         if let Some(previous) = previous.filter(|p| p.trim() != hash) {
             return Err(Error::input(format!(
-                "--resume: {} holds work of another scenario (hash {}); this one is {hash}. \
-                 Use another --out or drop --resume",
+                "--resume: {} holds work of another scenario or trackdet version (fingerprint {}); this one is \
+                 {hash}. Use another --out or drop --resume",
                 work.display(),
                 previous.trim()
             )));
@@ -181,7 +187,6 @@ fn prepare_work(out: &Path, hash: &str, resume: bool) -> Result<()> {
 
 fn write_results(out: &Path, cycles: &Table, events: &Table, summary: &Table) -> Result<()> {
     // The manifest is written last, after every table: its presence marks a complete run.
-    let _ = std::fs::remove_file(out.join("manifest.json"));
     output::write_table(&out.join("cycles.parquet"), cycles)?;
     output::write_table(&out.join("events.parquet"), events)?;
     output::write_table(&out.join("summary.parquet"), summary)
@@ -303,8 +308,27 @@ pub fn run_merge(args: &MergeArgs) -> Result<String> {
             )));
         }
     }
+    for (part, manifest) in args.parts.iter().zip(&manifests) {
+        for key in ["schema_version", "trackdet_version"] {
+            if manifest[key] != manifests[0][key] {
+                return Err(Error::input(format!(
+                    "{}: {key} {} differs from {} of {}: rerun all shards with one trackdet",
+                    part.display(),
+                    manifest[key],
+                    manifests[0][key],
+                    args.parts[0].display()
+                )));
+            }
+        }
+    }
     let text = manifests[0]["scenario"].as_str().unwrap_or_default();
     let scenario = Scenario::from_toml(text, "manifest.json scenario")?;
+    if scenario.hash() != hash {
+        return Err(Error::input(format!(
+            "{}: the scenario in manifest.json does not reproduce its hash {hash}",
+            args.parts[0].display()
+        )));
+    }
     let plan = engine::plan(scenario, "manifest.json scenario")?;
     let mut found: std::collections::BTreeMap<Item, ItemTables> = Default::default();
     for part in &args.parts {

@@ -26,7 +26,9 @@ pub mod field;
 use rand::{Rng, RngExt};
 
 use crate::error::{Error, Result};
-use crate::maintenance::{Action, Event, Policy, Section, SectionCondition, SectionMaintenance};
+use crate::maintenance::{
+    Action, Event, Policy, Section, SectionCondition, SectionMaintenance, Trigger,
+};
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
 use crate::psd::Band;
@@ -140,6 +142,12 @@ struct Sleepers {
     states: Vec<SleeperState>,
     /// Beam-on-foundation wavenumber of the track (1/m), for the loaded running surface.
     beta_per_m: f64,
+    /// Support stiffness under one rail seat (N/m), for the static deflection of deflection laws.
+    seat_stiffness_n_per_m: f64,
+    /// Section of each sleeper (`None` past the last section kept by the indices).
+    section: Vec<Option<usize>>,
+    /// Sleeper index range of each section.
+    spans: Vec<(usize, usize)>,
 }
 
 /// Forces of one cycle, per vehicle type, on the route's sleepers.
@@ -169,7 +177,15 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     check(settings, traffic)?;
     let base = profile.vertical_with_defects();
     let ranges = quality::section_ranges(profile.len(), profile.dx_m, settings.section_m)?;
-    let mut sleepers = route_sleepers(profile, solver, &base, settings, ballast_rng)?;
+    let mut sleepers = route_sleepers(profile, solver, &base, settings, &ranges, ballast_rng)?;
+    if settings.maintenance.is_some() && sleepers.spans.iter().any(|(a, b)| b - a < 4) {
+        return Err(Error::input(format!(
+            "section length {} m: with maintenance every section needs at least 4 sleepers \
+             ({} m at this track's spacing); sections of 200 m are usual",
+            settings.section_m,
+            4.0 * solver.track.spacing_m()
+        )));
+    }
     let prepared = traffic
         .iter()
         .map(|t| solver.prepare(&t.vehicle, t.speed_m_s, profile.dx_m))
@@ -202,9 +218,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         [0.0; 3],
         profile,
         &vertical,
-        &settlement,
         &sleepers,
-        &ranges,
         &forces,
         &[],
         settings,
@@ -216,18 +230,32 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         }
         settle(&mut sleepers, traffic, &forces, &settings.law, cycle)?;
         let years = cycle as f64 * settings.years_per_cycle;
-        let tamped = maintain(
-            &mut sleepers,
-            &mut maintenance,
-            &ranges,
-            profile,
-            settings,
-            cycle,
-            years,
-            maintenance_rng,
-            &mut outcome.events,
-        )?;
         surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+        let tamped = if settings.maintenance.is_some() {
+            let conditions = quality::sections(
+                &vertical,
+                profile.x0_m,
+                profile.dx_m,
+                settings.section_m,
+                settings.limits,
+            )?;
+            let tamped = maintain(
+                &mut sleepers,
+                &mut maintenance,
+                settings,
+                cycle,
+                years,
+                &conditions,
+                maintenance_rng,
+                &mut outcome.events,
+            )?;
+            if tamped.iter().any(|&t| t) {
+                surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+            }
+            tamped
+        } else {
+            vec![false; ranges.len()]
+        };
         let traffic_so_far = [
             cycle as f64 * axles_per_cycle,
             cycle as f64 * mgt_per_cycle,
@@ -239,9 +267,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
             traffic_so_far,
             profile,
             &vertical,
-            &settlement,
             &sleepers,
-            &ranges,
             &forces,
             &tamped,
             settings,
@@ -299,6 +325,22 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
             1e3 * v.void_depth_m
         )));
     }
+    if matches!(settings.law, Law::BrLateral(_)) {
+        return Err(Error::input(
+            "law br-lateral is a lateral law (it needs lateral/vertical sleeper force ratios); \
+             the vertical deterioration loop cannot use it",
+        ));
+    }
+    if let Some(policy) = &settings.maintenance {
+        let needs_time =
+            matches!(policy.trigger, Trigger::FixedInterval { .. }) || policy.delay_years > 0.0;
+        if needs_time && settings.years_per_cycle <= 0.0 {
+            return Err(Error::input(
+                "maintenance: a fixed-interval trigger or delay_years needs calendar time per cycle, \
+                 which this run does not have (use delay_cycles, or a scenario with cycle years)",
+            ));
+        }
+    }
     if !(settings.run_in_m.is_finite() && settings.run_in_m >= 0.0) {
         return Err(Error::input("run-in length must be non-negative"));
     }
@@ -311,6 +353,7 @@ fn route_sleepers<R: Rng + ?Sized>(
     solver: &Solver,
     base: &[f64],
     settings: &Settings,
+    ranges: &[(usize, usize)],
     rng: &mut R,
 ) -> Result<Sleepers> {
     let spacing = solver.track.spacing_m();
@@ -350,8 +393,22 @@ fn route_sleepers<R: Rng + ?Sized>(
         .collect();
     let foundation = solver.track.series_foundation_n_per_m2();
     let bending = solver.track.data.rail.bending_stiffness_n_m2;
+    let section: Vec<Option<usize>> = x_m
+        .iter()
+        .map(|&x| section_of(x, profile, ranges))
+        .collect();
+    let spans = (0..ranges.len())
+        .map(|k| {
+            let start = section.partition_point(|s| s.is_some_and(|s| s < k));
+            let end = section.partition_point(|s| s.is_some_and(|s| s <= k));
+            (start, end)
+        })
+        .collect();
     Ok(Sleepers {
         beta_per_m: (foundation / (4.0 * bending)).powf(0.25),
+        seat_stiffness_n_per_m: foundation * spacing,
+        section,
+        spans,
         change_m,
         states: factors.into_iter().map(SleeperState::new).collect(),
         x_m,
@@ -403,8 +460,8 @@ fn cycle_forces(
         let axles = result.sleepers.axles;
         let mut type_wheel = vec![0.0; ranges.len()];
         let mut type_ballast = vec![0.0; ranges.len()];
-        for (s, &x) in sleepers.x_m.iter().enumerate() {
-            let section = section_of(x, profile, ranges);
+        for (s, section) in sleepers.section.iter().enumerate() {
+            let Some(section) = *section else { continue };
             let largest = |values: &[f64]| {
                 values[s * axles..(s + 1) * axles]
                     .iter()
@@ -470,12 +527,11 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
     Ok((peak, statics, wheel))
 }
 
-fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> usize {
+/// The section holding position `x_m`; `None` past the last section the indices keep.
+fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> Option<usize> {
     let sample = ((x_m - profile.x0_m) / profile.dx_m).round().max(0.0) as usize;
-    ranges
-        .iter()
-        .position(|&(_, b)| sample < b)
-        .unwrap_or(ranges.len() - 1)
+    let k = ranges.partition_point(|&(_, b)| b <= sample);
+    (k < ranges.len()).then_some(k)
 }
 
 /// Advances every sleeper's law by one cycle of traffic.
@@ -497,7 +553,7 @@ fn settle(
                     forces.static_axle_n[t][axle],
                     statics,
                     forces.peak_n[t][i],
-                    0.0,
+                    statics / sleepers.seat_stiffness_n_per_m,
                 )?;
                 mix.add(load, item.vehicles_per_cycle);
             }
@@ -525,15 +581,14 @@ fn sleeper_sd(levels: &[f64], spacing_m: f64) -> f64 {
 fn maintain<R: Rng + ?Sized>(
     sleepers: &mut Sleepers,
     maintenance: &mut [SectionMaintenance],
-    ranges: &[(usize, usize)],
-    profile: &Profile,
     settings: &Settings,
     cycle: usize,
     years: f64,
+    conditions: &[SectionQuality],
     rng: &mut R,
     events: &mut Vec<Event>,
 ) -> Result<Vec<bool>> {
-    let mut tamped = vec![false; ranges.len()];
+    let mut tamped = vec![false; sleepers.spans.len()];
     let Some(policy) = &settings.maintenance else {
         return Ok(tamped);
     };
@@ -543,21 +598,14 @@ fn maintain<R: Rng + ?Sized>(
         1.0
     };
     let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
-    for (section, _) in ranges.iter().enumerate() {
-        let members: Vec<usize> = (0..sleepers.x_m.len())
-            .filter(|&s| section_of(sleepers.x_m[s], profile, ranges) == section)
-            .collect();
-        if members.len() < 4 {
-            continue;
-        }
-        let (a, b) = (members[0], members[members.len() - 1] + 1);
+    for (section, &(a, b)) in sleepers.spans.clone().iter().enumerate() {
         let mut levels: Vec<f64> = (a..b)
             .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
             .collect();
-        let filtered = quality::band_pass(&levels, spacing, &Band::D1);
+        // The trigger sees the same indices the outputs report (the loaded surface, D1).
         let condition = SectionCondition {
-            sd_mm: 1e3 * quality::standard_deviation(&filtered),
-            worst_defect_mm: 1e3 * filtered.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+            sd_mm: 1e3 * conditions[section].sd_d1_m,
+            worst_defect_mm: 1e3 * conditions[section].max_abs_d1_m,
         };
         let action = policy.decide(&mut maintenance[section], cycle as u64, years, condition);
         if matches!(action, Action::Nothing) {
@@ -624,9 +672,7 @@ fn record(
     traffic_so_far: [f64; 3],
     profile: &Profile,
     vertical: &[f64],
-    _settlement: &[f64],
     sleepers: &Sleepers,
-    ranges: &[(usize, usize)],
     forces: &CycleForces,
     tamped: &[bool],
     settings: &Settings,
@@ -639,10 +685,8 @@ fn record(
         settings.limits,
     )?;
     for (section, quality) in indices.into_iter().enumerate() {
-        let settlements: Vec<f64> = (0..sleepers.x_m.len())
-            .filter(|&s| section_of(sleepers.x_m[s], profile, ranges) == section)
-            .map(|s| -sleepers.change_m[s])
-            .collect();
+        let (a, b) = sleepers.spans[section];
+        let settlements: Vec<f64> = (a..b).map(|s| -sleepers.change_m[s]).collect();
         let mean = settlements.iter().sum::<f64>() / settlements.len().max(1) as f64;
         let max = settlements.iter().fold(f64::NEG_INFINITY, |m, v| m.max(*v));
         let row = SectionRow {

@@ -204,3 +204,47 @@ fn initial_voids_lower_their_sleepers_and_roughen_the_track() {
     let share = voided as f64 / outcome.sleeper_settlement_m.len() as f64;
     assert!((share - 0.2).abs() < 0.08, "{share}");
 }
+
+#[test]
+fn deflection_laws_see_the_static_deflection_and_lateral_laws_are_refused() {
+    let profile = flat_profile(60.0, &[]);
+    let mut s = settings(1, true);
+    s.law = toml::from_str("law = \"guerin\"\nalpha_mm_per_cycle = 1e-3\nbeta = 1.0\n").unwrap();
+    let mut rng = crate::rng::stream(1, &["g".into()]);
+    let outcome = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(1000.0),
+        &s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap();
+    // Guérin: de/dN = alpha y_e^beta. Flat track, beta = 1: settlement = alpha y_static N with
+    // y_static = static rail-seat force / seat stiffness (pad and ballast in series), evaluated here.
+    let track = Track::load("hunt-standard").unwrap();
+    let seat_stiffness = track.series_foundation_n_per_m2() * track.spacing_m();
+    assert!(outcome.sleeper_settlement_m.iter().all(|&v| v > 0.0));
+    // Rail-seat force under one 25 t wheel: the Hetényi share beta l / 2 of the wheel load.
+    let beta = (track.series_foundation_n_per_m2()
+        / (4.0 * track.data.rail.bending_stiffness_n_m2))
+        .powf(0.25);
+    let static_seat_force = 122_625.0 * beta * track.spacing_m() / 2.0;
+    let expected_mm = 1e-3 * (1e3 * static_seat_force / seat_stiffness) * 4000.0;
+    let got_mm = 1e3 * outcome.sleeper_settlement_m[40];
+    assert!(
+        (got_mm / expected_mm - 1.0).abs() < 0.05,
+        "{got_mm} vs {expected_mm}"
+    );
+    s.law = toml::from_str("law = \"br-lateral\"\n").unwrap();
+    let error = run(
+        &profile,
+        &solver("hunt-standard"),
+        &wagon(1.0),
+        &s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap_err();
+    assert!(error.to_string().contains("lateral"), "{error}");
+}

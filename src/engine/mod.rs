@@ -239,6 +239,23 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
 }
 
 impl Plan {
+    /// A fingerprint of everything the results depend on: the scenario hash, the trackdet
+    /// and schema versions, and the resolved track, vehicles and PSD (which may come from
+    /// files). Resume reuses work only under the same fingerprint.
+    pub fn fingerprint(&self) -> String {
+        use sha2::{Digest, Sha256};
+        let mut hash = Sha256::new();
+        hash.update(self.scenario.hash());
+        hash.update(env!("CARGO_PKG_VERSION"));
+        hash.update(SCHEMA_VERSION.to_le_bytes());
+        hash.update(format!("{:?}", self.solver));
+        hash.update(format!("{:?}", self.profile));
+        for policy in &self.policies {
+            hash.update(format!("{:?}", policy.traffic));
+        }
+        hash.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+
     /// Every item in canonical order: policies in scenario order, realisations ascending.
     pub fn items(&self) -> Vec<Item> {
         (0..self.policies.len())

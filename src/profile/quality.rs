@@ -8,10 +8,13 @@
 //! raised-cosine edges in ln(n), half-width 0.1 (about +-10 % in wavelength), gain 0.5 exactly
 //! at the nominal edge. Adjacent bands then sum to unity gain, so D1 and D2 partition the
 //! spectrum at 25 m.
+//!
+//! FFTs use rustfft's scalar planner: SIMD planners are chosen at run time by CPU and may round
+//! differently, and results must be bit-identical on every node of a cluster.
 
 use std::f64::consts::PI;
 
-use rustfft::FftPlanner;
+use rustfft::FftPlannerScalar;
 use rustfft::num_complex::Complex64;
 
 use crate::error::{Error, Result};
@@ -74,7 +77,7 @@ pub fn band_pass_many(values: &[f64], dx_m: f64, bands: &[Band]) -> Vec<Vec<f64>
         .chain(line.iter().rev())
         .map(|&v| Complex64::new(v, 0.0))
         .collect();
-    let mut planner = FftPlanner::new();
+    let mut planner = FftPlannerScalar::new();
     planner.plan_fft_forward(points).process(&mut spectrum);
     let inverse = planner.plan_fft_inverse(points);
     let dn = 1.0 / (points as f64 * dx_m);

@@ -12,11 +12,14 @@
 //! Amplitudes are fixed by default (random phase only, as Hunt did): the sample variance of a
 //! whole period is then exact. `Amplitudes::Rayleigh` draws Rayleigh amplitudes instead, which
 //! makes the process truly Gaussian, with scatter in the sample variance.
+//!
+//! The FFT is rustfft's scalar planner, so a profile is bit-identical on any CPU (SIMD planners
+//! are picked at run time and may round differently).
 
 use std::f64::consts::PI;
 
 use rand::{Rng, RngExt};
-use rustfft::FftPlanner;
+use rustfft::FftPlannerScalar;
 use rustfft::num_complex::Complex64;
 
 use crate::error::{Error, Result};
@@ -144,7 +147,7 @@ pub fn synthesise<R: Rng + ?Sized>(
         spectrum[k] = value;
         spectrum[points - k] = value.conj();
     }
-    FftPlanner::new()
+    FftPlannerScalar::new()
         .plan_fft_inverse(points)
         .process(&mut spectrum);
     Ok(spectrum.iter().take(samples).map(|c| c.re).collect())

@@ -6,7 +6,7 @@
 
 use std::f64::consts::PI;
 
-use rustfft::FftPlanner;
+use rustfft::FftPlannerScalar;
 use rustfft::num_complex::Complex64;
 
 use super::quality::detrend;
@@ -82,7 +82,7 @@ pub fn welch(values: &[f64], dx_m: f64, options: WelchOptions) -> Result<Estimat
     let step = ((m as f64) * (1.0 - options.overlap)).round().max(1.0) as usize;
     let weights: Vec<f64> = (0..m).map(|j| options.window.weight(j, m)).collect();
     let power: f64 = weights.iter().map(|w| w * w).sum();
-    let fft = FftPlanner::new().plan_fft_forward(m);
+    let fft = FftPlannerScalar::new().plan_fft_forward(m);
     let bins = m / 2;
     let mut sum = vec![0.0; bins];
     let mut buffer = vec![Complex64::new(0.0, 0.0); m];
