@@ -15,7 +15,7 @@ mod recovery;
 mod restore;
 
 pub use recovery::{AudleyAndrews, Recovery, Soleimanmeigouni};
-pub use restore::{Restoration, SdMetric, restore_section};
+pub use restore::{RESIDUAL_CORRELATION, Restoration, SdMetric, restore_section};
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};

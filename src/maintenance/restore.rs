@@ -12,6 +12,10 @@ use crate::error::{Error, Result};
 /// by root-finding) but then the trend sets a floor on the SD after tamping.
 pub type SdMetric<'a> = &'a dyn Fn(&[f64]) -> f64;
 
+/// Neighbour correlation of the fresh post-tamping residual [L]: 0.8 at the sleeper pitch is a
+/// correlation length of about 4.5 pitches (3 m at 0.7 m), inside the D1 band.
+pub const RESIDUAL_CORRELATION: f64 = 0.8;
+
 /// What [`restore_section`] did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Restoration {
@@ -30,7 +34,8 @@ pub struct Restoration {
 /// 2. build the post-tamping shape from unit-metric parts: √m × (old deviations) +
 ///    √(1 − m) × (fresh residual), with m = `memory_fraction` the share of the post-tamping
 ///    variance carried by the pre-tamping shape ("track memory", Audley & Andrews) and the
-///    residual independent normal per sleeper (each sleeper is packed separately), detrended;
+///    residual a correlated normal sequence along the sleepers ([`RESIDUAL_CORRELATION`]),
+///    detrended;
 /// 3. scale the shape so the metric of line + shape equals the target (homogeneity gives the
 ///    scale; a bracketed bisection corrects it if the metric is not exactly trend-free);
 /// 4. write the new levels, and into `lift_mm` the lift per sleeper for Shenton's L term:
@@ -64,7 +69,21 @@ pub fn restore_section<R: Rng + ?Sized>(
     let line = Line::fit(levels_m);
     let mut shape: Vec<f64> = (0..count).map(|i| levels_m[i] - line.at(i)).collect();
     normalise(&mut shape, metric)?;
-    let mut residual: Vec<f64> = (0..count).map(|_| StandardNormal.sample(rng)).collect();
+    // The residual is correlated along the section (first-order autoregression, neighbour
+    // correlation RESIDUAL_CORRELATION) rather than white per sleeper: a white residual puts
+    // most of its variance at 1.4-3 m, outside D1, where the metric does not see it but the
+    // next cycle's forces do.
+    let innovation = (1.0 - RESIDUAL_CORRELATION * RESIDUAL_CORRELATION).sqrt();
+    let mut previous: f64 = StandardNormal.sample(rng);
+    let mut residual: Vec<f64> = (0..count)
+        .map(|i| {
+            if i > 0 {
+                let e: f64 = StandardNormal.sample(rng);
+                previous = RESIDUAL_CORRELATION * previous + innovation * e;
+            }
+            previous
+        })
+        .collect();
     let residual_line = Line::fit(&residual);
     for (i, value) in residual.iter_mut().enumerate() {
         *value -= residual_line.at(i);

@@ -477,3 +477,23 @@ fn policies_deserialise_and_refuse_unknown_fields() {
         .to_string();
     assert!(missing.contains("memory_fraction"), "{missing}");
 }
+
+#[test]
+fn the_fresh_residual_is_correlated_along_the_sleepers() {
+    // With no memory the new shape is the residual alone: its lag-1 autocorrelation must be the
+    // AR(1) coefficient, not the ~0 of white noise per sleeper.
+    let mut levels: Vec<f64> = (0..4000).map(|i| 1e-3 * ((i * 7919) % 13) as f64).collect();
+    let mut lift = vec![0.0; levels.len()];
+    restore_section(&mut levels, 1e-3, 0.0, &plain_sd, &mut rng(9), &mut lift).unwrap();
+    let mean = levels.iter().sum::<f64>() / levels.len() as f64;
+    let var: f64 = levels.iter().map(|v| (v - mean).powi(2)).sum();
+    let lag: f64 = levels
+        .windows(2)
+        .map(|w| (w[0] - mean) * (w[1] - mean))
+        .sum();
+    assert!(
+        (lag / var - RESIDUAL_CORRELATION).abs() < 0.05,
+        "{}",
+        lag / var
+    );
+}
