@@ -140,19 +140,10 @@ impl LumpedPass {
         let mut dynamic_buffer = vec![0.0; span];
         let mut static_buffer = vec![0.0; span];
 
-        let mut summary = Summary {
-            static_wheel_force_n: self.static_loads.clone(),
-            peak_wheel_force_n: vec![f64::NEG_INFINITY; wheels],
-            min_wheel_force_n: vec![f64::INFINITY; wheels],
-            dt_s: dt,
-            steps,
-            ..Summary::default()
-        };
-        let mut histories = self.record_histories.then(|| Histories {
-            t_s: Vec::with_capacity(steps + 1),
-            x_m: Vec::with_capacity(steps + 1),
-            wheel_force_n: vec![Vec::with_capacity(steps + 1); wheels],
-        });
+        let mut summary = Summary::start(&self.static_loads, dt, steps);
+        let mut histories = self
+            .record_histories
+            .then(|| Histories::with_capacity(steps, wheels));
         let limit = 20.0 * self.static_loads.iter().copied().fold(0.0, f64::max);
 
         for step in 0..=steps {

@@ -100,6 +100,32 @@ pub struct Summary {
     pub steps: usize,
 }
 
+impl Summary {
+    /// The summary at the start of a pass: peaks at -inf, minima at +inf.
+    pub(crate) fn start(static_loads: &[f64], dt_s: f64, steps: usize) -> Summary {
+        let wheels = static_loads.len();
+        Summary {
+            static_wheel_force_n: static_loads.to_vec(),
+            peak_wheel_force_n: vec![f64::NEG_INFINITY; wheels],
+            min_wheel_force_n: vec![f64::INFINITY; wheels],
+            dt_s,
+            steps,
+            ..Summary::default()
+        }
+    }
+}
+
+impl Histories {
+    /// Empty histories with room for `steps + 1` samples of `wheels` wheels.
+    pub(crate) fn with_capacity(steps: usize, wheels: usize) -> Histories {
+        Histories {
+            t_s: Vec::with_capacity(steps + 1),
+            x_m: Vec::with_capacity(steps + 1),
+            wheel_force_n: vec![Vec::with_capacity(steps + 1); wheels],
+        }
+    }
+}
+
 /// Per-sleeper forces per rail seat (N), sleeper-major arrays `[sleeper * axles + axle]`. A
 /// sleeper's force at each instant is attributed to the axle nearest to it. Forces exclude the
 /// track's self weight.
