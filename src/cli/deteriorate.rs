@@ -264,38 +264,7 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
 }
 
 fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome, limits: Limits) -> Result<()> {
-    let rows = &outcome.rows;
-    let f =
-        |get: fn(&deterioration::SectionRow) -> f64| Column::F64(rows.iter().map(get).collect());
-    let cycles = Table::new()
-        .with(
-            "cycle",
-            Column::I64(rows.iter().map(|r| r.cycle as i64).collect()),
-        )
-        .with("axles", f(|r| r.axles))
-        .with("mgt", f(|r| r.mgt))
-        .with(
-            "section",
-            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
-        )
-        .with("start_m", f(|r| r.quality.start_m))
-        .with("end_m", f(|r| r.quality.end_m))
-        .with("sd_d1_mm", f(|r| 1e3 * r.quality.sd_d1_m))
-        .with("sd_d2_mm", f(|r| 1e3 * r.quality.sd_d2_m))
-        .with("max_abs_d1_mm", f(|r| 1e3 * r.quality.max_abs_d1_m))
-        .with("mean_settlement_mm", f(|r| 1e3 * r.mean_settlement_m))
-        .with("max_settlement_mm", f(|r| 1e3 * r.max_settlement_m))
-        .with("peak_wheel_force_kn", f(|r| 1e-3 * r.peak_wheel_force_n))
-        .with(
-            "peak_ballast_force_kn",
-            f(|r| 1e-3 * r.peak_ballast_force_n),
-        )
-        .with(
-            "tamped",
-            Column::Bool(rows.iter().map(|r| r.tamped).collect()),
-        );
-    let mut cycles = cycles;
-    push_exceedances(&mut cycles, rows, limits);
+    let cycles = crate::engine::section_table(&outcome.rows, limits, false);
     output::write_table(&dir.join("cycles.parquet"), &cycles)?;
     let x = profile.x_m();
     let mut table = Table::new();
@@ -342,34 +311,6 @@ fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome, limits: Limit
             Column::F64(events.iter().map(|e| e.max_lift_mm).collect()),
         );
     output::write_table(&dir.join("events.parquet"), &events_table)
-}
-
-/// Exceedance counts, as columns only when their limit is set.
-pub fn push_exceedances(
-    table: &mut Table,
-    rows: &[crate::deterioration::SectionRow],
-    limits: Limits,
-) {
-    if limits.alert_m.is_some() {
-        table.push(
-            "alert_exceedances",
-            Column::I64(
-                rows.iter()
-                    .map(|r| r.quality.alert_exceedances as i64)
-                    .collect(),
-            ),
-        );
-    }
-    if limits.intervention_m.is_some() {
-        table.push(
-            "intervention_exceedances",
-            Column::I64(
-                rows.iter()
-                    .map(|r| r.quality.intervention_exceedances as i64)
-                    .collect(),
-            ),
-        );
-    }
 }
 
 /// `forces.parquet`: the peak forces of each vehicle type per cycle and section.

@@ -368,39 +368,11 @@ impl Plan {
         let name = &self.policies[item.policy].name;
         let rows = &outcome.rows;
         let n = rows.len();
-        let f = |get: &dyn Fn(&deterioration::SectionRow) -> f64| {
-            Column::F64(rows.iter().map(get).collect())
-        };
-        let cycles = Table::new()
+        let mut cycles = Table::new()
             .with("policy", Column::Str(vec![name.clone(); n]))
-            .with("realisation", Column::I64(vec![item.realisation as i64; n]))
-            .with(
-                "cycle",
-                Column::I64(rows.iter().map(|r| r.cycle as i64).collect()),
-            )
-            .with("years", f(&|r| r.years))
-            .with("mgt", f(&|r| r.mgt))
-            .with("axles", f(&|r| r.axles))
-            .with(
-                "section",
-                Column::I64(rows.iter().map(|r| r.section as i64).collect()),
-            )
-            .with("start_m", f(&|r| r.quality.start_m))
-            .with("end_m", f(&|r| r.quality.end_m))
-            .with("sd_d1_mm", f(&|r| 1e3 * r.quality.sd_d1_m))
-            .with("sd_d2_mm", f(&|r| 1e3 * r.quality.sd_d2_m))
-            .with("max_abs_d1_mm", f(&|r| 1e3 * r.quality.max_abs_d1_m))
-            .with("mean_settlement_mm", f(&|r| 1e3 * r.mean_settlement_m))
-            .with("max_settlement_mm", f(&|r| 1e3 * r.max_settlement_m))
-            .with("peak_wheel_force_kn", f(&|r| 1e-3 * r.peak_wheel_force_n))
-            .with(
-                "peak_ballast_force_kn",
-                f(&|r| 1e-3 * r.peak_ballast_force_n),
-            )
-            .with(
-                "tamped",
-                Column::Bool(rows.iter().map(|r| r.tamped).collect()),
-            );
+            .with("realisation", Column::I64(vec![item.realisation as i64; n]));
+        let limits = self.policies[item.policy].settings.limits;
+        cycles.append(section_table(rows, limits, true));
         let events = &outcome.events;
         let m = events.len();
         let years_per_cycle = self.policies[item.policy].years_per_cycle;
@@ -466,6 +438,55 @@ impl Plan {
         let summary = summary_table(self, &cycles, &events)?;
         Ok((cycles, events, summary))
     }
+}
+
+/// The per-section rows of a deterioration run as a table: `cycle`, (`years`), `mgt`, `axles`,
+/// `section`, `start_m`, `end_m`, the indices in mm, settlements in mm, forces in kN, `tamped`,
+/// and the exceedance counts of the limits that are set. Shared by `run` and `deteriorate`.
+pub fn section_table(
+    rows: &[deterioration::SectionRow],
+    limits: Limits,
+    with_years: bool,
+) -> Table {
+    let f = |get: &dyn Fn(&deterioration::SectionRow) -> f64| {
+        Column::F64(rows.iter().map(get).collect())
+    };
+    let count = |get: &dyn Fn(&deterioration::SectionRow) -> usize| {
+        Column::I64(rows.iter().map(|r| get(r) as i64).collect())
+    };
+    let mut table = Table::new().with("cycle", count(&|r| r.cycle));
+    if with_years {
+        table.push("years", f(&|r| r.years));
+    }
+    table.push("mgt", f(&|r| r.mgt));
+    table.push("axles", f(&|r| r.axles));
+    table.push("section", count(&|r| r.section));
+    table.push("start_m", f(&|r| r.quality.start_m));
+    table.push("end_m", f(&|r| r.quality.end_m));
+    table.push("sd_d1_mm", f(&|r| 1e3 * r.quality.sd_d1_m));
+    table.push("sd_d2_mm", f(&|r| 1e3 * r.quality.sd_d2_m));
+    table.push("max_abs_d1_mm", f(&|r| 1e3 * r.quality.max_abs_d1_m));
+    table.push("mean_settlement_mm", f(&|r| 1e3 * r.mean_settlement_m));
+    table.push("max_settlement_mm", f(&|r| 1e3 * r.max_settlement_m));
+    table.push("peak_wheel_force_kn", f(&|r| 1e-3 * r.peak_wheel_force_n));
+    table.push(
+        "peak_ballast_force_kn",
+        f(&|r| 1e-3 * r.peak_ballast_force_n),
+    );
+    table.push(
+        "tamped",
+        Column::Bool(rows.iter().map(|r| r.tamped).collect()),
+    );
+    if limits.alert_m.is_some() {
+        table.push("alert_exceedances", count(&|r| r.quality.alert_exceedances));
+    }
+    if limits.intervention_m.is_some() {
+        table.push(
+            "intervention_exceedances",
+            count(&|r| r.quality.intervention_exceedances),
+        );
+    }
+    table
 }
 
 /// The output rows of one item.

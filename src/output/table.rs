@@ -100,6 +100,13 @@ impl Table {
         self.columns.push(column);
     }
 
+    /// Appends the columns of `other` (same number of rows).
+    pub fn append(&mut self, other: Table) {
+        for (name, column) in other.names.into_iter().zip(other.columns) {
+            self.push(name, column);
+        }
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, Column::len)
