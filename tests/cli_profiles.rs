@@ -169,7 +169,7 @@ fn psd_list_and_show_report_band_rms() {
         .and_then(|l| l.split(": ").nth(1))
         .and_then(|v| v.trim_end_matches(" mm").parse().ok())
         .unwrap();
-    // FRA closed form: k A [1/W - atan(W/Wc)/Wc] between the limits (irregularities.md §4).
+    // FRA closed form: k A [1/W - atan(W/Wc)/Wc] between the limits (docs/irregularities.md §4).
     let (k, a, wc) = (0.25, 0.5376e-4, 0.8245f64);
     let primitive = |w: f64| -1.0 / w - (w / wc).atan() / wc;
     let two_pi = 2.0 * std::f64::consts::PI;

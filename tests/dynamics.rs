@@ -67,7 +67,7 @@ fn lumped_flat_track_sleeper_forces_equal_their_static_reference() {
         .pass(&flat, &wagon, 25.0)
         .unwrap();
     let s = &result.sleepers;
-    // Interior sleepers (every axle passed them fully): A_ij = A_static (settlement.md §1).
+    // Interior sleepers (every axle passed them fully): A_ij = A_static (docs/settlement.md §1).
     for (i, x) in s.x_m.iter().enumerate() {
         if *x < 20.0 || *x > 45.0 {
             continue;
@@ -366,7 +366,7 @@ fn per_sleeper_peak_wheel_force_is_static_on_flat_track_and_the_summary_peak_at_
 
 #[test]
 fn doubling_the_beam_window_changes_weld_peak_forces_by_under_half_a_percent() {
-    // numerics.md §8: the modelled length must not matter. The window is the vehicle plus a
+    // docs/numerics.md §8: the modelled length must not matter. The window is the vehicle plus a
     // margin each side; doubling its length L adds L/2 to each margin. Same Δt for both runs.
     let wagon = Vehicle::load("hunt-freight-25t").unwrap();
     let geometry = weld(40.0, 25.0, 6.0);

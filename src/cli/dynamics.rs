@@ -18,7 +18,7 @@ use crate::track::Track;
 use crate::vehicle::Vehicle;
 use crate::vehicle::modes::{FrictionState, natural_modes};
 
-/// Sample spacing of generated flat/defect geometry (m): Hunt's 0.1 m (numerics.md §3).
+/// Sample spacing of generated flat/defect geometry (m): Hunt's 0.1 m (docs/numerics.md §3).
 const GENERATED_DX_M: f64 = 0.1;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -262,7 +262,7 @@ fn run_lateral_pass(
 }
 
 /// Prud'homme's limit on the lateral force of an axle, H = 0.85 (10 + P/3) kN with P the
-/// static axle load in kN (well-consolidated track; settlement.md §5.2), per wheelset.
+/// static axle load in kN (well-consolidated track; docs/settlement.md §5.2), per wheelset.
 fn prudhomme_limits_kn(vertical: &PassResult) -> Vec<f64> {
     vertical
         .summary

@@ -7,7 +7,7 @@ use rand_distr::{Distribution, StandardNormal};
 /// Per-sleeper lognormal settlement factors with mean 1 and coefficient of variation `cov`,
 /// spatially correlated: the underlying Gaussian is a first-order autoregression along the
 /// track, correlation exp(-spacing / correlation length) between neighbours (an exponential
-/// correlation function). [L] form: the reference asks for a lognormal factor with a
+/// correlation function). [L] form: docs/settlement.md §9 asks for a lognormal factor with a
 /// correlation length and gives no values; defaults live in the scenario.
 pub fn lognormal_factors<R: Rng + ?Sized>(
     sleepers: usize,
@@ -68,7 +68,7 @@ mod tests {
 /// R_j(x) proportional to e^(-b|x - x_j|) (cos b|x - x_j| + sin b|x - x_j|), b = (k/(4EI))^(1/4),
 /// normalised to sum to one. It is the beam's own smoothing of the support field: a sleeper that
 /// settled more than its neighbours lowers the loaded rail over about 1/b either side instead
-/// of making a sleeper-scale kink (the rail cannot follow one; settlement.md §7 asks for an
+/// of making a sleeper-scale kink (the rail cannot follow one; docs/settlement.md §7 asks for an
 /// interpolation that respects rail bending). Supports are assumed to stay in contact (no voids).
 pub fn loaded_surface(
     sleeper_x_m: &[f64],

@@ -1,5 +1,5 @@
 //! The lateral channel of the deterioration loop (Hunt 1986 §5.4 with trackdet's refinements;
-//! shared/reference/settlement.md §5.1, §8): every cycle each vehicle type runs the lateral
+//! docs/settlement.md §5.1, §8): every cycle each vehicle type runs the lateral
 //! solver over the current alignment (wheel loads from its vertical pass), each sleeper's L/P
 //! at the instant of peak L per axle feeds the BR lateral law (mixed-load form), and the
 //! sleepers shift in the direction of their lateral force. The alignment is the base alignment

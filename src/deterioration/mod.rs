@@ -1,16 +1,16 @@
 //! The deterioration loop (Hunt 1986 Chapter 5 procedure with the refinement he names: forces
-//! recomputed as the geometry evolves; `shared/reference/settlement.md` §7, §9). Per cycle:
+//! recomputed as the geometry evolves; `docs/settlement.md` §7, §9). Per cycle:
 //! every vehicle type of the traffic runs over the current geometry; each sleeper's peak
-//! ballast force per axle becomes an effective load (settlement.md §1), the loads of the cycle
+//! ballast force per axle becomes an effective load (docs/settlement.md §1), the loads of the cycle
 //! are combined by the law's rule and the law advances the sleeper's state; sleeper levels
-//! become a new running surface by a natural cubic spline; sections whose quality crosses the
+//! become the loaded running surface (Geometry, below); sections whose quality crosses the
 //! maintenance policy's limit are tamped. `feedback = false` computes the forces once, on the
 //! initial geometry, for all cycles (Hunt's one-shot procedure).
 //!
 //! Geometry: the route's own profile (random part, measured samples and defects) plus the level
 //! change of each sleeper (settlement down, tamping lift up) as the loaded rail sees it: the
 //! reaction-weighted mean of the support levels (Maxwell-Betti with the Hetényi reactions,
-//! [`field::loaded_surface`]). A cubic spline through the sleepers (the reference's first
+//! [`field::loaded_surface`]). A cubic spline through the sleepers (docs/settlement.md §7's first
 //! suggestion) was tried first: it lets sleeper-to-sleeper
 //! differences of a few mm become 8-16 mrad kinks after one 20 MGT cycle, which a loaded rail
 //! cannot form and which drove the 8.5 t coach at 200 km/h past 20 x its static wheel force.

@@ -61,10 +61,10 @@ pub struct Policy {
     /// Post-tamping SD model.
     pub recovery: Recovery,
     /// Share of the post-tamping variance carried by the pre-tamping shape ("track memory",
-    /// Audley & Andrews), in [0, 1]. No value in the reference [L]: required.
+    /// Audley & Andrews), in [0, 1]. No value in docs/settlement.md §10 [L]: required.
     pub memory_fraction: f64,
-    /// Growth of the deterioration rate per tamping (settlement.md §10): every law's settlement
-    /// is multiplied by (1 + this) after each tamping. Default 0 (no growth) as the reference
+    /// Deterioration-rate growth per tamping (docs/settlement.md §10): every law's settlement
+    /// is multiplied by (1 + this) after each tamping. Default 0 (no growth) as docs/settlement.md
     /// gives no value.
     #[serde(default)]
     pub rate_increase_per_tamping: f64,

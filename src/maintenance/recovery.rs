@@ -50,7 +50,7 @@ impl Recovery {
 
 /// Audley & Andrews (2013), "The effects of tamping on railway track geometry degradation",
 /// *Proc. IMechE F* 227:376-391 [M for details]: SD_after = a + b SD_before + ε, ε ~ N(0, σ),
-/// b < 1 (worse track gains more; very good track can come out worse). The reference has
+/// b < 1 (worse track gains more; very good track can come out worse). docs/settlement.md has
 /// **no verified values**: a, b and σ must be fitted per line and are required here.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -27,7 +27,7 @@ pub struct Restoration {
 }
 
 /// Restores one section's sleeper levels to the SD `target_sd_m` (trackdet's reading of
-/// settlement.md §10 [M]):
+/// docs/settlement.md §10 [M]):
 ///
 /// 1. fit and remove the section's least-squares line (mean and trend): the tamper follows the
 ///    longitudinal design, it does not move the section as a whole;

@@ -3,8 +3,8 @@
 //! very-poor banding whose thresholds the user supplies.
 //!
 //! Sources: EN 13848-5:2008+A1:2010, annex (SD alert-limit ranges over 200 m, D1 band), as
-//! tabulated in the project handbook `../shared/reference/settlement.md` §12. The UK (Network
-//! Rail) band thresholds are *not* in the handbook's sources, so trackdet ships none: the
+//! tabulated in the physics notes `docs/settlement.md` §12. The UK (Network
+//! Rail) band thresholds are *not* in the notes' sources, so trackdet ships none: the
 //! `uk-style` preset only fixes the band names and takes the thresholds from a band file.
 
 use serde::Deserialize;

@@ -1,6 +1,6 @@
 //! Discrete track defects laid on top of the random profile: Hunt's dipped weld, Xiao's three
 //! weld irregularities, the cusp-type dipped joint, rail-length periodic welds and joints, and
-//! the lateral kink. Definitions follow `shared/reference/irregularities.md` §10.
+//! the lateral kink. Definitions follow `docs/irregularities.md` §10.
 //!
 //! Every shape is a rail-top elevation r(x) in metres, **up positive** (lateral shapes: a
 //! lateral offset, positive to the left of the direction of travel). Each shape supplies its
@@ -40,7 +40,7 @@ pub enum Defect {
     /// Hunt's dipped weld (Hunt 1986 §3.4, Fig 3.9): two parabolic approaches of length
     /// `length_m` each side, zero slope at their outer ends, meeting at the weld in a kink of
     /// total angle alpha. r(xi) = -d (1 - |xi|/l)^2 with depth d = alpha l / 4.
-    /// Reading alpha as the total angle is the reference's [M] choice.
+    /// Reading alpha as the total angle is the [M] choice of docs/irregularities.md §10.1.
     DippedWeld {
         at_m: f64,
         angle_rad: f64,
@@ -63,7 +63,7 @@ pub enum Defect {
         depth_m: f64,
     },
     /// Xiao et al. (2010) eq. 36, step irregularity (TSI) of height `height_m` over `length_m`.
-    /// Default (`printed = false`): the reference's recommended smooth half-cosine ramp over the
+    /// Default (`printed = false`): docs/irregularities.md §10.2's smooth half-cosine ramp over the
     /// full length, centred on the weld [M]. `printed = true`: eq. 36 as printed, rising over
     /// only l/2 and ending in a kink at the weld. The step persists beyond the ramp.
     XiaoStep {

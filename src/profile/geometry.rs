@@ -1,6 +1,6 @@
 //! Track geometry as the solvers see it: a sampled rail-top profile on a uniform grid, read
 //! between samples with Hunt's overlapping-parabola interpolation (Hunt 1986 §3.4, Fig 3.6, with
-//! the corrected curvature formula of `shared/reference/numerics.md` §3), plus analytic
+//! the corrected curvature formula of `docs/numerics.md` §3), plus analytic
 //! defects evaluated exactly, with their kinks kept as separate curvature impulses.
 //!
 //! Elevation is up positive, in metres. Solvers (down-positive) convert with one sign in one

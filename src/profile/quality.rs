@@ -1,8 +1,8 @@
 //! Track quality indices per section: SD of the band-passed profile in the EN 13848-1 bands D1
 //! (3-25 m) and D2 (25-70 m), maximum absolute D1 value, and counts of excursions beyond alert
-//! and intervention limits (`shared/reference/settlement.md` §12, irregularities.md §8).
+//! and intervention limits (`docs/settlement.md` §12, docs/irregularities.md §8).
 //!
-//! Band-pass filter (a documented approximation of the EN 13848 filters, as the reference
+//! Band-pass filter (the EN 13848 filters approximated, as docs/irregularities.md §8
 //! allows): remove the least-squares line, extend the record evenly (mirror) so it is periodic
 //! and continuous, and multiply its FFT by a gain that is 1 inside the band and 0 outside with
 //! raised-cosine edges in ln(n), half-width 0.1 (about +-10 % in wavelength), gain 0.5 exactly

@@ -1,5 +1,5 @@
 //! Stationary Gaussian profiles from a PSD by random-phase inverse FFT
-//! (`shared/reference/irregularities.md` §9; Hunt 1986 §4.9).
+//! (`docs/irregularities.md` §9; Hunt 1986 §4.9).
 //!
 //! Recipe: M FFT points at spacing dx, bin width dn = 1/(M dx). Each bin k inside the band gets
 //! the variance of the PSD over its own width (v_k = integral of S_n over [n_k - dn/2, n_k + dn/2]

@@ -1,5 +1,5 @@
 //! Spatial power spectral densities of track irregularity: the built-in families of
-//! `shared/reference/irregularities.md` (Hunt, FRA, ORE B176, China TB/T 3352, SNCF), tabulated
+//! `docs/irregularities.md` (Hunt, FRA, ORE B176, China TB/T 3352, SNCF), tabulated
 //! PSDs, user-parameterised PSD files (TOML), wavenumber units and exact or numerical band
 //! integrals.
 //!
@@ -30,12 +30,12 @@ pub struct Entry {
     pub psd: Psd,
 }
 
-const HUNT: &str = "Hunt 1986, eq. 2.22 / after eq. 2.26 (irregularities.md §2-3)";
+const HUNT: &str = "Hunt 1986, eq. 2.22 / after eq. 2.26 (docs/irregularities.md §2-3)";
 const FRA: &str =
-    "FRA classes, Hamid & Yang 1981; Garg & Dukkipati 1984 (irregularities.md §4); k = 0.25";
-const GERMAN: &str = "ORE/ERRI B176 (irregularities.md §5); treated as one-sided";
-const CHINA: &str = "China TB/T 3352-2014 ballastless track (irregularities.md §6)";
-const SNCF: &str = "SNCF via TTB-2D (Cantero 2022) citing Berawi (irregularities.md §7) [M]";
+    "FRA classes, Hamid & Yang 1981; Garg & Dukkipati 1984 (docs/irregularities.md §4); k = 0.25";
+const GERMAN: &str = "ORE/ERRI B176 (docs/irregularities.md §5); treated as one-sided";
+const CHINA: &str = "China TB/T 3352-2014 ballastless track (docs/irregularities.md §6)";
+const SNCF: &str = "SNCF via TTB-2D (Cantero 2022) citing Berawi (docs/irregularities.md §7) [M]";
 
 /// Every built-in PSD, in a stable order.
 pub fn catalogue() -> Vec<Entry> {

@@ -132,7 +132,7 @@ impl Fra {
 
 /// ORE/ERRI B176 ("German") low/high disturbance spectra, vertical or alignment:
 /// S_Omega = A Omega_c^2 / ((Omega^2 + Omega_r^2)(Omega^2 + Omega_c^2)) in m^2/(rad/m), A in m rad.
-/// Treated as one-sided (the reference notes the sidedness is disputed: a factor 2 in variance).
+/// Treated as one-sided (docs/irregularities.md §5: sidedness disputed, a factor 2 in variance).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct German {
@@ -400,7 +400,7 @@ pub fn china_alignment() -> PiecewisePower {
 }
 
 /// Longest wavelength at which Hunt's lateral PSD, integrated from `shortest_m`, reaches the
-/// RMS `target_rms_m`. The reference's choice for Hunt's "2 mm rms" random alignment [M]:
+/// RMS `target_rms_m`. docs/irregularities.md §3's choice for Hunt's "2 mm rms" alignment [M]:
 /// the thesis gives no band, and the variance of this spectrum grows without bound with the
 /// longest wavelength, so the cap is derived from the RMS. Bisection in ln(lambda).
 pub fn hunt_lateral_cap_m(psd: &HuntLateral, shortest_m: f64, target_rms_m: f64) -> f64 {

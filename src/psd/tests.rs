@@ -39,7 +39,7 @@ fn every_builtin_band_integral_matches_independent_quadrature() {
 
 #[test]
 fn fra_density_in_both_units_follows_the_printed_formula() {
-    // FRA class 4 vertical at Omega = 1 rad/m, written out from irregularities.md §4.
+    // FRA class 4 vertical at Omega = 1 rad/m, written out from docs/irregularities.md §4.
     let omega: f64 = 1.0;
     let wc: f64 = 0.8245;
     let per_rad_cm2 = 0.25 * 0.5376 * wc * wc / (omega * omega * (omega * omega + wc * wc));

@@ -1,6 +1,6 @@
 //! Wavenumber units and wavelength bands. Spatial frequency n (cycles/m) and angular
 //! wavenumber Omega (rad/m) are distinct types, so a density can only change unit through the
-//! conversions of `shared/reference/irregularities.md` §1: S_n(n) = 2 pi S_Omega(Omega),
+//! conversions of `docs/irregularities.md` §1: S_n(n) = 2 pi S_Omega(Omega),
 //! S_n(n) = lambda^2 S_lambda(lambda).
 
 use std::f64::consts::PI;

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
-/// Li & Selig's soil classes (Li & Selig 1996, as tabulated in settlement.md §6) [M-H].
+/// Li & Selig's soil classes (Li & Selig 1996, as tabulated in docs/settlement.md §6) [M-H].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SoilClass {
     /// Silt of low plasticity (ROSE also uses it for sand).
@@ -37,7 +37,7 @@ impl SoilClass {
 /// for one subgrade layer of thickness h, with σ_s the soil's compressive strength and σ_d the
 /// deviatoric stress the sleeper force produces in the layer, taken here as
 /// σ_d = F_sleeper (kN) × `stress_kpa_per_kn`. That stress factor (a Boussinesq or 2:1 spread
-/// to the layer's depth) is a user input [L]: no value is given in the reference.
+/// to the layer's depth) is a user input [L]: no value is given in docs/settlement.md §6.
 /// (a, b, m) come from the soil class, each overridable.
 ///
 /// Continuation: strain hardening, in closed form (N_eq = (S / c)^(1/b)). Within-cycle mix: the

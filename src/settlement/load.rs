@@ -1,4 +1,4 @@
-//! The effective load a law sees (settlement.md §1) and the equivalent load of a mix of axles
+//! The effective load a law sees (docs/settlement.md §1) and the equivalent load of a mix of axles
 //! and vehicle types within one cycle (Hunt eq. 5.2 and its analogue for each law).
 
 use crate::error::{Error, Result};
@@ -23,7 +23,7 @@ pub struct EffectiveLoad {
 }
 
 impl EffectiveLoad {
-    /// **The effective-load rule (settlement.md §1, trackdet's choice [M], the same for every
+    /// **The effective-load rule (docs/settlement.md §1, trackdet's choice [M], the same for every
     /// law):** with r = F_peak / F_static, the ratio of the peak sleeper force while the axle
     /// passes (static load included) to the static sleeper force the same axle produces on
     /// the same track model,

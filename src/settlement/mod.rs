@@ -1,5 +1,5 @@
 //! Settlement laws: one trait ([`SettlementLaw`]), per-sleeper state ([`SleeperState`]), the
-//! effective-load rule ([`EffectiveLoad::from_peak`], `settlement.md` §1) and the equivalent-load
+//! effective-load rule ([`EffectiveLoad::from_peak`], docs/settlement.md §1), the equivalent-load
 //! aggregation across axles and vehicle types ([`LoadMix`], Hunt eq. 5.2 and its analogues).
 //!
 //! Laws (each documents its equation, source, units and confidence marker):

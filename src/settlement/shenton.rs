@@ -17,7 +17,7 @@ use crate::error::Result;
 /// Units at the boundary: the effective axle load arrives in N and is divided by 9.81 kN/t;
 /// the settlement leaves in m. L comes from the sleeper's state (set by tamping).
 ///
-/// Continuation (settlement.md §4, [M]): strain hardening. With the new load, the equivalent
+/// Continuation (docs/settlement.md §4, [M]): strain hardening. With the new load, the equivalent
 /// cycles N_eq solve K_s (A/A_ref) f(N_eq) = S_current, then S = K_s (A/A_ref) f(N_eq + ΔN).
 /// In u = N^b the equation c' u + d u^(1/b) = s is convex and increasing, so Newton started
 /// above the root (at the smaller of s/c' and (s/d)^b) decreases monotonically onto it:

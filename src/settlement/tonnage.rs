@@ -35,7 +35,7 @@ fn advance_tonnage(
 ///
 /// y = γ (1 − e^(−α x)) + β x       (y in mm, x = effective tonnage since tamping in MGT)
 ///
-/// Consolidation (γ, α) plus a linear rate (β). The reference gives no values: all three are
+/// Consolidation (γ, α) plus a linear rate (β). docs/settlement.md §6 has no values: all three are
 /// required. Reading x as tonnage (not passes) is trackdet's choice [M]: with x as passes the
 /// law would not see the load at all.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -106,7 +106,7 @@ impl SettlementLaw for Sato {
 ///
 /// Hunt's OCR does not say whether σ_e is the mean settlement or its SD; trackdet reads it as
 /// the **mean settlement** of the sleeper (the alternative, an SD, would need a random field
-/// the law does not describe). No values exist in the reference: b_0 and b are required.
+/// the law does not describe). No values exist in docs/settlement.md §6: b_0 and b are required.
 /// The log diverges at T → 0, so the settlement is clamped at 0 below the tonnage where the
 /// formula crosses zero (T_ref 10^(−b_0/b)): the law describes the long-term phase only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

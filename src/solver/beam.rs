@@ -1,6 +1,6 @@
 //! The `beam` solver: the rail as a discretely supported Timoshenko (or Euler) beam on rail
 //! pads, rigid sleeper masses and ballast (Xiao 2010 §2.2-2.4 after Zhai;
-//! `track-models.md` §7), in Xiao's moving-sleeper frame (`numerics.md` §8).
+//! `docs/track-models.md` §7), in Xiao's moving-sleeper frame (`docs/numerics.md` §8).
 //!
 //! * The rail is a hinged beam of length L (whole sleeper bays) that moves with the vehicle, the
 //!   whole vehicle centred on it with `window_margin_m` of rail beyond the outer axles. Its

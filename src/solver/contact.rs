@@ -1,6 +1,6 @@
 //! Lateral wheel/rail contact: contact geometry of a coned tread with a flange, the Hertz
 //! ellipse, Kalker's linear creep coefficients and Shen-Hedrick-Elkins saturation
-//! (shared/reference/vehicle-models.md §9).
+//! (docs/vehicle-models.md §9).
 
 use std::f64::consts::PI;
 
@@ -9,14 +9,14 @@ use crate::vehicle::lateral::LateralData;
 /// Young's modulus and Poisson's ratio of wheel and rail steel.
 const STEEL_MODULUS_PA: f64 = 2.1e11;
 const STEEL_POISSON: f64 = 0.3;
-/// Shear modulus of steel, E/(2(1 + ν)) ≈ 8.1e10 Pa (the reference's 8e10).
+/// Shear modulus of steel, E/(2(1 + ν)) ≈ 8.1e10 Pa (docs/vehicle-models.md §9: 8e10).
 const STEEL_SHEAR_PA: f64 = STEEL_MODULUS_PA / (2.0 * (1.0 + STEEL_POISSON));
 
 /// Kalker's creep and spin coefficients for ν = 0.25 (Kalker 1967, as tabulated in Garg &
 /// Dukkipati 1984 and Iwnicki's handbook) against g = a/b for a <= b (first ten rows, g = 0.1 ..
 /// 1.0) and g = b/a for b <= a (last nine rows, g = 0.9 .. 0.1): columns C11, C22, C23, C33.
 /// a is the semi-axis along the rolling direction. [M: transcribed; at a = b it gives the
-/// reference's C11 4.12, C22 3.67, C23 1.47 and C33 1.19.] The Hertz patch uses steel's
+/// C11-C33 of docs/vehicle-models.md §9 (4.12, 3.67, 1.47, 1.19).] The Hertz patch uses steel's
 /// ν = 0.3; the table's nearest column is ν = 0.25 (a few per cent in the coefficients).
 #[allow(clippy::approx_constant)] // 3.14 is Kalker's C22 at a/b = 0.6, not π
 const KALKER_A_OVER_B: [[f64; 4]; 10] = [

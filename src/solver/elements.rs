@@ -1,5 +1,5 @@
 //! Element laws of Hunt's component element method (Hunt 1986 §3.3, Figs 3.3-3.4;
-//! `vehicle-models.md` §3, §7). Each law keeps its own history between steps, so hysteresis and
+//! docs/vehicle-models.md §3, §7). Each law keeps its own history between steps, so hysteresis and
 //! damper memory survive from one step to the next; nothing here allocates.
 
 /// Unilateral Hertz contact: P = (δ/G)^1.5 for δ > 0, else 0 (loss of contact is real).

@@ -1,5 +1,5 @@
 //! Lateral dynamics of Hunt's two-axle vehicle on the lumped lateral track (Hunt 1986 §3.6-3.8,
-//! §4.8; shared/reference/vehicle-models.md §8-9, track-models.md §9).
+//! §4.8; docs/vehicle-models.md §8-9, docs/track-models.md §9).
 //!
 //! **Model.** Eight DOFs: per wheelset lateral y_i and yaw ψ_i, body lateral y_b and yaw ψ_b,
 //! and one lumped track-layer DOF s_i under each wheelset (K = 2k_b/β, M = 3m_t/(2β),
@@ -7,7 +7,7 @@
 //! enters only through the contact offset y_i − y_a(x_i) − s_i and no track-coordinate inertia
 //! terms are needed; this is exact on straight track with irregularities and kinks, which is
 //! the trackdet use (curves are not modelled). Signs follow the standard linear derivation
-//! (Wickens; Garg & Dukkipati 1984 ch. 5), as the reference asks, y left positive, ψ nose-left.
+//! (Wickens; Garg & Dukkipati 1984 ch. 5; docs/vehicle-models.md §8), y left positive, ψ nose-left.
 //!
 //! **Contact.** Coned tread (r = r_0 ± λ y), Kalker's linear creep with Shen-Hedrick-Elkins
 //! saturation, creepages γ_x = ∓l_0 ψ̇/v − Δr/r_0, γ_y = (ẏ − ṡ)/v − ψ, spin ψ̇/v ∓ sin δ/r_0,
@@ -19,7 +19,7 @@
 //! in series only with the flange, flange friction is neglected, and the wheel loads are the
 //! vertical pass's forces plus a quasi-static load transfer S h_cg/(2 l_0) (body roll omitted).
 //!
-//! **Integration.** Semi-implicit Euler (Hunt's "pantograph" method, numerics.md §2) with a
+//! **Integration.** Semi-implicit Euler (Hunt's "pantograph" method, docs/numerics.md §2) with a
 //! step below the creep-damping and stiffness limits. No allocation in the time loop.
 
 use crate::error::{Error, Result};

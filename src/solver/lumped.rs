@@ -263,7 +263,7 @@ fn static_system(
 }
 
 /// ω_max of the linearised vehicle (friction locked) on the lumped track with the Hertz
-/// tangent at three times the static load (k_H × 1.44, numerics.md §9).
+/// tangent at three times the static load (k_H × 1.44, docs/numerics.md §9).
 fn highest_frequency(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> f64 {
     let n = model.len();
     let total = n + model.wheels.len();

@@ -145,7 +145,7 @@ pub struct SleeperLoads {
     /// Peak sleeper-to-ballast force while each axle passes.
     pub peak_ballast_n: Vec<f64>,
     /// The same peak for the static wheel loads on the same track model (rail-seat and ballast
-    /// static forces are equal): the F_static,ij of settlement.md §1.
+    /// static forces are equal): the F_static,ij of docs/settlement.md §1.
     pub static_n: Vec<f64>,
     /// Minimum rail-seat force over the pass (negative = uplift), per sleeper.
     pub min_rail_seat_n: Vec<f64>,
@@ -254,7 +254,7 @@ impl Solver {
     }
 }
 
-/// The step rule of `numerics.md` §9: the profile curvature is held over a step, so
+/// The step rule of `docs/numerics.md` §9: the profile curvature is held over a step, so
 /// Δt ≤ (L_sample/v)/5; an accuracy or stability bound from the model; a user step is checked
 /// against the explicit stability limit 2/ω_max.
 pub(crate) fn step_size(
@@ -303,7 +303,7 @@ pub(crate) fn pass_extent(geometry: &Geometry, length_m: f64, name: &str) -> Res
 
 /// Down-positive irregularity acceleration under a wheel at `x_m` moving at `speed`: v² times
 /// the curvature of z_t = -r, plus each kink crossed in this step as an impulse -α v/Δt spread
-/// over the step (Hunt Fig 3.9; `numerics.md` §3). Kinks are taken in (x - h/2, x + h/2].
+/// over the step (Hunt Fig 3.9; `docs/numerics.md` §3). Kinks are taken in (x - h/2, x + h/2].
 #[inline]
 pub(crate) fn track_acceleration(geometry: &Geometry, x_m: f64, speed: f64, dt_s: f64) -> f64 {
     let sample = geometry.vertical(x_m);

@@ -1,4 +1,4 @@
-//! Static equilibrium of vehicle + track + Hertz preload under gravity (`numerics.md` §6):
+//! Static equilibrium of vehicle + track + Hertz preload under gravity (`docs/numerics.md` §6):
 //! Newton iteration on K u + Σ_j P_j(a_j·u) a_j = f, where a_j maps the displacements to the
 //! Hertz compression of wheel j (wheel DOF minus the rail displacement under it) and P is the
 //! unilateral Hertz law. The start is the linearised contact at the rigid-support wheel loads.

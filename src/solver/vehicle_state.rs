@@ -1,5 +1,5 @@
 //! The vehicle half of a pass: Hunt's component element method (Hunt 1986 §3.3, Fig 3.14;
-//! `numerics.md` §1). No matrices are assembled; each step sums the element forces on every
+//! `docs/numerics.md` §1). No matrices are assembled; each step sums the element forces on every
 //! mass, adds gravity, the contact forces and the track-following forcing -M Z̈_t (eq 3.2), and
 //! advances by central difference z_{T+1} = 2 z_T - z_{T-1} + Δt² Q/m. Element velocities come
 //! from the three-point backward difference inside the damper law. Nothing allocates per step.

@@ -3,7 +3,7 @@
 //! interpolates.
 //!
 //! [`InfluenceLine::hetenyi`] is the static beam on an elastic foundation (Hetényi 1946; Hunt
-//! 1986 Chapter 5; `track-models.md` §5): support pressure q(ξ) = (Pβ/2) e^(-βξ)(cos βξ + sin βξ),
+//! 1986 Ch. 5; docs/track-models.md §5): support pressure q(ξ) = (Pβ/2) e^(-βξ)(cos βξ + sin βξ),
 //! sleeper load ≈ q(ξ) l, with the discrete weights normalised to sum to one (recommended) so
 //! that the sleepers carry exactly the track force. [`InfluenceLine::from_phases`] takes
 //! ordinates computed elsewhere (the beam solver's own static solution).

@@ -1,6 +1,6 @@
 //! Lateral track: Hunt's two-layer model (rail head on its web over a track beam on the ballast,
 //! Hunt 1986 eqs 2.23-2.24, §2.8, App. III) and its lumped equivalent (Hunt Figs 2.23-2.24;
-//! shared/reference/track-models.md §9).
+//! docs/track-models.md §9).
 //!
 //! The lumped track the lateral solver uses is (a) a one-DOF track layer built as in App. I,
 //! K = 2 k_b/β, M = 3 m_t/(2β), C = 3 c_b/(2β) with β = (k_b/(4 EI_l))^(1/4), carrying the
@@ -221,7 +221,7 @@ mod tests {
     #[test]
     fn hunt_values_give_the_derived_lumped_track() {
         let track = LateralTrack::new(LateralTrackData::default(), 0.7, 0.0);
-        // track-models.md §9: β_l = 1.455 1/m, K = 3.55e7 N/m, M = 605 kg, C = 1.72e5 N s/m.
+        // docs/track-models.md §9: β_l = 1.455 1/m, K = 3.55e7 N/m, M = 605 kg, C = 1.72e5 N s/m.
         assert!((track.beta_per_m - 1.455).abs() < 2e-3);
         assert!((track.stiffness_n_per_m / 3.55e7 - 1.0).abs() < 3e-3);
         assert!((track.mass_kg / 605.0 - 1.0).abs() < 3e-3);

@@ -1,5 +1,5 @@
 //! Hunt's equivalent lumped (one-DOF) track under a wheel (Hunt 1986 App. I; reference
-//! `track-models.md` §6), per rail.
+//! `docs/track-models.md` §6), per rail.
 //!
 //! Single layer (eqs I.4-I.6): matching the low-frequency expansion of the beam-on-Winkler
 //! receptance to a mass-spring-damper gives K_t = 2k/β, M_t = 3m/(2β), C_t = 3c/(2β) with
@@ -8,13 +8,13 @@
 //! the share f_i = (1/k_i)/Σ(1/k_j) of the rail deflection, and equating strain energy,
 //! dissipation and kinetic energy gives k_e = 1/Σ(1/k_j), c_e = Σ c_i f_i², and
 //! m_e = m_r + m_s (1 - f_pad)² + m_b f_subgrade². For pad + ballast this is Hunt's
-//! c_e = (c_p k_f² + c_f k_p²)/(k_f + k_p)² and the reference's recommended physical reading
+//! c_e = (c_p k_f² + c_f k_p²)/(k_f + k_p)² and the physical reading (docs/track-models.md §6)
 //! m_e = m_r + m_s k_p²/(k_f + k_p)² [M] (the alternative m_r k_f²/(k_f+k_p)² rail weighting is
 //! not implemented). A rigid pad is the limit k_p -> infinity (single layer, m = m_r + m_s).
 //! Zhai's ballast mass and subgrade extend the same series rule; the ballast shear coupling is
 //! ignored by the lumped track [M].
 //!
-//! Valid to about 50 Hz (track-models.md §6); it represents the ballast force poorly because it
+//! Valid to ~50 Hz (docs/track-models.md §6); it represents the ballast force poorly because it
 //! has no sleeper layer.
 
 use super::Track;

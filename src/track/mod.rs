@@ -1,6 +1,6 @@
 //! Vertical track parameter sets (`data/tracks/*.toml`, embedded in the binary, or a user's
 //! file), validated on load, and what the solvers derive from them: the discrete rail-seat
-//! layering of the beam model (Xiao/Zhai, `shared/reference/track-models.md` §7), Hunt's
+//! layering of the beam model (Xiao/Zhai, `docs/track-models.md` §7), Hunt's
 //! equivalent lumped one-DOF track (App. I, [`lumped`]) and the static beam-on-elastic-foundation
 //! influence line used to spread a track force to sleepers (Hetényi, [`influence`]), and the
 //! lateral track with its lumped equivalent ([`lateral`], whole-track values).
@@ -46,7 +46,7 @@ pub fn builtin_names() -> Vec<&'static str> {
 }
 
 /// In the beam model a rigid pad ("no pads") is a pad this many times stiffer than the ballast
-/// per rail seat (track-models.md §7, [M]).
+/// per rail seat (docs/track-models.md §7, [M]).
 pub const RIGID_PAD_STIFFNESS_FACTOR: f64 = 100.0;
 
 /// The rail (one rail).
@@ -115,7 +115,7 @@ pub struct TrackData {
     pub lateral: Option<lateral::LateralTrackData>,
 }
 
-/// Per-rail-seat values of the discrete support (track-models.md §7).
+/// Per-rail-seat values of the discrete support (docs/track-models.md §7).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Seat {
     pub pad_stiffness_n_per_m: f64,
@@ -360,7 +360,7 @@ impl Track {
     }
 
     /// The equivalent single-layer foundation for the static influence line: pad, ballast and
-    /// subgrade in series, per metre (track-models.md §5, [M] choice k_e = k_f k_p/(k_f + k_p)).
+    /// subgrade in series, per metre (docs/track-models.md §5, [M]: k_e = k_f k_p/(k_f + k_p)).
     pub fn series_foundation_n_per_m2(&self) -> f64 {
         let seat = &self.seat;
         let mut compliance = 1.0 / seat.ballast_stiffness_n_per_m;
@@ -416,7 +416,7 @@ mod tests {
         assert!(close(lumped.stiffness_n_per_m, 2.0 * ke / beta));
         assert!(close(lumped.mass_kg, 1.5 * me / beta));
         assert!(close(lumped.damping_n_s_per_m, 1.5 * ce / beta));
-        // The handbook's derived table (8.69e7 N/m, 253 kg, 1.149e5 N s/m) to its 3 figures.
+        // docs/track-models.md §6's derived table (8.69e7 N/m, 253 kg, 1.149e5 N s/m), 3 figures.
         assert!((lumped.stiffness_n_per_m / 8.69e7 - 1.0).abs() < 2e-3);
         assert!((lumped.mass_kg / 253.0 - 1.0).abs() < 3e-3);
         // No pads: the single layer m = 306 kg/m, k = 70e6 N/m² (eqs I.4-I.6).
@@ -425,7 +425,7 @@ mod tests {
         assert!((beta - 1.377).abs() < 1e-3);
         assert!(close(single.stiffness_n_per_m, 2.0 * 70e6 / beta));
         assert!(close(single.mass_kg, 1.5 * 306.0 / beta));
-        // The static stiffness 2k/β is exactly Hetényi's P / w(0) = 2k/β (track-models.md §5).
+        // The static stiffness 2k/β is exactly Hetényi's P / w(0) = 2k/β (docs/track-models.md §5).
         for name in builtin_names() {
             let track = Track::load(name).unwrap();
             assert!(track.lumped().stiffness_n_per_m > 1e7, "{name}");

@@ -1,5 +1,5 @@
 //! Lateral data of a two-axle vehicle: the `[lateral]` table of a vehicle file (Hunt 1986
-//! §3.6-3.7 and Table 4.2; shared/reference/vehicle-models.md §6.5, §8-9).
+//! §3.6-3.7 and Table 4.2; docs/vehicle-models.md §6.5, §8-9).
 //!
 //! Owns the parameters and their validation only; the equations are in `solver::lateral`.
 

@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 
 pub use model::{Dof, DofKind, Friction, RailModel, Suspension, Viscous, Wheel};
 
-/// Standard gravity (m/s²); a source's "t" of load is 9.81 kN (shared/reference/README.md).
+/// Standard gravity (m/s²); a source's "t" of load is 9.81 kN (docs/README.md).
 pub const GRAVITY_M_PER_S2: f64 = 9.81;
 
 /// Vehicle files shipped with trackdet, embedded so names work from any directory.

@@ -1,6 +1,6 @@
 //! The per-rail vehicle model: half of every mass, inertia, spring, damper and friction level
 //! of the whole vehicle on one rail (Hunt 1986 §3.1 with the per-rail rule of
-//! `shared/reference/track-models.md` §6), so that a contact force is the force of one wheel on
+//! `docs/track-models.md` §6), so that a contact force is the force of one wheel on
 //! one rail and the track parameters (per rail) are used as printed.
 //!
 //! Coordinates are Hunt's track-following ones (§3.2, eq 3.2): every DOF is measured relative to

@@ -1,4 +1,4 @@
-//! Modal analysis of the linearised per-rail vehicle on Hunt's lumped track (vehicle-models.md
+//! Modal analysis of the linearised per-rail vehicle on Hunt's lumped track (docs/vehicle-models.md
 //! §4): K = B diag(k) Bᵀ from the suspension elements (friction dampers locked: k + k_f, or
 //! sliding: k alone, Hunt §3.3), the Hertz contact linearised at the static wheel load,
 //! k_H = 1.5 P^(1/3)/G, and one lumped track mass per wheel (App. I). Undamped frequencies come
@@ -25,7 +25,7 @@ pub struct Mode {
     pub frequency_hz: f64,
 }
 
-/// Hertz tangent stiffness k_H = dP/dδ = 1.5 P^(1/3) / G (vehicle-models.md §7).
+/// Hertz tangent stiffness k_H = dP/dδ = 1.5 P^(1/3) / G (docs/vehicle-models.md §7).
 pub fn hertz_tangent_n_per_m(load_n: f64, hertz_coefficient: f64) -> f64 {
     1.5 * load_n.max(0.0).cbrt() / hertz_coefficient
 }
