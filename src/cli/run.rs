@@ -134,18 +134,20 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
         if !args.resume {
             return None;
         }
-        let cycles = output::read_table(&work_file(&out, item, "cycles")).ok()?;
-        let events = output::read_table(&work_file(&out, item, "events")).ok()?;
-        let spectra = output::read_table(&work_file(&out, item, "spectra")).ok()?;
+        let read = |kind: &str| output::read_table(&work_file(&out, item, kind)).ok();
         Some(ItemTables {
-            cycles,
-            events,
-            spectra,
+            cycles: read("cycles")?,
+            events: read("events")?,
+            inspections: read("inspections")?,
+            costs: read("costs")?,
+            spectra: read("spectra")?,
         })
     };
-    // Events and spectra first: the cycles file marks an item complete.
+    // Everything else first: the cycles file marks an item complete.
     let store = |item: Item, tables: &ItemTables| -> Result<()> {
         output::write_table(&work_file(&out, item, "events"), &tables.events)?;
+        output::write_table(&work_file(&out, item, "inspections"), &tables.inspections)?;
+        output::write_table(&work_file(&out, item, "costs"), &tables.costs)?;
         output::write_table(&work_file(&out, item, "spectra"), &tables.spectra)?;
         output::write_table(&work_file(&out, item, "cycles"), &tables.cycles)
     };
@@ -353,16 +355,15 @@ pub fn run_merge(args: &MergeArgs) -> Result<String> {
     let plan = engine::plan(scenario, "manifest.json scenario")?;
     let mut found: std::collections::BTreeMap<Item, ItemTables> = Default::default();
     for part in &args.parts {
-        let cycles = output::read_table(&part.join("cycles.parquet"))?;
-        let events = output::read_table(&part.join("events.parquet"))?;
-        let spectra = output::read_table(&part.join("spectra.parquet"))?;
-        for (item, tables) in engine::split_items(
-            &plan,
-            &cycles,
-            &events,
-            &spectra,
-            &part.display().to_string(),
-        )? {
+        let read = |name: &str| output::read_table(&part.join(format!("{name}.parquet")));
+        let joined = ItemTables {
+            cycles: read("cycles")?,
+            events: read("events")?,
+            inspections: read("inspections")?,
+            costs: read("costs")?,
+            spectra: read("spectra")?,
+        };
+        for (item, tables) in engine::split_items(&plan, &joined, &part.display().to_string())? {
             if found.insert(item, tables).is_some() {
                 return Err(Error::input(format!(
                     "{}: policy '{}' realisation {} is also in another part (duplicated)",

@@ -22,6 +22,7 @@
 //! scenarios or printing.
 
 pub mod field;
+mod inspections;
 pub mod lateral;
 
 pub use lateral::{LateralRow, LateralSettings};
@@ -29,9 +30,7 @@ pub use lateral::{LateralRow, LateralSettings};
 use rand::{Rng, RngExt};
 
 use crate::error::{Error, Result};
-use crate::maintenance::{
-    Action, Event, Policy, Section, SectionCondition, SectionMaintenance, Trigger,
-};
+use crate::maintenance::{Event, Inspection, Policy, SectionMaintenance, Trigger, YEARS_SLACK};
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
 use crate::psd::Band;
@@ -40,6 +39,7 @@ use crate::solver::lateral::WheelLoads;
 use crate::solver::{Options, PassResult, Prepared, Solver};
 
 use crate::vehicle::Vehicle;
+use inspections::{Care, Point};
 use lateral::{LateralChannel, LateralForces};
 
 /// One vehicle type of the traffic.
@@ -137,6 +137,8 @@ pub struct Snapshot {
 pub struct Outcome {
     pub rows: Vec<SectionRow>,
     pub events: Vec<Event>,
+    /// Every section at every inspection (with maintenance).
+    pub inspections: Vec<Inspection>,
     pub snapshots: Vec<Snapshot>,
     /// Peak forces per vehicle type, section and cycle.
     pub type_rows: Vec<TypeRow>,
@@ -167,6 +169,7 @@ struct Sleepers {
 }
 
 /// Forces of one cycle, per vehicle type, on the route's sleepers.
+#[derive(Clone)]
 struct CycleForces {
     /// [type][sleeper * axles + axle] peak ballast force (N).
     peak_n: Vec<Vec<f64>>,
@@ -238,6 +241,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let mut outcome = Outcome {
         rows: Vec::new(),
         events: Vec::new(),
+        inspections: Vec::new(),
         snapshots: Vec::new(),
         type_rows: Vec::new(),
         sleeper_x_m: sleepers.x_m.clone(),
@@ -271,6 +275,12 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     outcome
         .snapshots
         .push(snapshot(0, &vertical, &settlement, lateral.as_ref()));
+    let mut care = Care::new(settings, traffic, &vertical_solver, profile, &ranges)?;
+    // Hunt's one-shot procedure computes every force on the initial geometry.
+    let initial = (!settings.feedback).then(|| vertical.clone());
+    let years_per_cycle = settings.years_per_cycle;
+    let mut step_traffic = traffic.to_vec();
+    let mut cycles_done = 0.0;
     for cycle in 1..=settings.cycles {
         if settings.feedback && cycle > 1 {
             (forces, lateral_forces) = cycle_forces(
@@ -282,51 +292,108 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                 settings,
                 lateral.as_ref(),
             )?;
-        }
-        settle(&mut sleepers, traffic, &forces, &settings.law, cycle)?;
-        if let (Some(channel), Some(lateral_forces)) = (lateral.as_mut(), lateral_forces.as_ref()) {
-            channel.settle(traffic, lateral_forces, &sleepers.x_m, cycle)?;
-            channel.update_alignment(profile, &sleepers.x_m);
-        }
-        let years = cycle as f64 * settings.years_per_cycle;
-        surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
-        let tamped = if settings.maintenance.is_some() {
-            let conditions = quality::sections(
+            care.forces_changed();
+            care.refresh(
+                profile,
                 &vertical,
-                profile.x0_m,
-                profile.dx_m,
-                settings.section_m,
-                settings.limits,
-            )?;
-            let lateral_sd_mm = match &lateral {
-                Some(channel) => Some(channel.section_sd_mm(profile, settings.section_m)?),
-                None => None,
-            };
-            let tamped = maintain(
-                &mut sleepers,
-                &mut maintenance,
+                &forces,
+                &sleepers,
+                &ranges,
                 settings,
-                cycle,
-                years,
-                (&conditions, lateral_sd_mm.as_deref()),
-                maintenance_rng,
-                &mut outcome.events,
-                lateral.as_mut(),
+                &maintenance,
             )?;
-            if tamped.iter().any(|&t| t) {
-                surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
-                if let Some(channel) = lateral.as_mut() {
+        }
+        let mut tamped = vec![false; ranges.len()];
+        let end = cycle as f64 * years_per_cycle;
+        let mut years = (cycle - 1) as f64 * years_per_cycle;
+        loop {
+            // Settle to the next inspection or due work (or the cycle's end) with the cycle's
+            // loads, a fraction of its passes at a time.
+            let (next, inspect) = care.next_point(years, end, &maintenance);
+            let fraction = if years_per_cycle > 0.0 {
+                (next - years) / years_per_cycle
+            } else {
+                1.0
+            };
+            if fraction > 0.0 {
+                for (step, full) in step_traffic.iter_mut().zip(traffic) {
+                    step.vehicles_per_cycle = full.vehicles_per_cycle * fraction;
+                }
+                settle(
+                    &mut sleepers,
+                    &step_traffic,
+                    care.effective(&forces),
+                    &settings.law,
+                    cycle,
+                )?;
+                if let (Some(channel), Some(lateral_forces)) =
+                    (lateral.as_mut(), lateral_forces.as_ref())
+                {
+                    channel.settle(&step_traffic, lateral_forces, &sleepers.x_m, cycle)?;
                     channel.update_alignment(profile, &sleepers.x_m);
                 }
+                cycles_done += fraction;
+                surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
             }
-            tamped
-        } else {
-            vec![false; ranges.len()]
-        };
+            years = next;
+            if settings.maintenance.is_some() {
+                let point = Point {
+                    cycle,
+                    years,
+                    mgt: cycles_done * mgt_per_cycle,
+                    inspect,
+                };
+                let change = care.act(
+                    point,
+                    profile,
+                    &vertical,
+                    &mut sleepers,
+                    &mut maintenance,
+                    maintenance_rng,
+                    &mut outcome,
+                    lateral.as_mut(),
+                    &mut tamped,
+                )?;
+                if change.worked {
+                    surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+                    if let Some(channel) = lateral.as_mut() {
+                        channel.update_alignment(profile, &sleepers.x_m);
+                    }
+                    if settings.feedback {
+                        // Tamping changes the geometry the traffic runs over, so the forces.
+                        (forces, lateral_forces) = cycle_forces(
+                            profile,
+                            &vertical,
+                            &prepared,
+                            &sleepers,
+                            &ranges,
+                            settings,
+                            lateral.as_ref(),
+                        )?;
+                        care.forces_changed();
+                    }
+                }
+                if change.worked || change.restrictions {
+                    let geometry = initial.as_deref().unwrap_or(&vertical);
+                    care.refresh(
+                        profile,
+                        geometry,
+                        &forces,
+                        &sleepers,
+                        &ranges,
+                        settings,
+                        &maintenance,
+                    )?;
+                }
+            }
+            if next + YEARS_SLACK >= end {
+                break;
+            }
+        }
         let traffic_so_far = [
             cycle as f64 * axles_per_cycle,
             cycle as f64 * mgt_per_cycle,
-            years,
+            end,
         ];
         record(
             &mut outcome,
@@ -335,7 +402,10 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
             profile,
             &vertical,
             &sleepers,
-            (&forces, lateral.as_ref().zip(lateral_forces.as_ref())),
+            (
+                care.effective(&forces),
+                lateral.as_ref().zip(lateral_forces.as_ref()),
+            ),
             &tamped,
             settings,
         )?;
@@ -345,6 +415,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                 .push(snapshot(cycle, &vertical, &settlement, lateral.as_ref()));
         }
     }
+    care.close(settings.cycles, &mut maintenance, &mut outcome.events);
     outcome.sleeper_settlement_m = sleepers.change_m.iter().map(|c| -c).collect();
     if let Some(channel) = &lateral {
         outcome.sleeper_lateral_shift_m = channel.shift_m().to_vec();
@@ -402,12 +473,18 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
         ));
     }
     if let Some(policy) = &settings.maintenance {
-        let needs_time =
-            matches!(policy.trigger, Trigger::FixedInterval { .. }) || policy.delay_years > 0.0;
+        let needs_time = matches!(policy.trigger, Trigger::FixedInterval { .. })
+            || policy.delay_years > 0.0
+            || policy.delay_months > 0.0
+            || policy
+                .urgent
+                .as_ref()
+                .is_some_and(|u| u.response_days > 0.0);
         if needs_time && settings.years_per_cycle <= 0.0 {
             return Err(Error::input(
-                "maintenance: a fixed-interval trigger or delay_years needs calendar time per cycle, \
-                 which this run does not have (use delay_cycles, or a scenario with cycle years)",
+                "maintenance: a fixed-interval trigger, delay_years, delay_months or \
+                 urgent.response_days needs calendar time per cycle, which this run does not \
+                 have (use delay_cycles, or a scenario with cycle years)",
             ));
         }
     }
@@ -666,69 +743,6 @@ fn settle(
 /// SD of the D1 band-passed sleeper levels (m): the maintenance metric.
 fn sleeper_sd(levels: &[f64], spacing_m: f64) -> f64 {
     quality::standard_deviation(&quality::band_pass(levels, spacing_m, &Band::D1))
-}
-
-#[allow(clippy::too_many_arguments)]
-fn maintain<R: Rng + ?Sized>(
-    sleepers: &mut Sleepers,
-    maintenance: &mut [SectionMaintenance],
-    settings: &Settings,
-    cycle: usize,
-    years: f64,
-    (conditions, lateral_sd_mm): (&[SectionQuality], Option<&[f64]>),
-    rng: &mut R,
-    events: &mut Vec<Event>,
-    mut lateral: Option<&mut LateralChannel>,
-) -> Result<Vec<bool>> {
-    let mut tamped = vec![false; sleepers.spans.len()];
-    let Some(policy) = &settings.maintenance else {
-        return Ok(tamped);
-    };
-    let spacing = if sleepers.x_m.len() > 1 {
-        sleepers.x_m[1] - sleepers.x_m[0]
-    } else {
-        1.0
-    };
-    let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
-    for (section, &(a, b)) in sleepers.spans.clone().iter().enumerate() {
-        let mut levels: Vec<f64> = (a..b)
-            .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
-            .collect();
-        // The trigger sees the same indices the outputs report (the loaded surface, D1).
-        let condition = SectionCondition {
-            sd_mm: 1e3 * conditions[section].sd_d1_m,
-            worst_defect_mm: 1e3 * conditions[section].max_abs_d1_m,
-            lateral_sd_mm: lateral_sd_mm.map(|sd| sd[section]),
-        };
-        let action = policy.decide(&mut maintenance[section], cycle as u64, years, condition);
-        if matches!(action, Action::Nothing) {
-            continue;
-        }
-        let event = policy.intervene(
-            action,
-            cycle as u64,
-            years,
-            Section {
-                index: section,
-                levels_m: &mut levels,
-                sleepers: &mut sleepers.states[a..b],
-                maintenance: &mut maintenance[section],
-            },
-            &metric,
-            rng,
-        )?;
-        if let Some(event) = event {
-            for (k, s) in (a..b).enumerate() {
-                sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
-            }
-            if let Some(channel) = lateral.as_deref_mut() {
-                channel.line(policy, (a, b), &metric, rng)?;
-            }
-            tamped[section] = true;
-            events.push(event);
-        }
-    }
-    Ok(tamped)
 }
 
 /// The running surface: base profile plus the loaded-rail level of the sleeper level changes.

@@ -39,7 +39,7 @@ use crate::track::Track;
 use crate::vehicle::Vehicle;
 
 /// Output schema version (bump when a column changes).
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// One policy, resolved: vehicles loaded, volumes turned into vehicles per cycle.
 #[derive(Debug, Clone)]
@@ -402,7 +402,6 @@ impl Plan {
         ));
         let events = &outcome.events;
         let m = events.len();
-        let years_per_cycle = self.policies[item.policy].years_per_cycle;
         let e = |get: &dyn Fn(&crate::maintenance::Event) -> f64| {
             Column::F64(events.iter().map(get).collect())
         };
@@ -413,7 +412,7 @@ impl Plan {
                 "cycle",
                 Column::I64(events.iter().map(|ev| ev.cycle as i64).collect()),
             )
-            .with("years", e(&|ev| ev.cycle as f64 * years_per_cycle))
+            .with("years", e(&|ev| ev.years))
             .with(
                 "section",
                 Column::I64(events.iter().map(|ev| ev.section as i64).collect()),
@@ -430,10 +429,15 @@ impl Plan {
             .with("sd_before_mm", e(&|ev| ev.sd_before_mm))
             .with("sd_after_mm", e(&|ev| ev.sd_after_mm))
             .with("mean_lift_mm", e(&|ev| ev.mean_lift_mm))
-            .with("max_lift_mm", e(&|ev| ev.max_lift_mm));
+            .with("max_lift_mm", e(&|ev| ev.max_lift_mm))
+            .with("start_years", e(&|ev| ev.years))
+            .with("end_years", e(&|ev| ev.end_years))
+            .with("length_m", e(&|ev| ev.length_m));
         ItemTables {
             cycles,
             events: events_table,
+            inspections: inspections_table(name, item, &outcome.inspections),
+            costs: costs_table(name, item, &self.scenario.costs, outcome),
             spectra: self.spectra_table(item, outcome),
         }
     }
@@ -489,6 +493,7 @@ impl Plan {
             &Outcome {
                 rows: Vec::new(),
                 events: Vec::new(),
+                inspections: Vec::new(),
                 snapshots: Vec::new(),
                 type_rows: Vec::new(),
                 sleeper_x_m: Vec::new(),
@@ -507,11 +512,15 @@ impl Plan {
         };
         let cycles = join(|t| &t.cycles)?;
         let events = join(|t| &t.events)?;
+        let inspections = join(|t| &t.inspections)?;
+        let costs = join(|t| &t.costs)?;
         let spectra = join(|t| &t.spectra)?;
         let summary = summary_table(self, &cycles, &events)?;
         Ok(RunTables {
             cycles,
             events,
+            inspections,
+            costs,
             summary,
             spectra,
         })
@@ -597,41 +606,99 @@ fn push_lateral_columns(table: &mut Table, rows: &[deterioration::SectionRow]) {
     table.push("peak_lateral_ratio", f(&|l| l.peak_ratio));
 }
 
+/// The inspections of one item: a row per section and inspection with the measured indices
+/// and the decision taken (`action`: none, tamping, renewal, urgent-tamping, speed-restriction).
+fn inspections_table(policy: &str, item: Item, rows: &[crate::maintenance::Inspection]) -> Table {
+    let n = rows.len();
+    let f = |get: &dyn Fn(&crate::maintenance::Inspection) -> f64| {
+        Column::F64(rows.iter().map(get).collect())
+    };
+    Table::new()
+        .with("policy", Column::Str(vec![policy.to_string(); n]))
+        .with("realisation", Column::I64(vec![item.realisation as i64; n]))
+        .with("years", f(&|r| r.years))
+        .with("mgt", f(&|r| r.mgt))
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
+        .with("sd_d1_mm", f(&|r| r.condition.sd_mm))
+        .with("max_abs_d1_mm", f(&|r| r.condition.worst_defect_mm))
+        .with(
+            "action",
+            Column::Str(rows.iter().map(|r| r.action_str().to_string()).collect()),
+        )
+}
+
+/// The costs of one item (`maintenance::cost_rows` at the scenario's unit costs).
+fn costs_table(
+    policy: &str,
+    item: Item,
+    costs: &crate::maintenance::Costs,
+    outcome: &Outcome,
+) -> Table {
+    let rows = crate::maintenance::cost_rows(costs, &outcome.events, &outcome.inspections);
+    let n = rows.len();
+    let f = |get: &dyn Fn(&crate::maintenance::CostRow) -> f64| {
+        Column::F64(rows.iter().map(get).collect())
+    };
+    Table::new()
+        .with("policy", Column::Str(vec![policy.to_string(); n]))
+        .with("realisation", Column::I64(vec![item.realisation as i64; n]))
+        .with("years", f(&|r| r.years))
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
+        .with(
+            "kind",
+            Column::Str(rows.iter().map(|r| r.kind.as_str().to_string()).collect()),
+        )
+        .with("cost", f(&|r| r.cost))
+        .with("discounted_cost", f(&|r| r.discounted_cost))
+}
+
 /// The output rows of one item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ItemTables {
     pub cycles: Table,
     pub events: Table,
+    pub inspections: Table,
+    pub costs: Table,
     pub spectra: Table,
 }
 
-/// The tables a run writes: `cycles`, `events`, `summary` and `spectra` (`.parquet`).
+/// The tables a run writes: `cycles`, `events`, `inspections`, `costs`, `summary` and
+/// `spectra` (`.parquet`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunTables {
     pub cycles: Table,
     pub events: Table,
+    pub inspections: Table,
+    pub costs: Table,
     pub summary: Table,
     pub spectra: Table,
 }
 
 impl RunTables {
     /// (file stem, table) in the order they are written.
-    pub fn named(&self) -> [(&'static str, &Table); 4] {
+    pub fn named(&self) -> [(&'static str, &Table); 6] {
         [
             ("cycles", &self.cycles),
             ("events", &self.events),
+            ("inspections", &self.inspections),
+            ("costs", &self.costs),
             ("spectra", &self.spectra),
             ("summary", &self.summary),
         ]
     }
 }
 
-/// Splits joined cycles, events and spectra tables back into items (rows keep their order).
+/// Splits a part's joined tables (cycles, events, inspections, costs, spectra) back into
+/// items (rows keep their order).
 pub fn split_items(
     plan: &Plan,
-    cycles: &Table,
-    events: &Table,
-    spectra: &Table,
+    joined: &ItemTables,
     context: &str,
 ) -> Result<Vec<(Item, ItemTables)>> {
     let index_of = |name: &str| {
@@ -659,10 +726,18 @@ pub fn split_items(
         }
         Ok(groups)
     };
+    let cycles = &joined.cycles;
     let cycle_groups = group(cycles)?;
-    let event_groups = group(events)?;
-    let spectra_groups = group(spectra)?;
-    for (kind, groups) in [("events", &event_groups), ("spectra", &spectra_groups)] {
+    let event_groups = group(&joined.events)?;
+    let inspection_groups = group(&joined.inspections)?;
+    let cost_groups = group(&joined.costs)?;
+    let spectra_groups = group(&joined.spectra)?;
+    for (kind, groups) in [
+        ("events", &event_groups),
+        ("inspections", &inspection_groups),
+        ("costs", &cost_groups),
+        ("spectra", &spectra_groups),
+    ] {
         for item in groups.keys() {
             if !cycle_groups.contains_key(item) {
                 return Err(Error::input(format!(
@@ -685,8 +760,10 @@ pub fn split_items(
                 item,
                 ItemTables {
                     cycles: cycles.select_rows(&rows),
-                    events: rows_of(&event_groups, events, item),
-                    spectra: rows_of(&spectra_groups, spectra, item),
+                    events: rows_of(&event_groups, &joined.events, item),
+                    inspections: rows_of(&inspection_groups, &joined.inspections, item),
+                    costs: rows_of(&cost_groups, &joined.costs, item),
+                    spectra: rows_of(&spectra_groups, &joined.spectra, item),
                 },
             )
         })

@@ -2,20 +2,27 @@
 //! renewal), what tamping does to the geometry ([`Recovery`] models and [`restore_section`]),
 //! and the record of every intervention ([`Event`]).
 //!
-//! The loop, per cycle and section: measure the section ([`SectionCondition`]: SD metric and
-//! worst isolated defect, from the profile module), ask [`Policy::decide`], and if it answers
-//! tamp or renew call [`Policy::intervene`] with the section's sleeper levels and states. The
+//! The loop, at each inspection (recording-car run, every `inspection_interval_months`) and
+//! section: measure the section ([`SectionCondition`]: SD metric and worst isolated defect, from
+//! the profile module), ask [`Policy::decide`] (planned work on the SD trigger) and
+//! [`Policy::urgent_decision`] (immediate action on an isolated defect, [`Urgent`]), and when
+//! work is due call [`Policy::intervene`] with the section's sleeper levels and states. What the
+//! interventions, restrictions and inspections cost is [`Costs`]. The
 //! section SD metric is passed in as a function ([`SdMetric`]), so this module does not depend
 //! on the profile module. Randomness comes from the caller's generator.
 //!
 //! May depend on `settlement` (sleeper state); must not depend on `solver`, `profile`,
 //! `engine` or any I/O. No printing.
 
+mod costs;
 mod recovery;
 mod restore;
+mod urgent;
 
+pub use costs::{CostKind, CostRow, Costs, cost_rows};
 pub use recovery::{AudleyAndrews, Recovery, Soleimanmeigouni};
 pub use restore::{RESIDUAL_CORRELATION, Restoration, SdMetric, restore_section};
+pub use urgent::{EN13848_5_LEVEL_IAL_MM, Urgent, UrgentAction, UrgentLimit};
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -54,10 +61,20 @@ pub struct Policy {
     /// Response delay from trigger to work, in loop cycles (0 = the same cycle).
     #[serde(default)]
     pub delay_cycles: u64,
-    /// Response delay from trigger to work, in years (0 = none); with both delays set the
-    /// work waits for both.
+    /// Response delay from trigger to work, in years (0 = none); with several delays set the
+    /// work waits for all of them (`delay_years` and `delay_months` add up).
     #[serde(default)]
     pub delay_years: f64,
+    /// Response delay from trigger to work, in months (0 = none).
+    #[serde(default)]
+    pub delay_months: f64,
+    /// Months between inspections (recording-car runs): when the sections are measured and
+    /// decisions taken, independently of the force-update cycle. Default 6.
+    #[serde(default = "default_inspection_interval_months")]
+    pub inspection_interval_months: f64,
+    /// Immediate action on isolated defects (EN 13848-5 IAL); none = no urgent action.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urgent: Option<Urgent>,
     /// Post-tamping SD model.
     pub recovery: Recovery,
     /// Share of the post-tamping variance carried by the pre-tamping shape ("track memory",
@@ -79,6 +96,10 @@ pub struct Policy {
     /// with the tamping the main trigger starts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lining_limit_mm: Option<f64>,
+}
+
+fn default_inspection_interval_months() -> f64 {
+    6.0
 }
 
 /// One section's measured condition at a cycle, in mm.
@@ -110,6 +131,10 @@ pub struct SectionMaintenance {
     pub last_intervention_years: f64,
     /// A triggered intervention waiting for its delay.
     pub due: Option<Due>,
+    /// An urgent tamping ordered on an isolated defect, due at this time (years).
+    pub urgent_due_years: Option<f64>,
+    /// Start of the speed restriction in force on the section (years), if any.
+    pub restricted_since_years: Option<f64>,
 }
 
 /// What [`Policy::decide`] asks the loop to do now.
@@ -118,6 +143,8 @@ pub enum Action {
     Nothing,
     Tamp,
     Renew,
+    /// Tamping on an urgent order (an isolated defect beyond the urgent limit).
+    UrgentTamp,
 }
 
 /// The kind of a recorded intervention.
@@ -126,6 +153,10 @@ pub enum Action {
 pub enum EventKind {
     Tamping,
     Renewal,
+    /// Tamping ordered on an isolated defect beyond the urgent limit.
+    UrgentTamping,
+    /// A speed restriction over the section, from its start to the tamping that lifts it.
+    SpeedRestriction,
 }
 
 impl EventKind {
@@ -134,14 +165,21 @@ impl EventKind {
         match self {
             EventKind::Tamping => "tamping",
             EventKind::Renewal => "renewal",
+            EventKind::UrgentTamping => "urgent-tamping",
+            EventKind::SpeedRestriction => "speed-restriction",
         }
     }
 }
 
-/// One intervention, as written to `events.parquet`.
+/// One intervention or speed restriction, as written to `events.parquet`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     pub cycle: u64,
+    /// Start and end, years (equal for work done at once; a speed restriction lasts).
+    pub years: f64,
+    pub end_years: f64,
+    /// Length of track concerned (the section), m.
+    pub length_m: f64,
     pub section: usize,
     pub kind: EventKind,
     /// Section SD metric before and after, mm (after = achieved, not the drawn target).
@@ -152,10 +190,35 @@ pub struct Event {
     pub max_lift_mm: f64,
 }
 
+/// One section at one inspection, as written to `inspections.parquet`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inspection {
+    pub cycle: u64,
+    pub years: f64,
+    /// Million gross tonnes so far.
+    pub mgt: f64,
+    pub section: usize,
+    /// Section length, m.
+    pub length_m: f64,
+    /// The measured condition (SD D1 and worst |D1|, mm).
+    pub condition: SectionCondition,
+    /// The decision taken: the work ordered or done (`None`: nothing).
+    pub action: Option<EventKind>,
+}
+
+impl Inspection {
+    /// The decision's name in outputs (`none` when nothing was decided).
+    pub fn action_str(&self) -> &'static str {
+        self.action.map_or("none", EventKind::as_str)
+    }
+}
+
 /// One section's data, borrowed from the loop for an intervention.
 pub struct Section<'a> {
     /// Section index along the route.
     pub index: usize,
+    /// Section length, m (the length the work and its costs concern).
+    pub length_m: f64,
     /// Sleeper levels, m, up positive (rail-top elevation at the sleepers).
     pub levels_m: &'a mut [f64],
     /// The sleepers' settlement states, one per level.
@@ -164,7 +227,36 @@ pub struct Section<'a> {
 }
 
 /// Slack when comparing years, so an interval of exactly k cycles is met in cycle k.
-const YEARS_SLACK: f64 = 1e-9;
+pub const YEARS_SLACK: f64 = 1e-9;
+
+/// Days per year for `response_days` and restriction lengths (Julian year).
+pub const DAYS_PER_YEAR: f64 = 365.25;
+
+impl SectionMaintenance {
+    /// Ends the speed restriction on the section at `years` (the work that lifts it), as its
+    /// event; `None` without one.
+    pub fn lift_restriction(
+        &mut self,
+        cycle: u64,
+        years: f64,
+        section: usize,
+        length_m: f64,
+    ) -> Option<Event> {
+        let start = self.restricted_since_years.take()?;
+        Some(Event {
+            cycle,
+            years: start,
+            end_years: years,
+            length_m,
+            section,
+            kind: EventKind::SpeedRestriction,
+            sd_before_mm: f64::NAN,
+            sd_after_mm: f64::NAN,
+            mean_lift_mm: 0.0,
+            max_lift_mm: 0.0,
+        })
+    }
+}
 
 impl Policy {
     /// Checks every field; the message names `context.field` and the allowed range.
@@ -189,6 +281,23 @@ impl Policy {
             self.delay_years,
             ">= 0",
         )?;
+        require(
+            self.delay_months >= 0.0 && self.delay_months <= 1200.0,
+            context,
+            "delay_months",
+            self.delay_months,
+            "in [0, 1200]",
+        )?;
+        require(
+            self.inspection_interval_months > 0.0 && self.inspection_interval_months <= 120.0,
+            context,
+            "inspection_interval_months",
+            self.inspection_interval_months,
+            "in (0, 120]",
+        )?;
+        if let Some(urgent) = &self.urgent {
+            urgent.validate(&format!("{context}.urgent"))?;
+        }
         self.recovery.validate(&format!("{context}.recovery"))?;
         require(
             (0.0..=1.0).contains(&self.memory_fraction),
@@ -249,14 +358,51 @@ impl Policy {
         {
             return Action::Nothing;
         }
-        if self.delay_cycles == 0 && self.delay_years == 0.0 {
+        if self.delay_cycles == 0 && self.delay_years == 0.0 && self.delay_months == 0.0 {
             return self.next_action(section);
         }
         section.due = Some(Due {
             cycle: cycle + self.delay_cycles,
-            years: years + self.delay_years,
+            years: years + self.delay_years + self.delay_months / 12.0,
         });
         Action::Nothing
+    }
+
+    /// The urgent rule at an inspection: an isolated defect (worst |D1|) beyond `limit_mm`
+    /// orders an urgent tamping `response_days` later and, for `speed-restriction`, restricts
+    /// the section from now until the work. Returns the order's kind for the inspection record;
+    /// a section already under an order is left as it is.
+    pub fn urgent_decision(
+        &self,
+        section: &mut SectionMaintenance,
+        years: f64,
+        condition: SectionCondition,
+        limit_mm: f64,
+    ) -> Option<EventKind> {
+        let urgent = self.urgent.as_ref()?;
+        if condition.worst_defect_mm <= limit_mm
+            || section.urgent_due_years.is_some()
+            || section.restricted_since_years.is_some()
+        {
+            return None;
+        }
+        section.urgent_due_years = Some(years + urgent.response_days / DAYS_PER_YEAR);
+        match urgent.action {
+            UrgentAction::SpeedRestriction => {
+                section.restricted_since_years = Some(years);
+                Some(EventKind::SpeedRestriction)
+            }
+            UrgentAction::UrgentTamping => Some(EventKind::UrgentTamping),
+        }
+    }
+
+    /// The work an urgent order becomes on this section (urgent tamping, or the renewal or
+    /// nothing the cap on tampings asks for).
+    pub fn urgent_action(&self, section: &SectionMaintenance) -> Action {
+        match self.next_action(section) {
+            Action::Tamp => Action::UrgentTamp,
+            other => other,
+        }
     }
 
     fn triggered(
@@ -279,7 +425,9 @@ impl Policy {
             }
     }
 
-    fn next_action(&self, section: &SectionMaintenance) -> Action {
+    /// The work a trigger or order becomes on this section now (tamping, or what the cap on
+    /// tampings asks for).
+    pub fn next_action(&self, section: &SectionMaintenance) -> Action {
         match (self.max_tampings, &self.renewal) {
             (Some(cap), Some(Renewal::Renew { .. })) if section.tampings >= cap => Action::Renew,
             (Some(cap), _) if section.tampings >= cap => Action::Nothing,
@@ -288,7 +436,9 @@ impl Policy {
     }
 
     /// Carries out `action` on `section` at `cycle` (time `years`) and returns its event
-    /// (`None` for [`Action::Nothing`]).
+    /// (`None` for [`Action::Nothing`]). The work clears the section's pending orders (planned
+    /// and urgent); the loop lifts a speed restriction with
+    /// [`SectionMaintenance::lift_restriction`].
     ///
     /// Tamping: draws SD_after from the recovery model, restores the levels
     /// ([`restore_section`], with this policy's memory fraction), gives each sleeper its lift
@@ -314,10 +464,15 @@ impl Policy {
         }
         let (kind, target_mm, memory) = match (action, &self.renewal) {
             (Action::Nothing, _) => return Ok(None),
-            (Action::Tamp, _) => {
+            (Action::Tamp | Action::UrgentTamp, _) => {
                 let sd_before_mm = metric(section.levels_m) * 1e3;
+                let kind = if action == Action::UrgentTamp {
+                    EventKind::UrgentTamping
+                } else {
+                    EventKind::Tamping
+                };
                 (
-                    EventKind::Tamping,
+                    kind,
                     self.recovery.draw_sd_after_mm(sd_before_mm, rng),
                     self.memory_fraction,
                 )
@@ -343,23 +498,28 @@ impl Policy {
         let growth = 1.0 + self.rate_increase_per_tamping;
         for (sleeper, lift) in section.sleepers.iter_mut().zip(&lift_mm) {
             match kind {
-                EventKind::Tamping => sleeper.tamp(*lift, growth),
                 EventKind::Renewal => sleeper.renew(),
+                _ => sleeper.tamp(*lift, growth),
             }
         }
         let maintenance = section.maintenance;
         match kind {
-            EventKind::Tamping => maintenance.tampings += 1,
             EventKind::Renewal => {
                 maintenance.tampings = 0;
                 maintenance.renewals += 1;
                 lift_mm.iter_mut().for_each(|lift| *lift = 0.0);
             }
+            _ => maintenance.tampings += 1,
         }
         maintenance.last_intervention_years = years;
+        maintenance.due = None;
+        maintenance.urgent_due_years = None;
         let max_lift_mm = lift_mm.iter().copied().fold(0.0, f64::max);
         Ok(Some(Event {
             cycle,
+            years,
+            end_years: years,
+            length_m: section.length_m,
             section: section.index,
             kind,
             sd_before_mm: restoration.sd_before_m * 1e3,

@@ -57,6 +57,9 @@ fn base_policy(trigger: Trigger) -> Policy {
         trigger,
         delay_cycles: 0,
         delay_years: 0.0,
+        delay_months: 0.0,
+        inspection_interval_months: 6.0,
+        urgent: None,
         recovery: Recovery::AudleyAndrews(AudleyAndrews {
             intercept_mm: 0.4,
             slope: 0.4,
@@ -342,6 +345,7 @@ fn tamping_restores_the_section_sets_lift_and_restarts_consolidation() {
     let before = plain_sd(&levels) * 1e3;
     let mut maintenance = SectionMaintenance::default();
     let section = Section {
+        length_m: 10.0,
         index: 3,
         levels_m: &mut levels,
         sleepers: &mut sleepers,
@@ -389,6 +393,7 @@ fn renewal_restores_new_track() {
         ..SectionMaintenance::default()
     };
     let section = Section {
+        length_m: 10.0,
         index: 0,
         levels_m: &mut levels,
         sleepers: &mut sleepers,

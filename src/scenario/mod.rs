@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
-use crate::maintenance::Policy as MaintenancePolicy;
+use crate::maintenance::{Costs, Policy as MaintenancePolicy};
 use crate::profile::DefectSpec;
 use crate::psd::Band;
 use crate::settlement::Law;
@@ -56,6 +56,13 @@ pub struct Scenario {
     pub lateral: bool,
     #[serde(rename = "policy")]
     pub policies: Vec<PolicySpec>,
+    /// Unit costs of maintenance (all optional; absent = 0).
+    #[serde(default, skip_serializing_if = "is_default_costs")]
+    pub costs: Costs,
+}
+
+fn is_default_costs(costs: &Costs) -> bool {
+    *costs == Costs::default()
 }
 
 /// The traffic increment after which the geometry is updated: a tonnage or a calendar period.
@@ -338,6 +345,7 @@ impl Scenario {
         }
         self.defect_specs(file)?;
         self.settlement.validate(&format!("{file}: settlement"))?;
+        self.costs.validate(&format!("{file}: costs"))?;
         if self.policies.is_empty() {
             return Err(context_error(
                 file,

@@ -1,0 +1,407 @@
+//! Maintenance inside the deterioration loop as infrastructure managers run it: the inspection
+//! clock (recording-car runs every `inspection_interval_months`, independent of the force
+//! updates), the work due between inspections (response delays, urgent orders), and the speed
+//! restrictions on sections with an isolated defect beyond the urgent limit.
+//!
+//! A restricted section and its run-in (`run_in_m` either side: the whole train runs over it at
+//! the restricted speed) take their forces from passes of the same traffic at the restricted
+//! speed (vehicles already slower keep theirs), on the same geometry as the line-speed passes;
+//! the settlement follows those forces until the urgent tamping lifts the restriction. The
+//! alignment channel keeps the line-speed lateral forces [M].
+
+use rand::Rng;
+
+use super::{
+    CycleForces, Settings, Sleepers, Traffic, cycle_forces, lateral::LateralChannel, sleeper_sd,
+};
+use crate::error::{Error, Result};
+use crate::maintenance::{
+    Action, Event, EventKind, Inspection, Policy, Section, SectionCondition, SectionMaintenance,
+    UrgentAction, YEARS_SLACK,
+};
+use crate::profile::Profile;
+use crate::profile::quality;
+use crate::solver::{Prepared, Solver};
+
+/// A time point of the loop: an inspection, due work, or the end of a cycle.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Point {
+    pub cycle: usize,
+    pub years: f64,
+    /// Million gross tonnes so far.
+    pub mgt: f64,
+    pub inspect: bool,
+}
+
+/// What a time point changed.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Change {
+    /// Some section was tamped or renewed (the geometry changed).
+    pub worked: bool,
+    /// A speed restriction started or ended.
+    pub restrictions: bool,
+}
+
+/// The loop's maintenance context: clock, urgent limit and restricted-speed passes.
+pub(super) struct Care {
+    policy: Option<Policy>,
+    /// Years between inspections; `None` without calendar time (an inspection per cycle).
+    interval_years: Option<f64>,
+    /// Index of the next inspection (at `next * interval_years`).
+    next: u64,
+    /// The worst isolated defect beyond which the urgent rule acts (mm).
+    urgent_limit_mm: Option<f64>,
+    restricted: Option<Restricted>,
+    years_per_cycle: f64,
+    section_m: f64,
+    /// Sample ranges of the sections on the route's grid, and its spacing (m).
+    ranges: Vec<(usize, usize)>,
+    dx_m: f64,
+}
+
+/// The passes at the restricted speed and the forces they give.
+struct Restricted {
+    prepared: Vec<Prepared>,
+    /// On the geometry of the line-speed forces; `None` once those changed.
+    forces: Option<CycleForces>,
+    /// The line-speed forces with the restricted zones' sleepers and sections replaced.
+    merged: Option<CycleForces>,
+}
+
+impl Care {
+    pub fn new(
+        settings: &Settings,
+        traffic: &[Traffic],
+        solver: &Solver,
+        profile: &Profile,
+        ranges: &[(usize, usize)],
+    ) -> Result<Care> {
+        let policy = settings.maintenance.clone();
+        let line_speed_kmh = traffic
+            .iter()
+            .map(|t| 3.6 * t.speed_m_s)
+            .fold(0.0, f64::max);
+        let urgent = policy.as_ref().and_then(|p| p.urgent.as_ref());
+        let urgent_limit_mm = urgent
+            .map(|u| u.limit_mm(line_speed_kmh))
+            .transpose()
+            .map_err(|e| Error::input(format!("maintenance.{e}")))?;
+        let restricted = match urgent {
+            Some(u) if u.action == UrgentAction::SpeedRestriction => {
+                let speed_m_s = u.restricted_speed_kmh.unwrap_or(line_speed_kmh) / 3.6;
+                let prepared = traffic
+                    .iter()
+                    .map(|t| solver.prepare(&t.vehicle, t.speed_m_s.min(speed_m_s), profile.dx_m))
+                    .collect::<Result<Vec<_>>>()?;
+                Some(Restricted {
+                    prepared,
+                    forces: None,
+                    merged: None,
+                })
+            }
+            _ => None,
+        };
+        let interval_years = policy
+            .as_ref()
+            .filter(|_| settings.years_per_cycle > 0.0)
+            .map(|p| p.inspection_interval_months / 12.0);
+        Ok(Care {
+            policy,
+            interval_years,
+            next: 1,
+            urgent_limit_mm,
+            restricted,
+            years_per_cycle: settings.years_per_cycle,
+            section_m: settings.section_m,
+            ranges: ranges.to_vec(),
+            dx_m: profile.dx_m,
+        })
+    }
+
+    /// The next time point after `years` (at most the cycle's `end`) and whether the
+    /// sections are inspected there.
+    pub fn next_point(
+        &self,
+        years: f64,
+        end: f64,
+        maintenance: &[SectionMaintenance],
+    ) -> (f64, bool) {
+        let Some(interval) = self.interval_years else {
+            return (end, self.policy.is_some());
+        };
+        let inspection = self.next as f64 * interval;
+        let due = maintenance
+            .iter()
+            .flat_map(|m| {
+                let planned = m
+                    .due
+                    .map(|d| d.years.max(d.cycle as f64 * self.years_per_cycle));
+                planned.into_iter().chain(m.urgent_due_years)
+            })
+            .fold(f64::INFINITY, f64::min)
+            .max(years);
+        let next = inspection.min(due).min(end);
+        (next, inspection <= next + YEARS_SLACK)
+    }
+
+    /// The forces the traffic puts on the sleepers now: the line-speed ones, with the
+    /// restricted zones' from the restricted passes.
+    pub fn effective<'a>(&'a self, line: &'a CycleForces) -> &'a CycleForces {
+        self.restricted
+            .as_ref()
+            .and_then(|r| r.merged.as_ref())
+            .unwrap_or(line)
+    }
+
+    /// The line-speed forces were recomputed: the restricted ones are stale.
+    pub fn forces_changed(&mut self) {
+        if let Some(restricted) = &mut self.restricted {
+            restricted.forces = None;
+            restricted.merged = None;
+        }
+    }
+
+    /// Rebuilds the effective forces for the restrictions in force (computing the restricted
+    /// passes on `geometry` when needed).
+    #[allow(clippy::too_many_arguments)]
+    pub fn refresh(
+        &mut self,
+        profile: &Profile,
+        geometry: &[f64],
+        line: &CycleForces,
+        sleepers: &Sleepers,
+        ranges: &[(usize, usize)],
+        settings: &Settings,
+        maintenance: &[SectionMaintenance],
+    ) -> Result<()> {
+        let Some(restricted) = &mut self.restricted else {
+            return Ok(());
+        };
+        let sections: Vec<usize> = (0..maintenance.len())
+            .filter(|&k| maintenance[k].restricted_since_years.is_some())
+            .collect();
+        if sections.is_empty() {
+            restricted.merged = None;
+            return Ok(());
+        }
+        if restricted.forces.is_none() {
+            let (forces, _) = cycle_forces(
+                profile,
+                geometry,
+                &restricted.prepared,
+                sleepers,
+                ranges,
+                settings,
+                None,
+            )?;
+            restricted.forces = Some(forces);
+        }
+        let slow = restricted.forces.as_ref().expect("computed above");
+        let mut merged = line.clone();
+        let zones: Vec<(f64, f64)> = sections
+            .iter()
+            .map(|&k| {
+                let (a, b) = ranges[k];
+                (
+                    profile.x0_m + a as f64 * profile.dx_m - settings.run_in_m,
+                    profile.x0_m + b as f64 * profile.dx_m + settings.run_in_m,
+                )
+            })
+            .collect();
+        for (s, &x) in sleepers.x_m.iter().enumerate() {
+            if !zones.iter().any(|&(a, b)| (a..=b).contains(&x)) {
+                continue;
+            }
+            for t in 0..merged.peak_n.len() {
+                let axles = merged.static_axle_n[t].len();
+                let span = s * axles..(s + 1) * axles;
+                merged.peak_n[t][span.clone()].copy_from_slice(&slow.peak_n[t][span.clone()]);
+                merged.static_n[t][span.clone()].copy_from_slice(&slow.static_n[t][span]);
+            }
+        }
+        for &k in &sections {
+            merged.section_wheel_n[k] = slow.section_wheel_n[k];
+            merged.section_ballast_n[k] = slow.section_ballast_n[k];
+            for t in 0..merged.type_wheel_n.len() {
+                merged.type_wheel_n[t][k] = slow.type_wheel_n[t][k];
+                merged.type_ballast_n[t][k] = slow.type_ballast_n[t][k];
+            }
+        }
+        restricted.merged = Some(merged);
+        Ok(())
+    }
+
+    /// Inspects (at an inspection) and carries out the work due at `point`, section by
+    /// section: planned work on the policy's trigger first, then the urgent rule.
+    #[allow(clippy::too_many_arguments)]
+    pub fn act<R: Rng + ?Sized>(
+        &mut self,
+        point: Point,
+        profile: &Profile,
+        vertical: &[f64],
+        sleepers: &mut Sleepers,
+        maintenance: &mut [SectionMaintenance],
+        rng: &mut R,
+        outcome: &mut super::Outcome,
+        mut lateral: Option<&mut LateralChannel>,
+        tamped: &mut [bool],
+    ) -> Result<Change> {
+        let mut change = Change::default();
+        let Some(policy) = self.policy.clone() else {
+            return Ok(change);
+        };
+        let conditions = if point.inspect {
+            self.next += 1;
+            Some(self.conditions(profile, vertical, lateral.as_deref())?)
+        } else {
+            None
+        };
+        let spacing = if sleepers.x_m.len() > 1 {
+            sleepers.x_m[1] - sleepers.x_m[0]
+        } else {
+            1.0
+        };
+        let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
+        let (cycle, years) = (point.cycle as u64, point.years);
+        for section in 0..sleepers.spans.len() {
+            let length_m = self.length_m(section);
+            let m = &mut maintenance[section];
+            let condition = conditions.as_ref().map(|c| c[section]);
+            let mut action = Action::Nothing;
+            let mut decided = None;
+            if let Some(condition) = condition.or(m.due.map(|_| SectionCondition::default())) {
+                let pending = m.due.is_some();
+                action = policy.decide(m, cycle, years, condition);
+                if conditions.is_some() {
+                    let ordered = !pending && m.due.is_some();
+                    decided = work_kind(action)
+                        .or_else(|| work_kind(policy.next_action(m)).filter(|_| ordered));
+                }
+            }
+            if action == Action::Nothing {
+                if let (Some(condition), Some(limit)) = (condition, self.urgent_limit_mm) {
+                    let order = policy.urgent_decision(m, years, condition, limit);
+                    change.restrictions |= order == Some(EventKind::SpeedRestriction);
+                    decided = decided.or(order);
+                }
+                if m.urgent_due_years
+                    .is_some_and(|due| due <= years + YEARS_SLACK)
+                {
+                    m.urgent_due_years = None;
+                    action = policy.urgent_action(m);
+                }
+            }
+            if let Some(condition) = condition {
+                outcome.inspections.push(Inspection {
+                    cycle,
+                    years,
+                    mgt: point.mgt,
+                    section,
+                    length_m,
+                    condition,
+                    action: decided.or(work_kind(action)),
+                });
+            }
+            if action == Action::Nothing {
+                continue;
+            }
+            let (a, b) = sleepers.spans[section];
+            let mut levels: Vec<f64> = (a..b)
+                .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
+                .collect();
+            let event = policy.intervene(
+                action,
+                cycle,
+                years,
+                Section {
+                    index: section,
+                    length_m,
+                    levels_m: &mut levels,
+                    sleepers: &mut sleepers.states[a..b],
+                    maintenance: &mut maintenance[section],
+                },
+                &metric,
+                rng,
+            )?;
+            let Some(event) = event else { continue };
+            for (k, s) in (a..b).enumerate() {
+                sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+            }
+            if let Some(channel) = lateral.as_deref_mut() {
+                channel.line(&policy, (a, b), &metric, rng)?;
+            }
+            tamped[section] = true;
+            change.worked = true;
+            outcome.events.push(event);
+            if let Some(lifted) =
+                maintenance[section].lift_restriction(cycle, years, section, length_m)
+            {
+                change.restrictions = true;
+                outcome.events.push(lifted);
+            }
+        }
+        Ok(change)
+    }
+
+    /// Closes the restrictions still in force at the horizon (their events end there).
+    pub fn close(
+        &self,
+        cycles: usize,
+        maintenance: &mut [SectionMaintenance],
+        events: &mut Vec<Event>,
+    ) {
+        let horizon = cycles as f64 * self.years_per_cycle;
+        for (section, m) in maintenance.iter_mut().enumerate() {
+            let length_m = self.length_m(section);
+            if let Some(event) = m.lift_restriction(cycles as u64, horizon, section, length_m) {
+                events.push(event);
+            }
+        }
+    }
+
+    /// What the recording car measures per section: the outputs' indices on the loaded
+    /// surface (D1) and, with the lateral channel, the alignment SD.
+    fn conditions(
+        &self,
+        profile: &Profile,
+        vertical: &[f64],
+        lateral: Option<&LateralChannel>,
+    ) -> Result<Vec<SectionCondition>> {
+        let indices = quality::sections(
+            vertical,
+            profile.x0_m,
+            profile.dx_m,
+            self.section_m,
+            Default::default(),
+        )?;
+        let lateral_sd_mm = match lateral {
+            Some(channel) => Some(channel.section_sd_mm(profile, self.section_m)?),
+            None => None,
+        };
+        Ok(indices
+            .iter()
+            .enumerate()
+            .map(|(k, q)| SectionCondition {
+                sd_mm: 1e3 * q.sd_d1_m,
+                worst_defect_mm: 1e3 * q.max_abs_d1_m,
+                lateral_sd_mm: lateral_sd_mm.as_ref().map(|sd| sd[k]),
+            })
+            .collect())
+    }
+
+    /// Section length on the route's grid (m).
+    fn length_m(&self, section: usize) -> f64 {
+        let (a, b) = self.ranges[section];
+        (b - a) as f64 * self.dx_m
+    }
+}
+
+/// The event kind of an action (`None` for nothing).
+fn work_kind(action: Action) -> Option<EventKind> {
+    match action {
+        Action::Nothing => None,
+        Action::Tamp => Some(EventKind::Tamping),
+        Action::Renew => Some(EventKind::Renewal),
+        Action::UrgentTamp => Some(EventKind::UrgentTamping),
+    }
+}
