@@ -118,6 +118,11 @@ impl Care {
         })
     }
 
+    /// True when a maintenance policy runs.
+    pub fn has_policy(&self) -> bool {
+        self.policy.is_some()
+    }
+
     /// The next time point after `years` (at most the cycle's `end`) and whether the
     /// sections are inspected there.
     pub fn next_point(
@@ -256,12 +261,6 @@ impl Care {
         } else {
             None
         };
-        let spacing = if sleepers.x_m.len() > 1 {
-            sleepers.x_m[1] - sleepers.x_m[0]
-        } else {
-            1.0
-        };
-        let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
         let (cycle, years) = (point.cycle as u64, point.years);
         for section in 0..sleepers.spans.len() {
             let length_m = self.length_m(section);
@@ -305,42 +304,75 @@ impl Care {
             if action == Action::Nothing {
                 continue;
             }
-            let (a, b) = sleepers.spans[section];
-            let mut levels: Vec<f64> = (a..b)
-                .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
-                .collect();
-            let event = policy.intervene(
+            if self.work(
+                &policy,
                 action,
-                cycle,
-                years,
-                Section {
-                    index: section,
-                    length_m,
-                    levels_m: &mut levels,
-                    sleepers: &mut sleepers.states[a..b],
-                    maintenance: &mut maintenance[section],
-                },
-                &metric,
+                point,
+                section,
+                sleepers,
+                maintenance,
                 rng,
-            )?;
-            let Some(event) = event else { continue };
-            for (k, s) in (a..b).enumerate() {
-                sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
-            }
-            if let Some(channel) = lateral.as_deref_mut() {
-                channel.line(&policy, (a, b), &metric, rng)?;
-            }
-            tamped[section] = true;
-            change.worked = true;
-            outcome.events.push(event);
-            if let Some(lifted) =
-                maintenance[section].lift_restriction(cycle, years, section, length_m)
-            {
-                change.restrictions = true;
-                outcome.events.push(lifted);
+                outcome,
+                lateral.as_deref_mut(),
+            )? {
+                tamped[section] = true;
+                change.worked = true;
+                change.restrictions |= outcome
+                    .events
+                    .last()
+                    .is_some_and(|e| e.kind == EventKind::SpeedRestriction);
             }
         }
         Ok(change)
+    }
+
+    /// Emergency work when the traffic cannot run over the track (a pass diverged): the
+    /// section with the worst isolated defect not yet worked at `point` gets the urgent work.
+    /// Returns false when there is no policy or no section left to work.
+    #[allow(clippy::too_many_arguments)]
+    pub fn emergency<R: Rng + ?Sized>(
+        &mut self,
+        point: Point,
+        profile: &Profile,
+        vertical: &[f64],
+        sleepers: &mut Sleepers,
+        maintenance: &mut [SectionMaintenance],
+        rng: &mut R,
+        outcome: &mut super::Outcome,
+        lateral: Option<&mut LateralChannel>,
+        tamped: &mut [bool],
+    ) -> Result<bool> {
+        let Some(policy) = self.policy.clone() else {
+            return Ok(false);
+        };
+        let conditions = self.conditions(profile, vertical, lateral.as_deref())?;
+        let worst = (0..conditions.len())
+            .filter(|&k| !tamped[k])
+            .max_by(|&a, &b| {
+                conditions[a]
+                    .worst_defect_mm
+                    .total_cmp(&conditions[b].worst_defect_mm)
+            });
+        let Some(section) = worst else {
+            return Ok(false);
+        };
+        let action = policy.urgent_action(&maintenance[section]);
+        if action == Action::Nothing {
+            return Ok(false);
+        }
+        self.work(
+            &policy,
+            action,
+            point,
+            section,
+            sleepers,
+            maintenance,
+            rng,
+            outcome,
+            lateral,
+        )?;
+        tamped[section] = true;
+        Ok(true)
     }
 
     /// Closes the restrictions still in force at the horizon (their events end there).
@@ -387,6 +419,64 @@ impl Care {
                 lateral_sd_mm: lateral_sd_mm.as_ref().map(|sd| sd[k]),
             })
             .collect())
+    }
+
+    /// Carries out `action` on `section` at `point` (levels, states, alignment), records its
+    /// event and lifts the section's speed restriction; false if nothing was done.
+    #[allow(clippy::too_many_arguments)]
+    fn work<R: Rng + ?Sized>(
+        &self,
+        policy: &Policy,
+        action: Action,
+        point: Point,
+        section: usize,
+        sleepers: &mut Sleepers,
+        maintenance: &mut [SectionMaintenance],
+        rng: &mut R,
+        outcome: &mut super::Outcome,
+        lateral: Option<&mut LateralChannel>,
+    ) -> Result<bool> {
+        let spacing = if sleepers.x_m.len() > 1 {
+            sleepers.x_m[1] - sleepers.x_m[0]
+        } else {
+            1.0
+        };
+        let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
+        let (cycle, years) = (point.cycle as u64, point.years);
+        let length_m = self.length_m(section);
+        let (a, b) = sleepers.spans[section];
+        let mut levels: Vec<f64> = (a..b)
+            .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
+            .collect();
+        let event = policy.intervene(
+            action,
+            cycle,
+            years,
+            Section {
+                index: section,
+                length_m,
+                levels_m: &mut levels,
+                sleepers: &mut sleepers.states[a..b],
+                maintenance: &mut maintenance[section],
+            },
+            &metric,
+            rng,
+        )?;
+        let Some(event) = event else {
+            return Ok(false);
+        };
+        for (k, s) in (a..b).enumerate() {
+            sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+        }
+        if let Some(channel) = lateral {
+            channel.line(policy, (a, b), &metric, rng)?;
+        }
+        outcome.events.push(event);
+        if let Some(lifted) = maintenance[section].lift_restriction(cycle, years, section, length_m)
+        {
+            outcome.events.push(lifted);
+        }
+        Ok(true)
     }
 
     /// Section length on the route's grid (m).

@@ -71,6 +71,7 @@ pub struct LateralRow {
 }
 
 /// Lateral forces of one cycle on the route's sleepers.
+#[derive(Clone)]
 pub(super) struct LateralForces {
     /// [type][sleeper * axles + axle] signed L/P at peak L.
     ratio: Vec<Vec<f64>>,

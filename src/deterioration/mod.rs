@@ -283,16 +283,28 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let mut cycles_done = 0.0;
     for cycle in 1..=settings.cycles {
         if settings.feedback && cycle > 1 {
-            (forces, lateral_forces) = cycle_forces(
-                profile,
-                &vertical,
-                &prepared,
-                &sleepers,
-                &ranges,
-                settings,
-                lateral.as_ref(),
+            let point = Point {
+                cycle,
+                years: (cycle - 1) as f64 * settings.years_per_cycle,
+                mgt: cycles_done * mgt_per_cycle,
+                inspect: false,
+            };
+            (forces, lateral_forces) = runnable_forces(
+                point,
+                (&forces, lateral_forces.as_ref()),
+                &mut Track {
+                    base: &base,
+                    vertical: &mut vertical,
+                    settlement: &mut settlement,
+                    sleepers: &mut sleepers,
+                    maintenance: &mut maintenance,
+                    lateral: lateral.as_mut(),
+                },
+                (profile, &prepared, &ranges, settings),
+                &mut care,
+                maintenance_rng,
+                &mut outcome,
             )?;
-            care.forces_changed();
             care.refresh(
                 profile,
                 &vertical,
@@ -361,16 +373,22 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                     }
                     if settings.feedback {
                         // Tamping changes the geometry the traffic runs over, so the forces.
-                        (forces, lateral_forces) = cycle_forces(
-                            profile,
-                            &vertical,
-                            &prepared,
-                            &sleepers,
-                            &ranges,
-                            settings,
-                            lateral.as_ref(),
+                        (forces, lateral_forces) = runnable_forces(
+                            point,
+                            (&forces, lateral_forces.as_ref()),
+                            &mut Track {
+                                base: &base,
+                                vertical: &mut vertical,
+                                settlement: &mut settlement,
+                                sleepers: &mut sleepers,
+                                maintenance: &mut maintenance,
+                                lateral: lateral.as_mut(),
+                            },
+                            (profile, &prepared, &ranges, settings),
+                            &mut care,
+                            maintenance_rng,
+                            &mut outcome,
                         )?;
-                        care.forces_changed();
                     }
                 }
                 if change.worked || change.restrictions {
@@ -743,6 +761,92 @@ fn settle(
 /// SD of the D1 band-passed sleeper levels (m): the maintenance metric.
 fn sleeper_sd(levels: &[f64], spacing_m: f64) -> f64 {
     quality::standard_deviation(&quality::band_pass(levels, spacing_m, &Band::D1))
+}
+
+/// The evolving track of one run, borrowed for work outside the inspections.
+struct Track<'a> {
+    base: &'a [f64],
+    vertical: &'a mut Vec<f64>,
+    settlement: &'a mut Vec<f64>,
+    sleepers: &'a mut Sleepers,
+    maintenance: &'a mut Vec<SectionMaintenance>,
+    lateral: Option<&'a mut LateralChannel>,
+}
+
+/// The line-speed forces on the current geometry. A geometry the traffic cannot run over (a
+/// pass that fails numerically, e.g. diverges on a deep dip) is a track state for the policy,
+/// not the end of the run: the section with the worst isolated defect gets urgent work and the
+/// passes are retried, once per section at most. When every section has been worked, the
+/// forces of the last geometry that ran (`held`) stay in force [M]; without a policy the
+/// failure is returned.
+#[allow(clippy::too_many_arguments)]
+fn runnable_forces<M: Rng + ?Sized>(
+    point: Point,
+    held: (&CycleForces, Option<&LateralForces>),
+    track: &mut Track,
+    (profile, prepared, ranges, settings): (&Profile, &[Prepared], &[(usize, usize)], &Settings),
+    care: &mut Care,
+    rng: &mut M,
+    outcome: &mut Outcome,
+) -> Result<(CycleForces, Option<LateralForces>)> {
+    let mut worked = vec![false; ranges.len()];
+    loop {
+        match cycle_forces(
+            profile,
+            track.vertical,
+            prepared,
+            track.sleepers,
+            ranges,
+            settings,
+            track.lateral.as_deref(),
+        ) {
+            Ok(forces) => {
+                care.forces_changed();
+                if worked.iter().any(|&w| w) {
+                    care.refresh(
+                        profile,
+                        track.vertical,
+                        &forces.0,
+                        track.sleepers,
+                        ranges,
+                        settings,
+                        track.maintenance,
+                    )?;
+                }
+                return Ok(forces);
+            }
+            Err(Error::Numerics(message)) => {
+                let acted = care.emergency(
+                    point,
+                    profile,
+                    track.vertical,
+                    track.sleepers,
+                    track.maintenance,
+                    rng,
+                    outcome,
+                    track.lateral.as_deref_mut(),
+                    &mut worked,
+                )?;
+                if !acted {
+                    if care.has_policy() {
+                        return Ok((held.0.clone(), held.1.cloned()));
+                    }
+                    return Err(Error::Numerics(message));
+                }
+                surface(
+                    profile,
+                    track.base,
+                    track.sleepers,
+                    track.vertical,
+                    track.settlement,
+                );
+                if let Some(channel) = track.lateral.as_deref_mut() {
+                    channel.update_alignment(profile, &track.sleepers.x_m);
+                }
+            }
+            Err(other) => return Err(other),
+        }
+    }
 }
 
 /// The running surface: base profile plus the loaded-rail level of the sleeper level changes.
