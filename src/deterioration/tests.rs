@@ -431,3 +431,256 @@ fn a_lining_limit_lines_sections_whose_alignment_crosses_it() {
     }
     assert!(lateral_run(&profile, &quiet, 50_000.0).events.is_empty());
 }
+
+fn policy(text: &str) -> Policy {
+    toml::from_str(text).unwrap()
+}
+
+/// A section-SD policy with the given SD limit and inspection interval.
+fn sd_policy(limit_mm: f64, months: f64, extra: &str) -> Policy {
+    policy(&format!(
+        "trigger = {{ kind = \"section-sd\", limit_mm = {limit_mm} }}\n\
+         recovery = {{ model = \"audley-andrews\", intercept_mm = 0.2, slope = 0.2, scatter_sd_mm = 0.0 }}\n\
+         memory_fraction = 0.3\ninspection_interval_months = {months}\n{extra}"
+    ))
+}
+
+fn timed_run(profile: &Profile, s: &Settings, vehicles: f64) -> Outcome {
+    let mut rng = crate::rng::stream(1, &["test".into()]);
+    run(
+        profile,
+        &solver("hunt-standard"),
+        &wagon(vehicles),
+        s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap()
+}
+
+#[test]
+fn without_triggers_the_horizon_does_not_depend_on_the_inspection_clock() {
+    let profile = flat_profile(80.0, &["dipped-weld:angle_mrad=10,length_m=4.5,at_m=40"]);
+    let finals: Vec<Outcome> = [12.0, 6.0, 1.0]
+        .iter()
+        .map(|&months| {
+            let mut s = settings(2, false);
+            s.section_m = 40.0;
+            s.years_per_cycle = 2.0;
+            s.maintenance = Some(sd_policy(1e3, months, ""));
+            timed_run(&profile, &s, 50_000.0)
+        })
+        .collect();
+    // 2 cycles of 2 years: 4, 8 and 48 inspections of 2 sections, none acting.
+    for (outcome, count) in finals.iter().zip([8, 16, 96]) {
+        assert_eq!(outcome.inspections.len(), count);
+        assert!(outcome.events.is_empty());
+        assert!(outcome.inspections.iter().all(|i| i.action.is_none()));
+    }
+    let reference = &finals[0].snapshots.last().unwrap().vertical_m;
+    for outcome in &finals[1..] {
+        let last = &outcome.snapshots.last().unwrap().vertical_m;
+        let worst = last
+            .iter()
+            .zip(reference)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(worst < 1e-12, "{worst} m");
+    }
+}
+
+#[test]
+fn a_shorter_inspection_interval_tamps_earlier_and_keeps_the_sd_lower() {
+    let profile = flat_profile(80.0, &["dipped-weld:angle_mrad=10,length_m=4.5,at_m=40"]);
+    let base = |maintenance| {
+        let mut s = settings(4, true);
+        s.section_m = 80.0;
+        s.years_per_cycle = 1.0;
+        s.maintenance = maintenance;
+        s
+    };
+    // The limit lies a quarter of the way from the initial SD to the SD after one year.
+    let free = timed_run(&profile, &base(None), 50_000.0);
+    let (sd0, sd1) = (free.rows[0].quality.sd_d1_m, free.rows[1].quality.sd_d1_m);
+    assert!(sd1 > sd0);
+    let limit_mm = 1e3 * (sd0 + 0.25 * (sd1 - sd0));
+    let often = timed_run(
+        &profile,
+        &base(Some(sd_policy(limit_mm, 3.0, ""))),
+        50_000.0,
+    );
+    let rarely = timed_run(
+        &profile,
+        &base(Some(sd_policy(limit_mm, 24.0, ""))),
+        50_000.0,
+    );
+    let first = |o: &Outcome| o.events.first().map(|e| e.years).unwrap();
+    assert!(
+        first(&often) < first(&rarely),
+        "{} vs {}",
+        first(&often),
+        first(&rarely)
+    );
+    assert!(first(&often) <= 1.0 && first(&rarely) == 2.0);
+    // The worst SD the track reaches: at the cycle ends and just before each tamping.
+    let worst_sd_mm = |o: &Outcome| {
+        let rows = o.rows.iter().map(|r| 1e3 * r.quality.sd_d1_m);
+        rows.chain(o.events.iter().map(|e| e.sd_before_mm))
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        worst_sd_mm(&often) < worst_sd_mm(&rarely),
+        "{} vs {} mm",
+        worst_sd_mm(&often),
+        worst_sd_mm(&rarely)
+    );
+    assert!(
+        often
+            .events
+            .iter()
+            .all(|e| e.sd_before_mm < worst_sd_mm(&rarely))
+    );
+}
+
+/// A bad weld in the middle section of three, and a policy whose urgent limit it exceeds.
+fn bad_weld_run(action: &str, response_days: f64) -> Outcome {
+    let profile = flat_profile(
+        120.0,
+        &[
+            "dipped-weld:angle_mrad=2,length_m=1.0,at_m=20",
+            "dipped-weld:angle_mrad=12,length_m=1.0,at_m=60",
+            "dipped-weld:angle_mrad=2,length_m=1.0,at_m=100",
+        ],
+    );
+    let mut s = settings(2, true);
+    s.section_m = 40.0;
+    s.years_per_cycle = 0.5;
+    s.run_in_m = 40.0;
+    // The 12 mrad weld's dip (about 3 mm deep) is far beyond 1.5 mm; the 2 mrad ones are not.
+    s.maintenance = Some(sd_policy(
+        1e3,
+        1.0,
+        &format!(
+            "urgent = {{ limit_mm = 1.5, action = \"{action}\", restricted_speed_kmh = 30, \
+             response_days = {response_days} }}"
+        ),
+    ));
+    let mut rng = crate::rng::stream(1, &["test".into()]);
+    let traffic = vec![Traffic {
+        vehicle: Vehicle::load("hunt-freight-25t").unwrap(),
+        speed_m_s: 100.0 / 3.6,
+        vehicles_per_cycle: 5_000.0,
+    }];
+    run(
+        &profile,
+        &solver("hunt-standard"),
+        &traffic,
+        &s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_bad_weld_gets_a_speed_restriction_and_the_restricted_traffic_hits_it_less() {
+    // Response after a year: the restriction holds over both half-year cycles.
+    let restricted = bad_weld_run("speed-restriction", 360.0);
+    let kinds: Vec<(&str, usize)> = restricted
+        .events
+        .iter()
+        .map(|e| (e.kind.as_str(), e.section))
+        .collect();
+    assert_eq!(kinds, [("speed-restriction", 1)], "{kinds:?}");
+    let restriction = restricted.events[0];
+    // Found at the first monthly inspection, open at the horizon.
+    assert!((restriction.years - 1.0 / 12.0).abs() < 1e-9);
+    assert!((restriction.end_years - 1.0).abs() < 1e-9);
+    assert_eq!(restriction.length_m, 40.0);
+    let first = restricted
+        .inspections
+        .iter()
+        .find(|i| i.section == 1)
+        .unwrap();
+    assert_eq!(first.action_str(), "speed-restriction");
+    // The same order without the restriction: line speed until the work.
+    let line = bad_weld_run("urgent-tamping", 360.0);
+    assert!(line.events.is_empty());
+    let force = |o: &Outcome| {
+        o.rows
+            .iter()
+            .find(|r| r.cycle == 1 && r.section == 1)
+            .unwrap()
+            .peak_wheel_force_n
+    };
+    assert!(
+        force(&restricted) < 0.9 * force(&line),
+        "{} vs {} N",
+        force(&restricted),
+        force(&line)
+    );
+    // Less force, less settlement under the weld.
+    let under = |o: &Outcome| {
+        let (x, s) = (&o.sleeper_x_m, &o.sleeper_settlement_m);
+        (0..x.len())
+            .filter(|&i| (x[i] - 60.0).abs() < 2.0)
+            .map(|i| s[i])
+            .fold(0.0, f64::max)
+    };
+    assert!(under(&restricted) < under(&line));
+}
+
+#[test]
+fn an_urgent_tamping_lifts_the_restriction_after_the_response_time() {
+    let outcome = bad_weld_run("speed-restriction", 30.0);
+    let restriction = outcome
+        .events
+        .iter()
+        .find(|e| e.kind.as_str() == "speed-restriction")
+        .unwrap();
+    let urgent = outcome
+        .events
+        .iter()
+        .find(|e| e.kind.as_str() == "urgent-tamping")
+        .unwrap();
+    assert_eq!((restriction.section, urgent.section), (1, 1));
+    assert!((restriction.end_years - restriction.years - 30.0 / 365.25).abs() < 1e-9);
+    assert!((urgent.years - restriction.end_years).abs() < 1e-12);
+    // The cost identity: every row is an event or inspection times its unit cost.
+    let costs = crate::maintenance::Costs {
+        currency: Some("EUR".into()),
+        discount_rate: Some(0.04),
+        tamping_per_km: Some(11.0),
+        urgent_tamping_per_km: Some(23.0),
+        renewal_per_km: Some(31.0),
+        per_possession: Some(7.0),
+        speed_restriction_per_km_day: Some(3.0),
+        inspection_per_km: Some(2.0),
+    };
+    let rows = crate::maintenance::cost_rows(&costs, &outcome.events, &outcome.inspections);
+    let total: f64 = rows.iter().map(|r| r.cost).sum();
+    let mut expected = 0.0;
+    for e in &outcome.events {
+        let km = e.length_m / 1000.0;
+        expected += match e.kind.as_str() {
+            "tamping" => 11.0 * km + 7.0,
+            "urgent-tamping" => 23.0 * km + 7.0,
+            "renewal" => 31.0 * km + 7.0,
+            _ => 3.0 * km * (e.end_years - e.years) * 365.25,
+        };
+    }
+    expected += outcome
+        .inspections
+        .iter()
+        .map(|i| 2.0 * i.length_m / 1000.0)
+        .sum::<f64>();
+    assert!(
+        (total - expected).abs() <= 1e-12 * expected,
+        "{total} vs {expected}"
+    );
+    for r in &rows {
+        assert!(
+            r.discounted_cost <= r.cost && r.discounted_cost >= 0.0,
+            "{r:?}"
+        );
+    }
+}
