@@ -208,6 +208,27 @@ pub fn ballast(run: &Run, table: &Table) -> Chart {
     chart
 }
 
+/// Cumulative discounted cost per policy (table: `tables::cost_npv`), in the scenario's
+/// currency when it names one.
+pub fn cost_npv(run: &Run, table: &Table) -> Chart {
+    let currency = run.scenario.costs.currency.clone().unwrap_or_default();
+    let mut chart = blank(
+        &format!(
+            "{}: cumulative discounted maintenance cost",
+            run.scenario.name
+        ),
+        "time (years)",
+        format!("net present value {currency}").trim(),
+    );
+    for name in run.policies() {
+        let mine = rows_of(table, &name);
+        chart
+            .series
+            .push(fan(&mine, &name, values(&mine, "years"), "cost_npv", ""));
+    }
+    chart
+}
+
 /// Every chart of a run: (file stem, chart).
 pub fn all(run: &Run, axis: TimeAxis) -> Result<Vec<(&'static str, Chart)>> {
     use super::tables;
@@ -227,6 +248,9 @@ pub fn all(run: &Run, axis: TimeAxis) -> Result<Vec<(&'static str, Chart)>> {
     }
     if let Some(spectra) = tables::mean_spectra(run)? {
         charts.push(("spectrum", spectrum(run, &spectra)));
+    }
+    if let Some(costs) = tables::cost_npv(run)? {
+        charts.push(("cost_npv", cost_npv(run, &costs)));
     }
     Ok(charts)
 }

@@ -20,6 +20,7 @@ use super::bands::Bands;
 use super::run::Run;
 use crate::engine::percentile;
 use crate::error::{Error, Result};
+use crate::maintenance::CostKind;
 use crate::output::{Column, Table};
 use crate::rng::{self, Label};
 
@@ -51,6 +52,10 @@ pub struct Outcome {
     /// Runs with the lateral channel: route mean of the section alignment SD D1 and the
     /// largest sleeper shift, both at the horizon (mm).
     pub lateral: Option<(f64, f64)>,
+    /// Net present value of every cost over the horizon (`costs.parquet`, discounted), in
+    /// total and per cost kind ([`CostKind::ALL`] order); 0 without unit costs.
+    pub cost_npv: f64,
+    pub cost_npv_by_kind: Vec<f64>,
 }
 
 /// One policy's row.
@@ -105,6 +110,12 @@ pub fn figure_names(bands: &Bands, lateral: bool) -> Vec<String> {
     if lateral {
         names.push("sd_lateral_d1_horizon_mean_mm".into());
         names.push("max_lateral_shift_horizon_mean_mm".into());
+    }
+    for stat in ["mean", "p10", "p50", "p90"] {
+        names.push(format!("cost_npv_{stat}"));
+    }
+    for kind in CostKind::ALL {
+        names.push(format!("cost_npv_{}_mean", kind.as_str().replace('-', "_")));
     }
     names
 }
@@ -163,7 +174,42 @@ pub fn figures(sample: &[&Outcome], bands: usize) -> Vec<f64> {
         out.push(lateral(0));
         out.push(lateral(1));
     }
+    let npv = pick(|o| o.cost_npv);
+    out.extend([
+        mean(&npv),
+        percentile(&npv, 10.0),
+        percentile(&npv, 50.0),
+        percentile(&npv, 90.0),
+    ]);
+    for k in 0..CostKind::ALL.len() {
+        let kind: Vec<f64> = sample.iter().map(|o| o.cost_npv_by_kind[k]).collect();
+        out.push(mean(&kind));
+    }
     out
+}
+
+/// Per (policy, realisation): the NPV of its costs in total and per kind (runs written before
+/// costs existed have none: all 0).
+fn cost_npvs(run: &Run) -> Result<BTreeMap<(String, i64), (f64, Vec<f64>)>> {
+    let mut out: BTreeMap<(String, i64), (f64, Vec<f64>)> = BTreeMap::new();
+    let Some(c) = &run.costs else {
+        return Ok(out);
+    };
+    let file = "costs.parquet";
+    let policy = run.column(c, file, "policy", Table::strs)?;
+    let realisation = run.column(c, file, "realisation", Table::i64s)?;
+    let kind = run.column(c, file, "kind", Table::strs)?;
+    let discounted = run.column(c, file, "discounted_cost", Table::f64s)?;
+    for row in 0..c.rows() {
+        let entry = out
+            .entry((policy[row].clone(), realisation[row]))
+            .or_insert_with(|| (0.0, vec![0.0; CostKind::ALL.len()]));
+        entry.0 += discounted[row];
+        if let Some(k) = CostKind::ALL.iter().position(|k| k.as_str() == kind[row]) {
+            entry.1[k] += discounted[row];
+        }
+    }
+    Ok(out)
 }
 
 /// Per-policy, per-realisation outcomes (realisations ascending).
@@ -201,6 +247,7 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
     }
     let horizon = run.scenario.horizon_years;
     let exposure = run.route_km() * horizon;
+    let npvs = cost_npvs(run)?;
     let mut out: BTreeMap<String, BTreeMap<i64, Outcome>> = BTreeMap::new();
     for ((name, r), rows) in &groups {
         let last = rows.iter().map(|&i| cycle[i]).max().unwrap_or(0);
@@ -216,7 +263,14 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
             cycled += 1;
         }
         let sections: std::collections::BTreeSet<i64> = rows.iter().map(|&i| section[i]).collect();
-        let mine = events.get(&(name.clone(), *r)).cloned().unwrap_or_default();
+        // Interventions only: a speed restriction is not work on the track.
+        let mine: Vec<usize> = events
+            .get(&(name.clone(), *r))
+            .cloned()
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|&j| event_kind[j] != "speed-restriction")
+            .collect();
         let first_years: Vec<f64> = sections
             .iter()
             .map(|&s| {
@@ -228,6 +282,10 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
             .collect();
         let touched: std::collections::BTreeSet<i64> =
             mine.iter().map(|&j| event_section[j]).collect();
+        let (cost_npv, cost_npv_by_kind) = npvs
+            .get(&(name.clone(), *r))
+            .cloned()
+            .unwrap_or_else(|| (0.0, vec![0.0; CostKind::ALL.len()]));
         let tampings = mine.iter().filter(|&&j| event_kind[j] == "tamping").count();
         let outcome = Outcome {
             tamping_per_km_year: tampings as f64 / exposure,
@@ -239,6 +297,8 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
                 .map(|&k| k as f64 / cycled.max(1) as f64)
                 .collect(),
             peak_ballast_kn: rows.iter().map(|&i| ballast[i]).fold(0.0, f64::max),
+            cost_npv,
+            cost_npv_by_kind,
             lateral: lateral_sd.zip(lateral_shift).map(|(sd, shift)| {
                 let last_rows: Vec<usize> =
                     rows.iter().copied().filter(|&i| cycle[i] == last).collect();
@@ -443,6 +503,8 @@ mod tests {
             band_shares: vec![0.75, 0.25],
             peak_ballast_kn: 60.0,
             lateral: None,
+            cost_npv: 0.0,
+            cost_npv_by_kind: vec![0.0; CostKind::ALL.len()],
         }
     }
 

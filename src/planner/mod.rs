@@ -71,8 +71,11 @@ pub fn export_tables(run: &Run, comparison: &Comparison) -> Result<Vec<(&'static
     if let Some(lateral) = tables::route_lateral_sd(run)? {
         sheets.push(("route_lateral_sd", lateral));
     }
+    sheets.push(("ballast_along_route", tables::ballast_along_route(run)?));
+    if let Some(costs) = tables::costs(run)? {
+        sheets.push(("costs", costs));
+    }
     sheets.extend([
-        ("ballast_along_route", tables::ballast_along_route(run)?),
         ("events", run.events.clone()),
         ("about", about(run, comparison)),
     ]);
@@ -113,6 +116,7 @@ fn about(run: &Run, comparison: &Comparison) -> Table {
             "percentiles",
             "Hyndman & Fan type 7 (linear between order statistics)".into(),
         ),
+        ("unit_costs_given", unit_costs_given(run)),
     ];
     Table::new()
         .with(
@@ -123,6 +127,16 @@ fn about(run: &Run, comparison: &Comparison) -> Table {
             "value",
             Column::Str(rows.iter().map(|(_, v)| v.clone()).collect()),
         )
+}
+
+/// Which `[costs]` keys the scenario gave (the others count as 0).
+pub fn unit_costs_given(run: &Run) -> String {
+    let given = run.scenario.costs.given();
+    if given.is_empty() {
+        "none (every cost counts as 0)".into()
+    } else {
+        format!("{} (absent keys count as 0)", given.join(", "))
+    }
 }
 
 /// Excel number formats by column name (unit suffix).

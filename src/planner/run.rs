@@ -18,6 +18,9 @@ pub struct Run {
     pub summary: Table,
     /// Absent in runs written before spectra were added (schema 1).
     pub spectra: Option<Table>,
+    /// Absent in runs written before inspections and costs were added (schema 2).
+    pub inspections: Option<Table>,
+    pub costs: Option<Table>,
 }
 
 impl Run {
@@ -53,18 +56,25 @@ impl Run {
             }
             output::read_table(&path)
         };
-        let spectra_path = dir.join("spectra.parquet");
-        let spectra = if spectra_path.exists() {
-            Some(output::read_table(&spectra_path)?)
-        } else {
-            None
+        let optional = |name: &str| -> Result<Option<Table>> {
+            let path = dir.join(name);
+            if path.exists() {
+                Ok(Some(output::read_table(&path)?))
+            } else {
+                Ok(None)
+            }
         };
+        let spectra = optional("spectra.parquet")?;
+        let inspections = optional("inspections.parquet")?;
+        let costs = optional("costs.parquet")?;
         let run = Run {
             dir: dir.to_path_buf(),
             cycles: table("cycles.parquet")?,
             events: table("events.parquet")?,
             summary: table("summary.parquet")?,
             spectra,
+            inspections,
+            costs,
             scenario,
         };
         run.check_policies()?;
@@ -79,8 +89,14 @@ impl Run {
             ("events.parquet", &self.events),
             ("summary.parquet", &self.summary),
         ];
-        if let Some(spectra) = &self.spectra {
-            tables.push(("spectra.parquet", spectra));
+        for (file, table) in [
+            ("spectra.parquet", &self.spectra),
+            ("inspections.parquet", &self.inspections),
+            ("costs.parquet", &self.costs),
+        ] {
+            if let Some(table) = table {
+                tables.push((file, table));
+            }
         }
         for (file, table) in tables {
             let names = self.column(table, file, "policy", Table::strs)?;

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use super::run::Run;
 use crate::engine::percentile;
 use crate::error::Result;
+use crate::maintenance::CostKind;
 use crate::output::{Column, Table};
 
 /// Mean, P10, P50, P90 of `values`.
@@ -315,4 +316,110 @@ mod tests {
         assert_eq!((mean, p50), (3.0, 3.0));
         assert!((p10 - 1.4).abs() < 1e-12 && (p90 - 4.6).abs() < 1e-12);
     }
+}
+
+/// Per (policy, realisation): the costs of each whole year of the horizon (year k holds the
+/// costs in (k - 1, k]; year 1 also those at 0) per kind, as (cost, discounted cost). Every
+/// realisation of the cycles table appears, with zeros if it cost nothing.
+#[allow(clippy::type_complexity)]
+fn yearly_costs(
+    run: &Run,
+) -> Result<Option<(usize, BTreeMap<(usize, i64), Vec<Vec<(f64, f64)>>>)>> {
+    let Some(c) = &run.costs else {
+        return Ok(None);
+    };
+    let years = run.scenario.horizon_years.ceil().max(1.0) as usize;
+    let kinds = CostKind::ALL.len();
+    let cycles = Cycles::of(run)?;
+    let order = policy_index(run);
+    let mut out: BTreeMap<(usize, i64), Vec<Vec<(f64, f64)>>> = BTreeMap::new();
+    for row in 0..run.cycles.rows() {
+        out.entry((order(&cycles.policy[row]), cycles.realisation[row]))
+            .or_insert_with(|| vec![vec![(0.0, 0.0); kinds]; years]);
+    }
+    let f = "costs.parquet";
+    let policy = run.column(c, f, "policy", Table::strs)?;
+    let realisation = run.column(c, f, "realisation", Table::i64s)?;
+    let at = run.column(c, f, "years", Table::f64s)?;
+    let kind = run.column(c, f, "kind", Table::strs)?;
+    let cost = run.column(c, f, "cost", Table::f64s)?;
+    let discounted = run.column(c, f, "discounted_cost", Table::f64s)?;
+    for row in 0..c.rows() {
+        let Some(cells) = out.get_mut(&(order(&policy[row]), realisation[row])) else {
+            continue;
+        };
+        let year = ((at[row] - 1e-9).ceil().max(1.0) as usize).min(years) - 1;
+        let Some(k) = CostKind::ALL.iter().position(|k| k.as_str() == kind[row]) else {
+            continue;
+        };
+        cells[year][k].0 += cost[row];
+        cells[year][k].1 += discounted[row];
+    }
+    Ok(Some((years, out)))
+}
+
+/// The costs sheet: `policy`, `year`, `kind`, `cost_{mean,p10,p50,p90}` and
+/// `discounted_cost_{...}` over realisations of each year's costs of each kind; `None` for runs
+/// without `costs.parquet`.
+pub fn costs(run: &Run) -> Result<Option<Table>> {
+    let Some((years, cells)) = yearly_costs(run)? else {
+        return Ok(None);
+    };
+    let names = run.policies();
+    let (mut policy, mut year, mut kind, mut plain, mut discounted) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    for p in 0..names.len() {
+        let mine: Vec<&Vec<Vec<(f64, f64)>>> = cells
+            .iter()
+            .filter(|((q, _), _)| *q == p)
+            .map(|(_, v)| v)
+            .collect();
+        for y in 0..years {
+            for (k, cost_kind) in CostKind::ALL.iter().enumerate() {
+                policy.push(names[p].clone());
+                year.push(y as i64 + 1);
+                kind.push(cost_kind.as_str().to_string());
+                plain.push(spread(mine.iter().map(|v| v[y][k].0).collect()));
+                discounted.push(spread(mine.iter().map(|v| v[y][k].1).collect()));
+            }
+        }
+    }
+    let mut table = Table::new()
+        .with("policy", Column::Str(policy))
+        .with("year", Column::I64(year))
+        .with("kind", Column::Str(kind));
+    push_spread(&mut table, "cost", "", &plain);
+    push_spread(&mut table, "discounted_cost", "", &discounted);
+    Ok(Some(table))
+}
+
+/// Cumulative discounted cost (NPV so far) at the end of each year per policy: `policy`,
+/// `years`, `cost_npv_{mean,p10,p50,p90}` over realisations; `None` without `costs.parquet`.
+pub fn cost_npv(run: &Run) -> Result<Option<Table>> {
+    let Some((years, cells)) = yearly_costs(run)? else {
+        return Ok(None);
+    };
+    let names = run.policies();
+    let (mut policy, mut at, mut stats) = (vec![], vec![], vec![]);
+    for p in 0..names.len() {
+        let mine: Vec<&Vec<Vec<(f64, f64)>>> = cells
+            .iter()
+            .filter(|((q, _), _)| *q == p)
+            .map(|(_, v)| v)
+            .collect();
+        let mut cumulative = vec![0.0; mine.len()];
+        for y in 0..years {
+            for (total, v) in cumulative.iter_mut().zip(&mine) {
+                *total += v[y].iter().map(|c| c.1).sum::<f64>();
+            }
+            policy.push(names[p].clone());
+            at.push((y + 1) as f64);
+            stats.push(spread(cumulative.clone()));
+        }
+    }
+    let mut table = Table::new()
+        .with("policy", Column::Str(policy))
+        .with("years", Column::F64(at));
+    push_spread(&mut table, "cost_npv", "", &stats);
+    Ok(Some(table))
 }
