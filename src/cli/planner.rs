@@ -183,9 +183,10 @@ pub fn run_compare(args: &CompareArgs) -> Result<String> {
     }
     output::write_table(&out, &comparison.table())?;
     Ok(format!(
-        "{}{}\nwrote {}",
+        "{}{}\nunit costs given: {}\nwrote {}",
         format_args!("{}: ", run.scenario.name),
         render(&comparison).trim_end(),
+        planner::unit_costs_given(&run),
         out.display()
     ))
 }

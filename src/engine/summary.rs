@@ -180,6 +180,8 @@ pub fn summary_table(plan: &Plan, cycles: &Table, events: &Table) -> Result<Tabl
         .ok_or_else(|| missing("realisation"))?;
     let event_section = events.i64s("section").ok_or_else(|| missing("section"))?;
     let event_years = column(events, "years")?;
+    // Interventions only: a speed restriction is not work on the track.
+    let event_kind = events.strs("kind").ok_or_else(|| missing("kind"))?;
     let horizon = plan.scenario.horizon_years;
     for (&p, members) in &realisations {
         let name = &plan.policies[p].name;
@@ -200,6 +202,7 @@ pub fn summary_table(plan: &Plan, cycles: &Table, events: &Table) -> Result<Tabl
                     .filter(|&e| {
                         event_policy[e] == *name
                             && event_realisation[e] == r
+                            && event_kind[e] != "speed-restriction"
                             && (scope < 0 || event_section[e] == scope)
                     })
                     .map(|e| event_years[e])

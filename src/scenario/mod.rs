@@ -510,6 +510,84 @@ mod tests {
     }
 
     #[test]
+    fn bad_maintenance_and_cost_values_name_the_key_and_range() {
+        let inspection = "inspection_interval_months = 6   # recording-car runs twice a year";
+        let urgent = "urgent = { limit = \"en13848-5\", action = \"speed-restriction\", \
+                      restricted_speed_kmh = 80, response_days = 7 }";
+        assert!(default_text().contains(inspection) && default_text().contains(urgent));
+        let cases = [
+            (
+                default_text().replacen(inspection, "inspection_interval_months = 0", 1),
+                "policy[0].maintenance.inspection_interval_months = 0: must be in (0, 120]",
+            ),
+            (
+                default_text().replacen(inspection, "delay_months = -1", 1),
+                "policy[0].maintenance.delay_months = -1: must be in [0, 1200]",
+            ),
+            (
+                default_text().replacen("response_days = 7", "response_days = 400", 1),
+                "policy[0].maintenance.urgent.response_days = 400: must be in [0, 365]",
+            ),
+            (
+                default_text().replacen("restricted_speed_kmh = 80", "restricted_speed_kmh = 0", 1),
+                "urgent.restricted_speed_kmh = 0: must be in (0, 540]",
+            ),
+            (
+                default_text().replacen("limit = \"en13848-5\"", "limit_mm = -2", 1),
+                "urgent.limit_mm = -2: must be in (0, 100]",
+            ),
+            (
+                default_text().replacen(
+                    "limit = \"en13848-5\"",
+                    "limit = \"en13848-5\", limit_mm = 20",
+                    1,
+                ),
+                "urgent: give exactly one of limit",
+            ),
+            (
+                default_text().replacen("discount_rate = 0.035", "discount_rate = 2", 1),
+                "costs.discount_rate = 2: must be in [0, 1]",
+            ),
+            (
+                default_text().replacen("tamping_per_km = 4000", "tamping_per_km = -1", 1),
+                "costs.tamping_per_km = -1: must be in [0, 1e12]",
+            ),
+            (
+                default_text().replacen("inspection_per_km = 50", "inspection_cost = 50", 1),
+                "inspection_cost",
+            ),
+        ];
+        for (text, needle) in cases {
+            let message = Scenario::from_toml(&text, "s.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                message.contains(needle) && message.contains("s.toml"),
+                "{needle}: {message}"
+            );
+        }
+    }
+
+    #[test]
+    fn scenarios_without_the_maintenance_keys_keep_their_meaning() {
+        // No inspection interval, urgent rule or costs: 6-month inspections, no urgent
+        // action, every cost 0 with no unit cost given.
+        let old: String = default_text()
+            .lines()
+            .filter(|l| !l.starts_with("inspection_interval_months") && !l.starts_with("urgent"))
+            .take_while(|l| !l.starts_with("[costs]"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let scenario = Scenario::from_toml(&old, "old.toml").unwrap();
+        let maintenance = scenario.policies[0].maintenance.as_ref().unwrap();
+        assert_eq!(maintenance.inspection_interval_months, 6.0);
+        assert!(maintenance.urgent.is_none());
+        assert!(scenario.costs.given().is_empty());
+        let (shipped, _) = Scenario::example("default").unwrap();
+        assert_eq!(shipped.costs.given().len(), 8);
+    }
+
+    #[test]
     fn the_hash_changes_with_the_content() {
         let (a, _) = Scenario::example("default").unwrap();
         let mut b = a.clone();
