@@ -24,9 +24,11 @@ fn bytes(dir: &Path, file: &str) -> Vec<u8> {
     std::fs::read(dir.join(file)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))
 }
 
-const TABLES: [&str; 4] = [
+const TABLES: [&str; 6] = [
     "cycles.parquet",
     "events.parquet",
+    "inspections.parquet",
+    "costs.parquet",
     "summary.parquet",
     "spectra.parquet",
 ];
@@ -139,6 +141,14 @@ assert "string" in str(cycles.schema.field("policy").type)
 events = pq.read_table(d + "/events.parquet")
 for c in ["policy", "realisation", "cycle", "section", "kind", "sd_before_mm", "sd_after_mm"]:
     assert c in events.column_names, c
+for c in ["years", "start_years", "end_years", "length_m"]:
+    assert c in events.column_names, c
+inspections = pq.read_table(d + "/inspections.parquet")
+for c in ["policy", "realisation", "years", "mgt", "section", "sd_d1_mm", "max_abs_d1_mm", "action"]:
+    assert c in inspections.column_names, c
+costs = pq.read_table(d + "/costs.parquet")
+for c in ["policy", "realisation", "years", "section", "kind", "cost", "discounted_cost"]:
+    assert c in costs.column_names, c
 summary = pq.read_table(d + "/summary.parquet").to_pydict()
 for c in ["policy", "section", "cycle", "metric", "mean", "p10", "p50", "p90", "count"]:
     assert c in summary, c
@@ -225,6 +235,12 @@ fn bad_scenarios_fail_with_the_key_and_range() {
                 1,
             ),
             "no traffic",
+        ),
+        (base.replacen("discount_rate = 0.035", "discount_rate = 2", 1), "costs.discount_rate = 2: must be in [0, 1]"),
+        (base.replacen("response_days = 7", "response_days = -1", 1), "urgent.response_days = -1"),
+        (
+            base.replacen("inspection_interval_months = 6", "inspection_interval_months = 0", 1),
+            "inspection_interval_months = 0: must be in (0, 120]",
         ),
     ] {
         let path = dir.path().join("bad.toml");

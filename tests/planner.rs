@@ -126,6 +126,39 @@ fn compare_gives_ratios_noise_marks_and_clear_errors() {
         }
     }
     assert!(within > 0, "no difference within noise");
+    // The NPV figures are the mean over realisations of the discounted costs in costs.parquet.
+    let costs = read_table(&run.join("costs.parquet")).unwrap();
+    let policy = costs.strs("policy").unwrap();
+    let discounted = f64s(&costs, "discounted_cost");
+    let npv = f64s(&table, "cost_npv_mean");
+    for (p, name) in ["today", "worn-freight-bogies", "double-traffic"]
+        .iter()
+        .enumerate()
+    {
+        let total: f64 = (0..costs.rows())
+            .filter(|&i| policy[i] == *name)
+            .map(|i| discounted[i])
+            .sum();
+        assert!(
+            (npv[p] - total / 4.0).abs() <= 1e-9 * npv[p],
+            "{name}: {} vs {}",
+            npv[p],
+            total / 4.0
+        );
+        assert!(npv[p] > 0.0);
+    }
+    for column in [
+        "cost_npv_p10",
+        "cost_npv_p50",
+        "cost_npv_p90",
+        "cost_npv_inspection_mean",
+    ] {
+        assert!(table.f64s(column).is_some(), "{column}");
+    }
+    assert!(
+        text.contains("unit costs given: currency, discount_rate"),
+        "{text}"
+    );
     // Twice the traffic tamps more, and clearly more than the noise.
     let tamping = f64s(&table, "tamping_mean_per_km_year");
     assert!(tamping[2] > tamping[0] && tamping[0] > 0.0, "{tamping:?}");
@@ -241,6 +274,7 @@ fn export_workbook_matches_the_parquet() {
         "sd_trajectories",
         "route_sd",
         "ballast_along_route",
+        "costs",
         "events",
         "about",
     ];
@@ -357,13 +391,14 @@ fn plots_are_images_of_the_stated_size() {
         "--x",
         "mgt",
     ]);
-    assert!(text.contains("4 charts"), "{text}");
+    assert!(text.contains("5 charts"), "{text}");
     let mut svgs = Vec::new();
     for name in [
         "sd_d1_fan",
         "tamping_per_year",
         "peak_ballast_force",
         "spectrum",
+        "cost_npv",
     ] {
         let bytes = std::fs::read(out.join(format!("{name}.png"))).unwrap();
         assert_eq!(png_size(&bytes), (800, 500), "{name}");
