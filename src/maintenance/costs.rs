@@ -114,7 +114,7 @@ impl Costs {
                 )?;
             } else {
                 require(
-                    value >= 0.0 && value <= 1e12,
+                    (0.0..=1e12).contains(&value),
                     context,
                     key,
                     value,

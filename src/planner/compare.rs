@@ -188,10 +188,13 @@ pub fn figures(sample: &[&Outcome], bands: usize) -> Vec<f64> {
     out
 }
 
+/// The NPV of one (policy, realisation)'s costs: in total and per kind.
+type Npv = (f64, Vec<f64>);
+
 /// Per (policy, realisation): the NPV of its costs in total and per kind (runs written before
 /// costs existed have none: all 0).
-fn cost_npvs(run: &Run) -> Result<BTreeMap<(String, i64), (f64, Vec<f64>)>> {
-    let mut out: BTreeMap<(String, i64), (f64, Vec<f64>)> = BTreeMap::new();
+fn cost_npvs(run: &Run) -> Result<BTreeMap<(String, i64), Npv>> {
+    let mut out: BTreeMap<(String, i64), Npv> = BTreeMap::new();
     let Some(c) = &run.costs else {
         return Ok(out);
     };

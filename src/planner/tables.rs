@@ -306,25 +306,13 @@ pub fn mean_spectra(run: &Run) -> Result<Option<Table>> {
     ))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::spread;
-
-    #[test]
-    fn spread_uses_type_7_percentiles() {
-        let [mean, p10, p50, p90] = spread(vec![5.0, 1.0, 3.0, 2.0, 4.0]);
-        assert_eq!((mean, p50), (3.0, 3.0));
-        assert!((p10 - 1.4).abs() < 1e-12 && (p90 - 4.6).abs() < 1e-12);
-    }
-}
-
 /// Per (policy, realisation): the costs of each whole year of the horizon (year k holds the
 /// costs in (k - 1, k]; year 1 also those at 0) per kind, as (cost, discounted cost). Every
 /// realisation of the cycles table appears, with zeros if it cost nothing.
-#[allow(clippy::type_complexity)]
-fn yearly_costs(
-    run: &Run,
-) -> Result<Option<(usize, BTreeMap<(usize, i64), Vec<Vec<(f64, f64)>>>)>> {
+/// Per (policy index, realisation): [year][kind] of (cost, discounted cost).
+type YearlyCosts = BTreeMap<(usize, i64), Vec<Vec<(f64, f64)>>>;
+
+fn yearly_costs(run: &Run) -> Result<Option<(usize, YearlyCosts)>> {
     let Some(c) = &run.costs else {
         return Ok(None);
     };
@@ -332,7 +320,7 @@ fn yearly_costs(
     let kinds = CostKind::ALL.len();
     let cycles = Cycles::of(run)?;
     let order = policy_index(run);
-    let mut out: BTreeMap<(usize, i64), Vec<Vec<(f64, f64)>>> = BTreeMap::new();
+    let mut out: YearlyCosts = BTreeMap::new();
     for row in 0..run.cycles.rows() {
         out.entry((order(&cycles.policy[row]), cycles.realisation[row]))
             .or_insert_with(|| vec![vec![(0.0, 0.0); kinds]; years]);
@@ -368,7 +356,7 @@ pub fn costs(run: &Run) -> Result<Option<Table>> {
     let names = run.policies();
     let (mut policy, mut year, mut kind, mut plain, mut discounted) =
         (vec![], vec![], vec![], vec![], vec![]);
-    for p in 0..names.len() {
+    for (p, name) in names.iter().enumerate() {
         let mine: Vec<&Vec<Vec<(f64, f64)>>> = cells
             .iter()
             .filter(|((q, _), _)| *q == p)
@@ -376,7 +364,7 @@ pub fn costs(run: &Run) -> Result<Option<Table>> {
             .collect();
         for y in 0..years {
             for (k, cost_kind) in CostKind::ALL.iter().enumerate() {
-                policy.push(names[p].clone());
+                policy.push(name.clone());
                 year.push(y as i64 + 1);
                 kind.push(cost_kind.as_str().to_string());
                 plain.push(spread(mine.iter().map(|v| v[y][k].0).collect()));
@@ -401,7 +389,7 @@ pub fn cost_npv(run: &Run) -> Result<Option<Table>> {
     };
     let names = run.policies();
     let (mut policy, mut at, mut stats) = (vec![], vec![], vec![]);
-    for p in 0..names.len() {
+    for (p, name) in names.iter().enumerate() {
         let mine: Vec<&Vec<Vec<(f64, f64)>>> = cells
             .iter()
             .filter(|((q, _), _)| *q == p)
@@ -412,7 +400,7 @@ pub fn cost_npv(run: &Run) -> Result<Option<Table>> {
             for (total, v) in cumulative.iter_mut().zip(&mine) {
                 *total += v[y].iter().map(|c| c.1).sum::<f64>();
             }
-            policy.push(names[p].clone());
+            policy.push(name.clone());
             at.push((y + 1) as f64);
             stats.push(spread(cumulative.clone()));
         }
@@ -422,4 +410,16 @@ pub fn cost_npv(run: &Run) -> Result<Option<Table>> {
         .with("years", Column::F64(at));
     push_spread(&mut table, "cost_npv", "", &stats);
     Ok(Some(table))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::spread;
+
+    #[test]
+    fn spread_uses_type_7_percentiles() {
+        let [mean, p10, p50, p90] = spread(vec![5.0, 1.0, 3.0, 2.0, 4.0]);
+        assert_eq!((mean, p50), (3.0, 3.0));
+        assert!((p10 - 1.4).abs() < 1e-12 && (p90 - 4.6).abs() < 1e-12);
+    }
 }
