@@ -3,9 +3,11 @@
 //! every vehicle type of the traffic runs over the current geometry; each sleeper's peak
 //! ballast force per axle becomes an effective load (docs/settlement.md §1), the loads of the cycle
 //! are combined by the law's rule and the law advances the sleeper's state; sleeper levels
-//! become the loaded running surface (Geometry, below); sections whose quality crosses the
-//! maintenance policy's limit are tamped. `feedback = false` computes the forces once, on the
-//! initial geometry, for all cycles (Hunt's one-shot procedure).
+//! become the loaded running surface (Geometry, below). Maintenance acts at the policy's
+//! inspections, which fall between the force updates: the laws advance with the cycle's loads
+//! to each inspection, a fraction of the cycle's passes at a time (`inspections`).
+//! `feedback = false` computes the forces once, on the initial geometry, for all cycles (Hunt's
+//! one-shot procedure).
 //!
 //! Geometry: the route's own profile (random part, measured samples and defects) plus the level
 //! change of each sleeper (settlement down, tamping lift up) as the loaded rail sees it: the
@@ -282,6 +284,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let mut step_traffic = traffic.to_vec();
     let mut cycles_done = 0.0;
     for cycle in 1..=settings.cycles {
+        let mut tamped = vec![false; ranges.len()];
         if settings.feedback && cycle > 1 {
             let point = Point {
                 cycle,
@@ -303,7 +306,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                 (profile, &prepared, &ranges, settings),
                 &mut care,
                 maintenance_rng,
-                &mut outcome,
+                (&mut outcome, &mut tamped),
             )?;
             care.refresh(
                 profile,
@@ -315,7 +318,6 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                 &maintenance,
             )?;
         }
-        let mut tamped = vec![false; ranges.len()];
         let end = cycle as f64 * years_per_cycle;
         let mut years = (cycle - 1) as f64 * years_per_cycle;
         loop {
@@ -387,7 +389,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                             (profile, &prepared, &ranges, settings),
                             &mut care,
                             maintenance_rng,
-                            &mut outcome,
+                            (&mut outcome, &mut tamped),
                         )?;
                     }
                 }
@@ -787,10 +789,13 @@ fn runnable_forces<M: Rng + ?Sized>(
     (profile, prepared, ranges, settings): (&Profile, &[Prepared], &[(usize, usize)], &Settings),
     care: &mut Care,
     rng: &mut M,
-    outcome: &mut Outcome,
+    (outcome, tamped): (&mut Outcome, &mut [bool]),
 ) -> Result<(CycleForces, Option<LateralForces>)> {
     let mut worked = vec![false; ranges.len()];
     loop {
+        for (t, w) in tamped.iter_mut().zip(&worked) {
+            *t |= *w;
+        }
         match cycle_forces(
             profile,
             track.vertical,
