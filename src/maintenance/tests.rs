@@ -537,3 +537,54 @@ fn the_fresh_residual_is_correlated_along_the_sleepers() {
         lag / var
     );
 }
+
+#[test]
+fn delay_months_add_to_delay_years_and_urgent_orders_wait_their_response_days() {
+    let policy = Policy {
+        delay_years: 0.25,
+        delay_months: 3.0,
+        urgent: Some(
+            toml::from_str(
+                "limit_mm = 5.0\naction = \"speed-restriction\"\nrestricted_speed_kmh = 40\nresponse_days = 14",
+            )
+            .unwrap(),
+        ),
+        ..base_policy(Trigger::SectionSd { limit_mm: 2.0 })
+    };
+    let mut section = SectionMaintenance::default();
+    assert_eq!(
+        policy.decide(&mut section, 1, 1.0, condition(2.1)),
+        Action::Nothing
+    );
+    // 0.25 years + 3 months after the trigger.
+    assert_eq!(section.due.map(|d| d.years), Some(1.5));
+    assert_eq!(
+        policy.decide(&mut section, 1, 1.4, condition(2.5)),
+        Action::Nothing
+    );
+    assert_eq!(
+        policy.decide(&mut section, 1, 1.5, condition(2.5)),
+        Action::Tamp
+    );
+    // An isolated defect beyond 5 mm: restriction from now, urgent tamping 14 days later.
+    let mut defect = SectionMaintenance::default();
+    let found = SectionCondition {
+        worst_defect_mm: 6.0,
+        ..condition(1.0)
+    };
+    assert_eq!(
+        policy.urgent_decision(&mut defect, 2.0, found, 5.0),
+        Some(EventKind::SpeedRestriction)
+    );
+    assert_eq!(defect.restricted_since_years, Some(2.0));
+    assert_eq!(defect.urgent_due_years, Some(2.0 + 14.0 / DAYS_PER_YEAR));
+    // Under an order the rule does not order again, and the work is an urgent tamping.
+    assert_eq!(policy.urgent_decision(&mut defect, 2.01, found, 5.0), None);
+    assert_eq!(policy.urgent_action(&defect), Action::UrgentTamp);
+    let lifted = defect.lift_restriction(3, 2.5, 1, 200.0).unwrap();
+    assert_eq!(
+        (lifted.kind, lifted.years, lifted.end_years, lifted.length_m),
+        (EventKind::SpeedRestriction, 2.0, 2.5, 200.0)
+    );
+    assert!(defect.lift_restriction(3, 2.6, 1, 200.0).is_none());
+}
