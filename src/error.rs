@@ -14,6 +14,10 @@ pub enum Error {
     /// A computation that became unstable or non-finite; the message says where.
     #[error("{0}")]
     Numerics(String),
+    /// A vehicle pass that diverged at `x_m` (m along the geometry): a step too large, or a
+    /// geometry beyond what the vehicle can run over.
+    #[error("{message}")]
+    Divergence { x_m: f64, message: String },
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {

@@ -2,6 +2,7 @@
 //! `pass` / `modes` command line.
 
 use std::f64::consts::PI;
+use std::path::Path;
 
 use trackdet::profile::{DefectSpec, Geometry};
 use trackdet::solver::{Options, PassResult, Solver, SolverKind};
@@ -517,4 +518,83 @@ fn bad_input_is_an_error_not_a_panic() {
         "50",
     ]);
     assert!(!ok && stderr.contains("speed"), "{stderr}");
+}
+
+/// The stiffly damped track of issue 12, per rail seat: EI = 210 GPa x 2.24e-5 m^4, 54.7 kg/m,
+/// pads 750 MN/m with `pad_damping` N s/m, 140 kg sleepers at 0.6 m, ballast 79.2 MN/m and
+/// 18 kN s/m.
+fn damped_track(pad_damping: f64) -> Track {
+    let text = format!(
+        r#"
+name = "stiffly-damped"
+source = "issue 12"
+confidence = "L"
+[rail]
+bending_stiffness_n_m2 = 4.704e6
+mass_kg_per_m = 54.7
+density_kg_per_m3 = 7850.0
+second_moment_m4 = 2.24e-5
+shear_coefficient = 0.4
+shear_modulus_pa = 8.1e10
+[sleepers]
+spacing_m = 0.6
+mass_kg_per_rail_seat = 140.0
+[pad]
+stiffness_n_per_m = 7.5e8
+damping_n_s_per_m = {pad_damping}
+[ballast]
+stiffness_n_per_m = 7.92e7
+damping_n_s_per_m = 1.8e4
+"#
+    );
+    Track::from_toml(&text, "damped track").unwrap()
+}
+
+/// A four-axle bogie car with a 90.7 kN static wheel load (hs-locomotive-17t running gear, body
+/// 61.6 t: 74 t x 9.81 / 8 wheels).
+fn car_90_7_kn() -> Vehicle {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("data/vehicles/hs-locomotive-17t.toml"),
+    )
+    .unwrap()
+    .replace("body_mass_kg = 56800.0", "body_mass_kg = 61600.0")
+    .replace("name = \"hs-locomotive-17t\"", "name = \"car-90.7kn\"");
+    Vehicle::from_toml(&text, "car").unwrap()
+}
+
+#[test]
+fn the_automatic_beam_step_is_stable_on_a_stiffly_damped_track() {
+    let car = car_90_7_kn();
+    let speed = 200.0 / 3.6;
+    let geometry = weld(60.0, 40.0, 3.0);
+    let mut previous_dt = f64::INFINITY;
+    for pad_damping in [0.0, 3e5, 7.5e5, 2e6] {
+        let track = damped_track(pad_damping);
+        let result = Solver::new(SolverKind::Beam, track, Options::default())
+            .pass(&geometry, &car, speed)
+            .unwrap();
+        let s = &result.summary;
+        assert!(
+            (s.static_wheel_force_n[0] / 90.7e3 - 1.0).abs() < 0.01,
+            "{}",
+            s.static_wheel_force_n[0]
+        );
+        // Stable at the first try: no halving, forces bounded by a few times static.
+        assert_eq!(
+            s.step_halvings, 0,
+            "pad damping {pad_damping}: {:?}",
+            s.first_divergence
+        );
+        for (peak, w) in s.peak_wheel_force_n.iter().zip(&s.static_wheel_force_n) {
+            assert!(peak.is_finite() && *peak < 3.0 * w, "{pad_damping}: {peak}");
+        }
+        // More damping, a shorter step (the damped limit binds beyond the accuracy bound).
+        assert!(
+            s.dt_s <= previous_dt,
+            "{pad_damping}: {} > {previous_dt}",
+            s.dt_s
+        );
+        previous_dt = s.dt_s;
+        eprintln!("pad damping {pad_damping:e} N s/m: dt {:e} s", s.dt_s);
+    }
 }

@@ -151,7 +151,15 @@ pub fn run_pass(args: &PassArgs) -> Result<String> {
         ..options
     };
     let solver = Solver::new(kind, track, options);
-    let result = solver.pass(&geometry, &vehicle, args.speed_kmh / 3.6)?;
+    let result = solver
+        .pass(&geometry, &vehicle, args.speed_kmh / 3.6)
+        .map_err(|error| match error {
+            Error::Divergence { x_m, message } if args.dt_s.is_some() => Error::Divergence {
+                x_m,
+                message: format!("{message} (--dt-s)"),
+            },
+            other => other,
+        })?;
     if args.lateral {
         return run_lateral_pass(args, &vehicle, &solver.track, &geometry, &result);
     }
@@ -162,6 +170,9 @@ pub fn run_pass(args: &PassArgs) -> Result<String> {
         write_table(path, &sleeper_table(&result))?;
     }
     let mut text = warnings(&vehicle);
+    if let Some(warning) = result.summary.step_warning() {
+        text.push_str(&format!("warning: {warning}\n"));
+    }
     text.push_str(&summary_text(&result, args.json));
     Ok(text.trim_end().to_string())
 }

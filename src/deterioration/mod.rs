@@ -146,6 +146,10 @@ pub struct Outcome {
     /// Final lateral shift of each sleeper (m, left positive); empty without the lateral
     /// channel.
     pub sleeper_lateral_shift_m: Vec<f64>,
+    /// What the run had to do to complete that the caller should report: automatic steps
+    /// halved after a divergence, sections tamped out of plan because a vehicle could not run
+    /// over them.
+    pub warnings: Vec<String>,
 }
 
 /// The route's sleepers and their state.
@@ -177,6 +181,8 @@ struct CycleForces {
     section_ballast_n: Vec<f64>,
     type_wheel_n: Vec<Vec<f64>>,
     type_ballast_n: Vec<Vec<f64>>,
+    /// Warnings of passes whose automatic step was halved.
+    step_warnings: Vec<String>,
 }
 
 /// Runs the deterioration loop over `profile`.
@@ -243,19 +249,22 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         sleeper_x_m: sleepers.x_m.clone(),
         sleeper_settlement_m: Vec::new(),
         sleeper_lateral_shift_m: Vec::new(),
+        warnings: Vec::new(),
     };
     // The initial surface carries the initial voids, if any.
     let mut vertical = base.clone();
     let mut settlement = vec![0.0; base.len()];
     surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
-    let (mut forces, mut lateral_forces) = cycle_forces(
-        profile,
-        &vertical,
-        &prepared,
-        &sleepers,
-        &ranges,
-        settings,
-        lateral.as_ref(),
+    let (mut forces, mut lateral_forces) = runnable_forces(
+        (profile, &base),
+        (&mut vertical, &mut settlement),
+        (&prepared, &ranges, settings),
+        &mut sleepers,
+        &mut maintenance,
+        lateral.as_mut(),
+        (0, 0.0),
+        maintenance_rng,
+        &mut outcome,
     )?;
     record(
         &mut outcome,
@@ -273,14 +282,16 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         .push(snapshot(0, &vertical, &settlement, lateral.as_ref()));
     for cycle in 1..=settings.cycles {
         if settings.feedback && cycle > 1 {
-            (forces, lateral_forces) = cycle_forces(
-                profile,
-                &vertical,
-                &prepared,
-                &sleepers,
-                &ranges,
-                settings,
-                lateral.as_ref(),
+            (forces, lateral_forces) = runnable_forces(
+                (profile, &base),
+                (&mut vertical, &mut settlement),
+                (&prepared, &ranges, settings),
+                &mut sleepers,
+                &mut maintenance,
+                lateral.as_mut(),
+                (cycle, (cycle - 1) as f64 * settings.years_per_cycle),
+                maintenance_rng,
+                &mut outcome,
             )?;
         }
         settle(&mut sleepers, traffic, &forces, &settings.law, cycle)?;
@@ -512,6 +523,85 @@ fn pass_geometry(
     Geometry::new(x0, profile.dx_m, samples, lateral_samples, &profile.defects)
 }
 
+/// The forces of a cycle's passes over the current surface. A pass that diverges at every
+/// step (see [`Prepared::run`]) means the track there is beyond what the vehicle can run over:
+/// the policy acts at once with its next intervention on the section under the divergence (out
+/// of plan, an event of this cycle, and a warning) and the passes are rerun. Each section is
+/// treated so at most once per cycle; without maintenance, outside the sections, or when the
+/// policy would do nothing there (a tamping cap), the divergence stands.
+#[allow(clippy::too_many_arguments)]
+fn runnable_forces<R: Rng + ?Sized>(
+    (profile, base): (&Profile, &[f64]),
+    (vertical, settlement): (&mut [f64], &mut [f64]),
+    (prepared, ranges, settings): (&[Prepared], &[(usize, usize)], &Settings),
+    sleepers: &mut Sleepers,
+    maintenance: &mut [SectionMaintenance],
+    mut lateral: Option<&mut LateralChannel>,
+    (cycle, years): (usize, f64),
+    rng: &mut R,
+    outcome: &mut Outcome,
+) -> Result<(CycleForces, Option<LateralForces>)> {
+    let mut treated = vec![false; ranges.len()];
+    loop {
+        let error = match cycle_forces(
+            profile,
+            vertical,
+            prepared,
+            sleepers,
+            ranges,
+            settings,
+            lateral.as_deref(),
+        ) {
+            Ok((forces, lateral_forces)) => {
+                outcome
+                    .warnings
+                    .extend(forces.step_warnings.iter().cloned());
+                return Ok((forces, lateral_forces));
+            }
+            Err(error) => error,
+        };
+        let Error::Divergence { x_m, message } = error else {
+            return Err(error);
+        };
+        let section = sleepers
+            .x_m
+            .iter()
+            .position(|&x| x >= x_m)
+            .and_then(|s| sleepers.section[s]);
+        let policy = settings.maintenance.as_ref();
+        let action = match (section, policy) {
+            (Some(section), Some(policy)) if !treated[section] => {
+                policy.next_action(&maintenance[section])
+            }
+            _ => Action::Nothing,
+        };
+        let (Some(section), Some(policy), false) = (section, policy, action == Action::Nothing)
+        else {
+            return Err(Error::Divergence {
+                x_m,
+                message: format!("cycle {cycle}: {message}; no maintenance could act on it there"),
+            });
+        };
+        treated[section] = true;
+        intervene(
+            sleepers,
+            &mut maintenance[section],
+            (policy, action, section),
+            (cycle, years),
+            rng,
+            &mut outcome.events,
+            lateral.as_deref_mut(),
+        )?;
+        surface(profile, base, sleepers, vertical, settlement);
+        if let Some(channel) = lateral.as_deref_mut() {
+            channel.update_alignment(profile, &sleepers.x_m);
+        }
+        outcome.warnings.push(format!(
+            "cycle {cycle}: {message}; section {section} was maintained out of plan"
+        ));
+    }
+}
+
 fn cycle_forces(
     profile: &Profile,
     vertical: &[f64],
@@ -531,9 +621,11 @@ fn cycle_forces(
         section_ballast_n: vec![0.0; ranges.len()],
         type_wheel_n: Vec::new(),
         type_ballast_n: Vec::new(),
+        step_warnings: Vec::new(),
     };
     for pass in prepared {
         let result = pass.run(&geometry)?;
+        forces.step_warnings.extend(result.summary.step_warning());
         if let Some(histories) = &result.histories {
             wheel_loads.push(WheelLoads::from_histories(histories));
         }
@@ -684,16 +776,7 @@ fn maintain<R: Rng + ?Sized>(
     let Some(policy) = &settings.maintenance else {
         return Ok(tamped);
     };
-    let spacing = if sleepers.x_m.len() > 1 {
-        sleepers.x_m[1] - sleepers.x_m[0]
-    } else {
-        1.0
-    };
-    let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
-    for (section, &(a, b)) in sleepers.spans.clone().iter().enumerate() {
-        let mut levels: Vec<f64> = (a..b)
-            .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
-            .collect();
+    for section in 0..sleepers.spans.len() {
         // The trigger sees the same indices the outputs report (the loaded surface, D1).
         let condition = SectionCondition {
             sd_mm: 1e3 * conditions[section].sd_d1_m,
@@ -704,31 +787,64 @@ fn maintain<R: Rng + ?Sized>(
         if matches!(action, Action::Nothing) {
             continue;
         }
-        let event = policy.intervene(
-            action,
-            cycle as u64,
-            years,
-            Section {
-                index: section,
-                levels_m: &mut levels,
-                sleepers: &mut sleepers.states[a..b],
-                maintenance: &mut maintenance[section],
-            },
-            &metric,
+        tamped[section] = intervene(
+            sleepers,
+            &mut maintenance[section],
+            (policy, action, section),
+            (cycle, years),
             rng,
+            events,
+            lateral.as_deref_mut(),
         )?;
-        if let Some(event) = event {
-            for (k, s) in (a..b).enumerate() {
-                sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
-            }
-            if let Some(channel) = lateral.as_deref_mut() {
-                channel.line(policy, (a, b), &metric, rng)?;
-            }
-            tamped[section] = true;
-            events.push(event);
-        }
     }
     Ok(tamped)
+}
+
+/// Carries out `action` of `policy` on one section (levels, settlement states, lining) and
+/// records its event; true if something was done.
+fn intervene<R: Rng + ?Sized>(
+    sleepers: &mut Sleepers,
+    maintenance: &mut SectionMaintenance,
+    (policy, action, section): (&Policy, Action, usize),
+    (cycle, years): (usize, f64),
+    rng: &mut R,
+    events: &mut Vec<Event>,
+    lateral: Option<&mut LateralChannel>,
+) -> Result<bool> {
+    let spacing = if sleepers.x_m.len() > 1 {
+        sleepers.x_m[1] - sleepers.x_m[0]
+    } else {
+        1.0
+    };
+    let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
+    let (a, b) = sleepers.spans[section];
+    let mut levels: Vec<f64> = (a..b)
+        .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
+        .collect();
+    let event = policy.intervene(
+        action,
+        cycle as u64,
+        years,
+        Section {
+            index: section,
+            levels_m: &mut levels,
+            sleepers: &mut sleepers.states[a..b],
+            maintenance,
+        },
+        &metric,
+        rng,
+    )?;
+    let Some(event) = event else {
+        return Ok(false);
+    };
+    for (k, s) in (a..b).enumerate() {
+        sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+    }
+    if let Some(channel) = lateral {
+        channel.line(policy, (a, b), &metric, rng)?;
+    }
+    events.push(event);
+    Ok(true)
 }
 
 /// The running surface: base profile plus the loaded-rail level of the sleeper level changes.

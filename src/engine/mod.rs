@@ -494,6 +494,7 @@ impl Plan {
                 sleeper_x_m: Vec::new(),
                 sleeper_settlement_m: Vec::new(),
                 sleeper_lateral_shift_m: Vec::new(),
+                warnings: Vec::new(),
             },
         )
     }

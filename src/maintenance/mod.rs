@@ -279,7 +279,9 @@ impl Policy {
             }
     }
 
-    fn next_action(&self, section: &SectionMaintenance) -> Action {
+    /// The intervention the policy would make next on `section` (tamping, or at the cap a
+    /// renewal or nothing).
+    pub fn next_action(&self, section: &SectionMaintenance) -> Action {
         match (self.max_tampings, &self.renewal) {
             (Some(cap), Some(Renewal::Renew { .. })) if section.tampings >= cap => Action::Renew,
             (Some(cap), _) if section.tampings >= cap => Action::Nothing,

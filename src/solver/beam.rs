@@ -59,8 +59,8 @@ use super::elements::{hertz_approach_m, hertz_force_n, hertz_tangent_n_per_m};
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    BeamTheory, Histories, Options, PassResult, Summary, divergence, sleeper_grid, step_size,
-    track_acceleration,
+    BeamTheory, Histories, Options, PassResult, Summary, damped_stability_limit, divergence,
+    largest_mass_normalised_eigenvalue, sleeper_grid, step_size, track_acceleration,
 };
 use crate::error::{Error, Result};
 use crate::profile::Geometry;
@@ -268,6 +268,17 @@ pub struct BeamPass {
     record_histories: bool,
 }
 
+/// Which coefficients [`BeamPass::track_system`] assembles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Coefficients {
+    /// Every stiffness, the rail's modal stiffness included.
+    Stiffness,
+    /// The stiffness of the explicitly integrated part (no rail modal stiffness).
+    Explicit,
+    /// The dampers of pads, ballast, subgrade and ballast shear.
+    Damping,
+}
+
 /// Layout of the linear static system (vehicle, modal, sleepers, ballast).
 struct Layout {
     vehicle: usize,
@@ -342,7 +353,7 @@ impl BeamPass {
             record_histories: options.record_histories,
             model,
         };
-        let (layout, stiffness, _) = pass.track_system(true, true);
+        let (layout, stiffness, _) = pass.track_system(true, Coefficients::Stiffness);
         let (system, force, contacts) = pass.coupled_system(&layout, &stiffness);
         let guess = pass.model.static_wheel_loads_n();
         let g = pass.model.hertz_coefficient_m_per_n_2_3;
@@ -353,11 +364,12 @@ impl BeamPass {
         pass.static_sleepers = state.as_slice()[nv + nm..nv + nm + ns].to_vec();
         pass.static_ballast = state.as_slice()[nv + nm + ns..].to_vec();
         // The explicitly integrated part: everything but the rail's own modal stiffness.
-        let (_, explicit, mass) = pass.track_system(true, false);
+        let (_, explicit, mass) = pass.track_system(true, Coefficients::Explicit);
         let (explicit, _, _) = pass.coupled_system(&layout, &explicit);
         let omega_explicit = pass.highest_frequency(&layout, &explicit, &mass, &contacts, &loads);
+        let gamma = pass.highest_damping_rate(&layout, &mass);
         pass.static_loads = loads;
-        let limit = stability_bound() / omega_explicit;
+        let limit = damped_stability_limit(omega_explicit, gamma, stability_bound());
         pass.dt_s = step_size(
             (options.stability_safety * limit).min(ACCURACY_XI / omega_explicit),
             limit,
@@ -370,6 +382,15 @@ impl BeamPass {
         pass.static_influence =
             pass.static_rail_seat_line(&layout, &stiffness, margin, &context)?;
         Ok(pass)
+    }
+
+    /// The same pass at another step (the rail propagator rebuilt for it).
+    pub fn with_dt_s(&self, dt_s: f64) -> BeamPass {
+        BeamPass {
+            dt_s,
+            propagator: Propagator::new(&self.rail, dt_s),
+            ..self.clone()
+        }
     }
 
     pub fn dt_s(&self) -> f64 {
@@ -407,14 +428,15 @@ impl BeamPass {
         (0..bays).map(|n| (n as f64 + 0.5) * spacing).collect()
     }
 
-    /// Linear stiffness and mass of the track alone (modal + sleepers + ballast) with the
-    /// sleepers at the reference phase; `with_vehicle` reserves the vehicle DOFs in front.
-    /// Without `rail_stiffness` the rail's own modal stiffness (a_k, b_k, c_k) is left out: the
-    /// part the exact propagator integrates, for the stability bound of the explicit rest.
+    /// Linear stiffness (or damping) and mass of the track alone (modal + sleepers + ballast)
+    /// with the sleepers at the reference phase; `with_vehicle` reserves the vehicle DOFs in
+    /// front. [`Coefficients::Explicit`] leaves out the rail's own modal stiffness (a_k, b_k,
+    /// c_k): the part the exact propagator integrates, for the stability bound of the explicit
+    /// rest; [`Coefficients::Damping`] assembles the dampers of the same layers.
     fn track_system(
         &self,
         with_vehicle: bool,
-        rail_stiffness: bool,
+        coefficients: Coefficients,
     ) -> (Layout, DMatrix<f64>, DVector<f64>) {
         let sleepers = self.reference_sleepers();
         let seat = &self.seat;
@@ -425,14 +447,32 @@ impl BeamPass {
             sleepers: sleepers.len(),
             ballast: if has_ballast { sleepers.len() } else { 0 },
         };
+        let (kp, kb, kf, kw) = match coefficients {
+            Coefficients::Damping => (
+                seat.pad_damping_n_s_per_m,
+                seat.ballast_damping_n_s_per_m,
+                seat.subgrade_damping_n_s_per_m,
+                seat.shear_damping_n_s_per_m,
+            ),
+            _ => (
+                seat.pad_stiffness_n_per_m,
+                seat.ballast_stiffness_n_per_m,
+                seat.subgrade_stiffness_n_per_m,
+                seat.shear_stiffness_n_per_m,
+            ),
+        };
         let n = layout.total();
         let mut k = DMatrix::zeros(n, n);
         let mut m = DVector::zeros(n);
         let modes = self.rail.modes;
         let base = layout.vehicle;
+        let scale = if coefficients == Coefficients::Stiffness {
+            1.0
+        } else {
+            0.0
+        };
         for mode in 0..modes {
             let q = base + mode;
-            let scale = if rail_stiffness { 1.0 } else { 0.0 };
             k[(q, q)] += scale * self.rail.a[mode];
             m[q] = 1.0;
             if self.rail.theory == BeamTheory::Timoshenko {
@@ -447,7 +487,6 @@ impl BeamPass {
         for (i, &s) in sleepers.iter().enumerate() {
             self.rail.shape(s, &mut shape);
             let sleeper = layout.sleeper(i);
-            let kp = seat.pad_stiffness_n_per_m;
             for a in 0..modes {
                 for b in 0..modes {
                     k[(base + a, base + b)] += kp * shape[a] * shape[b];
@@ -455,19 +494,17 @@ impl BeamPass {
                 k[(base + a, sleeper)] -= kp * shape[a];
                 k[(sleeper, base + a)] -= kp * shape[a];
             }
-            k[(sleeper, sleeper)] += kp + seat.ballast_stiffness_n_per_m;
+            k[(sleeper, sleeper)] += kp + kb;
             m[sleeper] = seat.sleeper_mass_kg;
             if has_ballast {
                 let ballast = layout.ballast_dof(i);
-                k[(sleeper, ballast)] -= seat.ballast_stiffness_n_per_m;
-                k[(ballast, sleeper)] -= seat.ballast_stiffness_n_per_m;
-                k[(ballast, ballast)] += seat.ballast_stiffness_n_per_m
-                    + seat.subgrade_stiffness_n_per_m
-                    + 2.0 * seat.shear_stiffness_n_per_m;
+                k[(sleeper, ballast)] -= kb;
+                k[(ballast, sleeper)] -= kb;
+                k[(ballast, ballast)] += kb + kf + 2.0 * kw;
                 if i + 1 < sleepers.len() {
                     let next = layout.ballast_dof(i + 1);
-                    k[(ballast, next)] -= seat.shear_stiffness_n_per_m;
-                    k[(next, ballast)] -= seat.shear_stiffness_n_per_m;
+                    k[(ballast, next)] -= kw;
+                    k[(next, ballast)] -= kw;
                 }
                 m[ballast] = seat.ballast_mass_kg;
             }
@@ -549,13 +586,30 @@ impl BeamPass {
                 }
             })
             .collect();
-        let n = layout.total();
-        let a = DMatrix::from_fn(n, n, |r, c| k[(r, c)] / (mass[r] * mass[c]).sqrt());
-        a.symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .fold(0.0, f64::max)
-            .sqrt()
+        largest_mass_normalised_eigenvalue(&k, &mass).sqrt()
+    }
+
+    /// γ_max of the dampers (vehicle, pads, ballast, subgrade, shear) on the masses of the
+    /// explicit part, for the damped stability limit.
+    fn highest_damping_rate(&self, layout: &Layout, track_mass: &DVector<f64>) -> f64 {
+        let nv = self.model.len();
+        let (_, mut c, _) = self.track_system(true, Coefficients::Damping);
+        let vehicle = self.model.damping_matrix();
+        for r in 0..nv {
+            for col in 0..nv {
+                c[(r, col)] += vehicle[r * nv + col];
+            }
+        }
+        let mass: Vec<f64> = (0..layout.total())
+            .map(|i| {
+                if i < nv {
+                    self.model.dofs[i].inertia
+                } else {
+                    track_mass[i]
+                }
+            })
+            .collect();
+        largest_mass_normalised_eigenvalue(&c, &mass)
     }
 
     /// Static rail-seat forces of this model for a unit load at phases across the bay nearest
@@ -567,7 +621,7 @@ impl BeamPass {
         margin: f64,
         context: &str,
     ) -> Result<InfluenceLine> {
-        let (layout, k, _) = self.track_system(false, true);
+        let (layout, k, _) = self.track_system(false, Coefficients::Stiffness);
         let lu = k.lu();
         let spacing = self.track.spacing_m();
         let sleepers = self.reference_sleepers();

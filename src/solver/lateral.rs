@@ -256,7 +256,7 @@ impl LateralPass {
             Some(dt) if dt.is_finite() && dt > 0.0 && dt <= 0.5 * limit => dt,
             Some(dt) => {
                 return Err(Error::input(format!(
-                    "--dt-s {dt} s exceeds half the lateral solver's explicit stability limit \
+                    "lateral time step dt_s = {dt} s exceeds half the lateral solver's explicit stability limit \
                      ({:.3e} s) for {} at {:.1} km/h",
                     0.5 * limit,
                     vehicle.name,
@@ -549,7 +549,7 @@ impl LateralPass {
         if let Some(k) = (0..DOFS).find(|&k| !(a[k].is_finite() && q[k].is_finite())) {
             return Err(Error::Numerics(format!(
                 "lateral pass diverged: vehicle {}, {:.1} km/h, front axle at x = {front_m:.2} \
-                 m, {} not finite (displacement {:e}); reduce --dt-s or check the vehicle data",
+                 m, {} not finite (displacement {:e}); reduce the lateral time step dt_s or check the vehicle data",
                 self.name,
                 self.speed_m_s * 3.6,
                 NAMES[k],

@@ -16,8 +16,9 @@ use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tange
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    Histories, Options, PassResult, Summary, divergence, nearest_axle, pass_extent, sleeper_grid,
-    step_size, track_acceleration,
+    Histories, Options, PassResult, Summary, damped_stability_limit, divergence,
+    largest_mass_normalised_eigenvalue, nearest_axle, pass_extent, sleeper_grid, step_size,
+    track_acceleration,
 };
 use crate::error::Result;
 use crate::profile::Geometry;
@@ -65,10 +66,10 @@ impl LumpedPass {
             &context,
         )?;
         let n = model.len();
-        let omega_max = highest_frequency(&model, &lumped, &loads);
+        let (omega_max, gamma_max) = highest_rates(&model, &lumped, &loads);
         let dt_s = step_size(
             2.0 * std::f64::consts::PI / (options.steps_per_period * omega_max),
-            2.0 / omega_max,
+            damped_stability_limit(omega_max, gamma_max, 2.0),
             profile_dx_m,
             speed_m_s,
             options.dt_s,
@@ -92,6 +93,14 @@ impl LumpedPass {
             dt_s,
             record_histories: options.record_histories,
         })
+    }
+
+    /// The same pass at another step.
+    pub fn with_dt_s(&self, dt_s: f64) -> LumpedPass {
+        LumpedPass {
+            dt_s,
+            ..self.clone()
+        }
     }
 
     pub fn dt_s(&self) -> f64 {
@@ -263,8 +272,9 @@ fn static_system(
 }
 
 /// ω_max of the linearised vehicle (friction locked) on the lumped track with the Hertz
-/// tangent at three times the static load (k_H × 1.44, numerics.md §9).
-fn highest_frequency(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> f64 {
+/// tangent at three times the static load (k_H × 1.44, numerics.md §9), and the largest
+/// damping rate γ_max of the vehicle dampers and the track damper (for the damped limit).
+fn highest_rates(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> (f64, f64) {
     let n = model.len();
     let total = n + model.wheels.len();
     let vehicle = model.stiffness_matrix(true);
@@ -293,10 +303,19 @@ fn highest_frequency(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> f
         k[(wheel.dof, t)] -= kh;
         k[(t, wheel.dof)] -= kh;
     }
-    let a = DMatrix::from_fn(total, total, |r, c| k[(r, c)] / (mass[r] * mass[c]).sqrt());
-    a.symmetric_eigenvalues()
-        .iter()
-        .copied()
-        .fold(0.0, f64::max)
-        .sqrt()
+    let vehicle_damping = model.damping_matrix();
+    let mut c = DMatrix::from_fn(total, total, |r, c| {
+        if r < n && c < n {
+            vehicle_damping[r * n + c]
+        } else {
+            0.0
+        }
+    });
+    for j in 0..model.wheels.len() {
+        c[(n + j, n + j)] = track.damping_n_s_per_m;
+    }
+    (
+        largest_mass_normalised_eigenvalue(&k, &mass).sqrt(),
+        largest_mass_normalised_eigenvalue(&c, &mass),
+    )
 }

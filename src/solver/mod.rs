@@ -102,6 +102,10 @@ pub struct Summary {
     pub peak_ballast_force_n: f64,
     pub dt_s: f64,
     pub steps: usize,
+    /// How often the automatic step was halved after a divergence (0: the first try ran).
+    pub step_halvings: u32,
+    /// The divergence that made the first try fail, if it did.
+    pub first_divergence: Option<String>,
 }
 
 impl Summary {
@@ -116,6 +120,18 @@ impl Summary {
             steps,
             ..Summary::default()
         }
+    }
+}
+
+impl Summary {
+    /// A warning for the caller to surface when the automatic step had to be halved.
+    pub fn step_warning(&self) -> Option<String> {
+        self.first_divergence.as_ref().map(|first| {
+            format!(
+                "{first}; rerun at {} halving(s) of the automatic step (dt_s = {:e} s)",
+                self.step_halvings, self.dt_s
+            )
+        })
     }
 }
 
@@ -168,33 +184,91 @@ pub struct PassResult {
 
 /// A (vehicle, track, speed) triple ready to run over geometries.
 #[derive(Debug, Clone)]
-pub enum Prepared {
+pub struct Prepared {
+    pass: PreparedPass,
+    /// The step was chosen from the model (no user `dt_s`): a diverging pass is retried.
+    automatic_step: bool,
+}
+
+#[derive(Debug, Clone)]
+enum PreparedPass {
     Lumped(Box<lumped::LumpedPass>),
     Beam(Box<beam::BeamPass>),
 }
 
-impl Prepared {
-    /// Runs the prepared pass over `geometry`.
-    pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
+/// How many times a diverging pass with an automatic step is rerun at half the step.
+pub const STEP_HALVINGS: u32 = 3;
+
+impl PreparedPass {
+    fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         match self {
-            Prepared::Lumped(pass) => pass.run(geometry),
-            Prepared::Beam(pass) => pass.run(geometry),
+            PreparedPass::Lumped(pass) => pass.run(geometry),
+            PreparedPass::Beam(pass) => pass.run(geometry),
         }
+    }
+
+    fn with_dt_s(&self, dt_s: f64) -> PreparedPass {
+        match self {
+            PreparedPass::Lumped(pass) => PreparedPass::Lumped(Box::new(pass.with_dt_s(dt_s))),
+            PreparedPass::Beam(pass) => PreparedPass::Beam(Box::new(pass.with_dt_s(dt_s))),
+        }
+    }
+}
+
+impl Prepared {
+    /// Runs the prepared pass over `geometry`. With an automatic step a pass that diverges is
+    /// rerun at half the step, up to [`STEP_HALVINGS`] times; `summary.step_halvings` reports
+    /// it (the caller surfaces it as a warning). A user step is never changed.
+    pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
+        let (x_m, first) = match self.pass.run(geometry) {
+            Err(Error::Divergence { x_m, message }) => (x_m, message),
+            other => return other,
+        };
+        if !self.automatic_step {
+            return Err(Error::Divergence {
+                x_m,
+                message: format!(
+                    "{first}; the time step dt_s = {:e} s may be too large",
+                    self.dt_s()
+                ),
+            });
+        }
+        let mut dt = self.dt_s();
+        for halving in 1..=STEP_HALVINGS {
+            dt *= 0.5;
+            match self.pass.with_dt_s(dt).run(geometry) {
+                Ok(mut result) => {
+                    result.summary.step_halvings = halving;
+                    result.summary.first_divergence = Some(first);
+                    return Ok(result);
+                }
+                Err(Error::Divergence { .. }) => {}
+                Err(other) => return Err(other),
+            }
+        }
+        Err(Error::Divergence {
+            x_m,
+            message: format!(
+                "{first}; it diverges at every step down to {dt:e} s ({STEP_HALVINGS} halvings \
+                 of the automatic step), so the geometry or the input there is beyond what the \
+                 vehicle can run over"
+            ),
+        })
     }
 
     /// Time step (s).
     pub fn dt_s(&self) -> f64 {
-        match self {
-            Prepared::Lumped(pass) => pass.dt_s(),
-            Prepared::Beam(pass) => pass.dt_s(),
+        match &self.pass {
+            PreparedPass::Lumped(pass) => pass.dt_s(),
+            PreparedPass::Beam(pass) => pass.dt_s(),
         }
     }
 
     /// Degrees of freedom integrated per step.
     pub fn degrees_of_freedom(&self) -> usize {
-        match self {
-            Prepared::Lumped(pass) => pass.degrees_of_freedom(),
-            Prepared::Beam(pass) => pass.degrees_of_freedom(),
+        match &self.pass {
+            PreparedPass::Lumped(pass) => pass.degrees_of_freedom(),
+            PreparedPass::Beam(pass) => pass.degrees_of_freedom(),
         }
     }
 }
@@ -223,22 +297,26 @@ impl Solver {
             )));
         }
         let model = vehicle.rail_model();
-        match self.kind {
-            SolverKind::Lumped => Ok(Prepared::Lumped(Box::new(lumped::LumpedPass::new(
+        let pass = match self.kind {
+            SolverKind::Lumped => PreparedPass::Lumped(Box::new(lumped::LumpedPass::new(
                 model,
                 &self.track,
                 speed_m_s,
                 profile_dx_m,
                 &self.options,
-            )?))),
-            SolverKind::Beam => Ok(Prepared::Beam(Box::new(beam::BeamPass::new(
+            )?)),
+            SolverKind::Beam => PreparedPass::Beam(Box::new(beam::BeamPass::new(
                 model,
                 &self.track,
                 speed_m_s,
                 profile_dx_m,
                 &self.options,
-            )?))),
-        }
+            )?)),
+        };
+        Ok(Prepared {
+            pass,
+            automatic_step: self.options.dt_s.is_none(),
+        })
     }
 
     /// One vehicle pass over `geometry` at `speed_m_s`: the rear axle starts at the start of
@@ -256,7 +334,7 @@ impl Solver {
 
 /// The step rule of `numerics.md` §9: the profile curvature is held over a step, so
 /// Δt ≤ (L_sample/v)/5; an accuracy or stability bound from the model; a user step is checked
-/// against the explicit stability limit 2/ω_max.
+/// against the stability limit (see [`damped_stability_limit`]).
 pub(crate) fn step_size(
     model_bound_s: f64,
     stability_limit_s: f64,
@@ -268,13 +346,14 @@ pub(crate) fn step_size(
     if let Some(dt) = user_dt_s {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(Error::input(format!(
-                "--dt-s {dt} must be a positive number of seconds"
+                "time step dt_s = {dt} must be a positive number of seconds"
             )));
         }
         if dt >= stability_limit_s {
             return Err(Error::input(format!(
-                "--dt-s {dt:e} is at or above the explicit stability limit 2/ω_max = \
-                 {stability_limit_s:e} s of {context}; use a smaller step"
+                "time step dt_s = {dt:e} s is at or above the stability limit \
+                 {stability_limit_s:e} s of {context} (2/ω_max, shortened by damping); use a \
+                 smaller step"
             )));
         }
         return Ok(dt);
@@ -285,6 +364,37 @@ pub(crate) fn step_size(
         f64::INFINITY
     };
     Ok(model_bound_s.min(profile_bound).min(stability_limit_s))
+}
+
+/// Largest stable step of Hunt's central difference with three-point backward damper
+/// velocities (`numerics.md` §1) for a system whose undamped limit is `xi_0`/ω.
+///
+/// Derivation (single DOF, ω and γ = c/m, a = ω²Δt², b = γΔt): the recurrence
+/// x_{n+1} - 2x_n + x_{n-1} = -a x_n - (b/2)(3x_n - 4x_{n-1} + x_{n-2}) has the characteristic
+/// polynomial z³ + (a + 1.5b - 2) z² + (1 - 2b) z + b/2, whose roots leave the unit disc
+/// through z = -1, where it equals a + 4b - 4: stable iff ω²Δt²/4 + γΔt ≤ 1, i.e.
+/// Δt ≤ (2/ω)(sqrt(1 + 4ζ²) - 2ζ) with γ = 2ζω. Damping thus shortens the undamped limit
+/// 2/ω; a lagged damper is twice as restrictive as the one-step backward velocity of the
+/// textbook bound (2/ω)(sqrt(1 + ζ²) - ζ). For a multi-DOF system ω is ω_max and γ the largest
+/// eigenvalue of M^-1/2 C M^-1/2; a scheme whose undamped limit is `xi_0`/ω (the beam's mixed
+/// scheme) takes (ωΔt/xi_0)² + γΔt ≤ 1. Returns 2/(γ + sqrt(γ² + 4(ω/xi_0)²)), the root of
+/// that condition written without cancellation.
+pub(crate) fn damped_stability_limit(omega: f64, gamma: f64, xi_0: f64) -> f64 {
+    let a = (omega / xi_0).powi(2);
+    let gamma = gamma.max(0.0);
+    2.0 / (gamma + (gamma * gamma + 4.0 * a).sqrt())
+}
+
+/// Largest eigenvalue of M^-1/2 A M^-1/2 for a symmetric `a` and diagonal `mass`: ω²_max for
+/// a stiffness, γ_max for a damping matrix.
+pub(crate) fn largest_mass_normalised_eigenvalue(a: &nalgebra::DMatrix<f64>, mass: &[f64]) -> f64 {
+    let n = mass.len();
+    let scaled = nalgebra::DMatrix::from_fn(n, n, |r, c| a[(r, c)] / (mass[r] * mass[c]).sqrt());
+    scaled
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
 }
 
 /// Front-axle start and end positions of a pass over `geometry` by a vehicle `length_m` long.
@@ -403,7 +513,8 @@ pub(crate) fn nearest_axle(x_m: f64, axle_x: &[f64]) -> usize {
     best
 }
 
-/// Stops a diverging pass with the vehicle, speed, position and variable named.
+/// Stops a diverging pass with the vehicle, speed, position and variable named
+/// ([`Prepared::run`] adds what the step had to do with it).
 pub(crate) fn divergence(
     model: &RailModel,
     speed: f64,
@@ -411,10 +522,106 @@ pub(crate) fn divergence(
     variable: &str,
     value: f64,
 ) -> Error {
-    Error::Numerics(format!(
-        "vehicle '{}' at {:.1} km/h diverged at x = {x_m:.3} m: {variable} = {value:e}; the step \
-         may be too large (try a smaller --dt-s) or the input too severe",
-        model.name,
-        speed * 3.6
-    ))
+    Error::Divergence {
+        x_m,
+        message: format!(
+            "vehicle '{}' at {:.1} km/h diverged at x = {x_m:.3} m: {variable} = {value:e}",
+            model.name,
+            speed * 3.6
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::elements::ViscousState;
+    use super::*;
+
+    /// Largest |x| over `steps` of a free oscillator (ω, γ = c/m) integrated as the vehicle is:
+    /// central difference, the damper force from the three-point backward difference.
+    fn free_response(omega: f64, gamma: f64, dt: f64, steps: usize) -> f64 {
+        let mut damper = ViscousState::at_rest(gamma, f64::INFINITY, 1.0);
+        let (mut x, mut x_previous) = (1.0, 1.0);
+        let mut largest: f64 = 0.0;
+        for _ in 0..steps {
+            let acceleration = -omega * omega * x - damper.force(x, dt);
+            let next = 2.0 * x - x_previous + dt * dt * acceleration;
+            x_previous = x;
+            x = next;
+            largest = largest.max(x.abs());
+        }
+        largest
+    }
+
+    #[test]
+    fn the_damped_limit_is_the_stability_boundary_of_the_component_element_scheme() {
+        let omega = 1e4;
+        for zeta in [0.0, 0.05, 0.3, 1.0, 5.0] {
+            let gamma = 2.0 * zeta * omega;
+            let limit = damped_stability_limit(omega, gamma, 2.0);
+            // Closed form (2/ω)(sqrt(1 + 4ζ²) - 2ζ).
+            let closed = 2.0 / omega * ((1.0 + 4.0 * zeta * zeta).sqrt() - 2.0 * zeta);
+            assert!((limit / closed - 1.0).abs() < 1e-12, "ζ {zeta}");
+            assert!(
+                free_response(omega, gamma, 0.98 * limit, 20_000) < 10.0,
+                "ζ {zeta}"
+            );
+            assert!(
+                free_response(omega, gamma, 1.03 * limit, 20_000) > 1e3,
+                "ζ {zeta}"
+            );
+        }
+        // Without damping the undamped limit xi_0/ω.
+        assert!((damped_stability_limit(2.0, 0.0, 1.61) - 0.805).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_diverging_automatic_step_is_halved_and_reported() {
+        // The stiffly damped track of issue 12 at the old undamped step (3.6e-5 s) diverges;
+        // the retry halves it and says so.
+        let text = "name = 'damped'\nsource = 'issue 12'\nconfidence = 'L'\n\
+            [rail]\nbending_stiffness_n_m2 = 4.704e6\nmass_kg_per_m = 54.7\n\
+            density_kg_per_m3 = 7850.0\nsecond_moment_m4 = 2.24e-5\nshear_coefficient = 0.4\n\
+            shear_modulus_pa = 8.1e10\n[sleepers]\nspacing_m = 0.6\nmass_kg_per_rail_seat = 140.0\n\
+            [pad]\nstiffness_n_per_m = 7.5e8\ndamping_n_s_per_m = 7.5e5\n\
+            [ballast]\nstiffness_n_per_m = 7.92e7\ndamping_n_s_per_m = 1.8e4\n";
+        let track = Track::from_toml(text, "damped").unwrap();
+        let vehicle = Vehicle::load("hs-locomotive-17t").unwrap();
+        let speed = 200.0 / 3.6;
+        let geometry = Geometry::flat(60.0, 0.1, &[]);
+        let solver = Solver::new(SolverKind::Beam, track, Options::default());
+        let PreparedPass::Beam(pass) = solver.prepare(&vehicle, speed, 0.1).unwrap().pass else {
+            unreachable!()
+        };
+        let old_step = 3.6e-5;
+        assert!(pass.dt_s() < 0.5 * old_step, "{}", pass.dt_s());
+        let prepared = Prepared {
+            pass: PreparedPass::Beam(Box::new(pass.with_dt_s(old_step))),
+            automatic_step: true,
+        };
+        assert!(matches!(
+            prepared.pass.run(&geometry),
+            Err(Error::Divergence { .. })
+        ));
+        let result = prepared.run(&geometry).unwrap();
+        let s = &result.summary;
+        assert!(s.step_halvings >= 1 && s.dt_s < old_step, "{s:?}");
+        let warning = s.step_warning().unwrap();
+        assert!(
+            warning.contains("diverged") && warning.contains("halving"),
+            "{warning}"
+        );
+        // A user step is never changed: the divergence is an error naming the parameter.
+        let user = Prepared {
+            automatic_step: false,
+            ..prepared
+        };
+        let Err(Error::Divergence { message, .. }) = user.run(&geometry) else {
+            panic!("a user step must not be retried")
+        };
+        assert!(
+            message.contains("dt_s") && !message.contains("--dt-s"),
+            "{message}"
+        );
+    }
 }

@@ -1,0 +1,59 @@
+//! Every shipped scenario (`scenarios/*.toml`) runs to completion, cut down to a fast check: one
+//! realisation and a horizon of two geometry cycles, so that a shipped example cannot break
+//! unnoticed. The route and the physics are the shipped ones.
+
+use std::path::Path;
+
+mod common;
+use common::captured;
+
+/// Years of `cycles` geometry cycles of `scenario`: a calendar cycle directly, a tonnage cycle
+/// through the first policy's tonnage per year.
+fn horizon_years(scenario: &toml::Table, cycles: f64) -> f64 {
+    let cycle = scenario["cycle"].as_table().unwrap();
+    if let Some(years) = cycle.get("years") {
+        return cycles * years.as_float().unwrap();
+    }
+    let mgt = cycle["mgt"].as_float().unwrap();
+    let policy = &scenario["policy"].as_array().unwrap()[0];
+    let mgt_per_year: f64 = policy["traffic"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["mgt_per_year"].as_float().unwrap())
+        .sum();
+    cycles * mgt / mgt_per_year
+}
+
+#[test]
+fn every_shipped_scenario_runs_to_completion() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut files: Vec<_> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"))
+            .unwrap()
+            .map(|entry| entry.unwrap().path())
+            .filter(|path| path.extension().is_some_and(|e| e == "toml"))
+            .collect();
+    files.sort();
+    assert!(files.len() >= 5, "{files:?}");
+    for file in files {
+        let mut scenario: toml::Table =
+            toml::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+        let horizon = horizon_years(&scenario, 2.0);
+        scenario.insert("horizon_years".into(), toml::Value::Float(horizon));
+        scenario.insert("realisations".into(), toml::Value::Integer(1));
+        let name = file.file_stem().unwrap().to_str().unwrap();
+        let short = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&short, toml::to_string(&scenario).unwrap()).unwrap();
+        let out = dir.path().join(name);
+        let (success, _, stderr) = captured(&[
+            "run",
+            short.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(success, "scenario {name} failed: {stderr}");
+        assert!(out.join("manifest.json").exists(), "{name}");
+    }
+}
