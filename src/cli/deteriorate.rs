@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::maintenance::Policy;
 use crate::output::{self, Column, Table};
 use crate::profile::quality::Limits;
-use crate::profile::{self, Amplitudes, DefectSpec, Profile, ProfileSpec};
+use crate::profile::{self, Amplitudes, Profile, ProfileSpec};
 use crate::psd::Band;
 use crate::settlement::Law;
 use crate::solver::{Options, Solver, SolverKind};
@@ -31,10 +31,10 @@ pub struct DeteriorateArgs {
     #[arg(long, value_name = "MIN:MAX", default_value = "1:70")]
     pub band_m: String,
     /// Length of the generated profile (m).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::length_m, allow_negative_numbers = true)]
     pub length_m: Option<f64>,
     /// Sample spacing of the generated profile (m).
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::dx_m, default_value_t = 0.1, allow_negative_numbers = true)]
     pub dx_m: f64,
     /// Random seed (profile, ballast variability, tamping scatter).
     #[arg(long, default_value_t = 1)]
@@ -54,7 +54,7 @@ pub struct DeteriorateArgs {
     )]
     pub traffic: Vec<String>,
     /// Number of cycles the traffic is split into; the forces are recomputed every cycle.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, value_parser = super::limits::cycles, default_value_t = 10)]
     pub cycles: usize,
     /// Settlement law: shenton (default parameters), another law name, or a TOML file with
     /// `law = "NAME"` and its parameters (laws without defaults need the file).
@@ -70,25 +70,25 @@ pub struct DeteriorateArgs {
     #[arg(long)]
     pub maintenance: Option<PathBuf>,
     /// Section length for the indices (m).
-    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::section_m, default_value_t = 200.0, allow_negative_numbers = true)]
     pub section_m: f64,
     /// Coefficient of variation of the per-sleeper lognormal settlement factor.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::cov, default_value_t = 0.0, allow_negative_numbers = true)]
     pub ballast_cov: f64,
     /// Correlation length of the ballast variability (m).
-    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::correlation_m, default_value_t = 3.0, allow_negative_numbers = true)]
     pub ballast_correlation_m: f64,
     /// Share of sleepers (0-1) with an initial void (a support level lowered by --void-depth-mm).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::fraction, default_value_t = 0.0, allow_negative_numbers = true)]
     pub void_fraction: f64,
     /// Depth of each initial void (mm).
-    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::void_depth_mm, default_value_t = 2.0, allow_negative_numbers = true)]
     pub void_depth_mm: f64,
     /// Alert limit on |D1| (mm): excursions beyond it are counted per section and cycle.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::limit_mm, allow_negative_numbers = true)]
     pub alert_mm: Option<f64>,
     /// Intervention limit on |D1| (mm): excursions beyond it are counted per section and cycle.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::limit_mm, allow_negative_numbers = true)]
     pub intervention_mm: Option<f64>,
     /// Write the profile of every cycle to profiles.parquet (default: initial and final).
     #[arg(long)]
@@ -108,6 +108,7 @@ pub struct DeteriorateArgs {
     /// Coefficient of variation of the per-sleeper lateral resistance factor (lognormal;
     /// Hunt's App. III stiffness fits spread by about 0.2).
     #[arg(
+        value_parser = super::limits::cov,
         long,
         default_value_t = 0.2,
         allow_negative_numbers = true,
@@ -148,14 +149,14 @@ fn parse_traffic(text: &str, cycles: usize) -> Result<Traffic> {
     let (vehicle, speed) = rest.rsplit_once('@').ok_or_else(bad)?;
     let speed_kmh: f64 = speed.parse().map_err(|_| bad())?;
     let count: f64 = count.parse().map_err(|_| bad())?;
-    if !(speed_kmh.is_finite() && speed_kmh > 0.0 && speed_kmh <= 540.0) {
+    if !(speed_kmh.is_finite() && (1.0..=540.0).contains(&speed_kmh)) {
         return Err(Error::input(format!(
-            "--traffic {text}: speed {speed_kmh} km/h; allowed 0 < speed <= 540"
+            "--traffic {text}: speed {speed_kmh} km/h; allowed 1 to 540 km/h"
         )));
     }
-    if !(count.is_finite() && count >= 0.0) {
+    if !(count.is_finite() && (0.0..=1e10).contains(&count)) {
         return Err(Error::input(format!(
-            "--traffic {text}: count {count}; allowed a non-negative number of vehicles"
+            "--traffic {text}: count {count}; allowed 0 to 1e10 vehicles"
         )));
     }
     Ok(Traffic {
@@ -184,16 +185,11 @@ fn parse_law(text: &str) -> Result<Law> {
 }
 
 fn initial_profile(args: &DeteriorateArgs) -> Result<Profile> {
-    let defects: Vec<DefectSpec> = args
-        .defects
-        .iter()
-        .map(|d| DefectSpec::parse(d))
-        .collect::<Result<_>>()?;
     if let Some(path) = &args.profile {
         let mut profile = output::read_profile(path, None)?;
         let mut rng = crate::rng::stream(args.seed, &["profile/defects".into()]);
         let length = profile.dx_m * (profile.len() - 1) as f64;
-        for d in &defects {
+        for d in &super::profiles::parse_defects(&args.defects, length)? {
             profile.defects.extend(d.realise(length, &mut rng));
         }
         return Ok(profile);
@@ -213,7 +209,7 @@ fn initial_profile(args: &DeteriorateArgs) -> Result<Profile> {
             Some(name) => output::resolve_psd(name, "--lateral-psd")?,
             None => None,
         },
-        defects,
+        defects: super::profiles::parse_defects(&args.defects, length_m)?,
         amplitudes: Amplitudes::Fixed,
     };
     profile::generate(&spec, args.seed, &[])

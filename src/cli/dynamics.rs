@@ -9,7 +9,7 @@ use serde_json::json;
 
 use crate::error::{Error, Result};
 use crate::output::{Column, Table, read_profile, write_table};
-use crate::profile::{DefectSpec, Geometry};
+use crate::profile::Geometry;
 use crate::rng::{self, Label};
 use crate::solver::lateral::{LateralPass, LateralResult, WheelLoads};
 use crate::solver::lateral_modes::lateral_modes;
@@ -53,7 +53,7 @@ pub struct PassArgs {
     #[arg(long)]
     pub track: String,
     /// Speed (km/h).
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::speed_kmh)]
     pub speed_kmh: f64,
     /// Track model.
     #[arg(long, value_enum, default_value = "lumped")]
@@ -68,10 +68,10 @@ pub struct PassArgs {
     #[arg(long = "defect", value_name = "SPEC")]
     pub defects: Vec<String>,
     /// Length of the generated track (m), required without --profile.
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::length_m)]
     pub length_m: Option<f64>,
     /// Time step (s); chosen from the model when absent.
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::dt_s)]
     pub dt_s: Option<f64>,
     /// Write time histories (t_s, x_m, wheel1_kn ... wheelN_kn) to this file.
     #[arg(long)]
@@ -93,7 +93,7 @@ pub struct PassArgs {
     #[arg(long)]
     pub lateral: bool,
     /// Time step of the lateral solver (s); chosen from the creep damping when absent.
-    #[arg(long, requires = "lateral")]
+    #[arg(long, value_parser = super::limits::dt_s, requires = "lateral")]
     pub lateral_dt_s: Option<f64>,
 }
 
@@ -115,7 +115,7 @@ pub struct ModesArgs {
     #[arg(long)]
     pub lateral: bool,
     /// Speed for the lateral modes (km/h); creep damping falls as 1/v.
-    #[arg(long, requires = "lateral")]
+    #[arg(long, value_parser = super::limits::speed_kmh, requires = "lateral")]
     pub speed_kmh: Option<f64>,
     /// Print JSON.
     #[arg(long)]
@@ -384,8 +384,8 @@ fn pass_geometry(args: &PassArgs) -> Result<Geometry> {
     }
     let mut rng = rng::stream(0, &[Label::Text("pass"), Label::Text("defects")]);
     let mut defects = Vec::new();
-    for spec in &args.defects {
-        defects.extend(DefectSpec::parse(spec)?.realise(length, &mut rng));
+    for spec in super::profiles::parse_defects(&args.defects, length)? {
+        defects.extend(spec.realise(length, &mut rng));
     }
     Ok(Geometry::flat(length, GENERATED_DX_M, &defects))
 }
@@ -484,6 +484,20 @@ pub fn run_modes(args: &ModesArgs) -> Result<String> {
         FrictionChoice::Sliding => FrictionState::Sliding,
     };
     let modes = natural_modes(&vehicle.rail_model(), &track.lumped(), friction);
+    // A mode printed as 0 Hz (or not a number) is no result: say so instead.
+    if let Some(mode) = modes
+        .iter()
+        .find(|m| !(m.frequency_hz.is_finite() && m.frequency_hz >= 1e-3))
+    {
+        return Err(Error::Numerics(format!(
+            "vehicle '{}' on track '{}': mode '{}' has frequency {:e} Hz; the vehicle's masses \
+             and stiffnesses give no meaningful mode",
+            vehicle.name,
+            track.name(),
+            mode.name,
+            mode.frequency_hz
+        )));
+    }
     if args.json {
         let list: Vec<_> = modes
             .iter()

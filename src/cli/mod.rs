@@ -3,6 +3,7 @@
 
 mod deteriorate;
 mod dynamics;
+mod limits;
 mod planner;
 mod profiles;
 mod run;

@@ -24,14 +24,14 @@ pub struct ComparisonArgs {
     pub bands: String,
     /// Line speed (km/h) selecting the EN 13848-5 speed band; default: the highest traffic
     /// speed in the scenario.
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::speed_kmh)]
     pub speed_kmh: Option<f64>,
     /// Where the EN 13848-5 alert limit lies in its range: lower, midpoint, upper or a
     /// fraction from 0 (lower end) to 1 (upper end).
     #[arg(long, default_value = "midpoint")]
     pub alert_position: String,
     /// Bootstrap resamples of the realisations for the noise intervals (0: no intervals).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, value_parser = super::limits::resamples, default_value_t = 2000)]
     pub resamples: usize,
 }
 
@@ -89,10 +89,10 @@ pub struct PlotArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Image width (pixels, 200 to 4000).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, value_parser = super::limits::pixels, default_value_t = 1000)]
     pub width: u32,
     /// Image height (pixels, 200 to 4000).
-    #[arg(long, default_value_t = 600)]
+    #[arg(long, value_parser = super::limits::pixels, default_value_t = 600)]
     pub height: u32,
     /// x axis of the SD D1 chart: years or MGT.
     #[arg(long, value_enum, default_value = "years")]

@@ -24,10 +24,10 @@ pub struct ProfileArgs {
     #[arg(long, default_value = "none")]
     pub lateral_psd: String,
     /// Profile length in metres.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::length_m, allow_negative_numbers = true)]
     pub length_m: f64,
     /// Sample spacing in metres.
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::dx_m, default_value_t = 0.1, allow_negative_numbers = true)]
     pub dx_m: f64,
     /// Wavelength band MIN:MAX in metres that the random profile covers (both channels).
     #[arg(long, value_name = "MIN:MAX", allow_hyphen_values = true)]
@@ -62,16 +62,16 @@ pub struct AnalyseArgs {
     /// Profile file (.csv or .parquet with x_m, vertical_mm, optional lateral_mm).
     pub profile: PathBuf,
     /// Section length in metres for the indices.
-    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::section_m, default_value_t = 200.0, allow_negative_numbers = true)]
     pub section_m: f64,
     /// Alert limit on |D1| (mean to peak) in mm: excursions beyond it are counted.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::limit_mm, allow_negative_numbers = true)]
     pub alert_mm: Option<f64>,
     /// Intervention limit on |D1| (mean to peak) in mm: excursions beyond it are counted.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = super::limits::limit_mm, allow_negative_numbers = true)]
     pub intervention_mm: Option<f64>,
     /// Resample uneven or gappy input onto this spacing (m) by linear interpolation.
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::dx_m)]
     pub resample_m: Option<f64>,
     /// Output file for the per-section indices (.csv, .parquet or .xlsx).
     #[arg(long)]
@@ -88,10 +88,10 @@ pub struct AnalyseArgs {
 pub struct WelchArgs {
     /// Welch segment length in metres (rounded to whole samples); default: a power of two of
     /// samples giving about eight segments.
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::segment_m)]
     pub segment_m: Option<f64>,
     /// Fractional overlap of Welch segments, 0 to 0.95.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, value_parser = super::limits::overlap, default_value_t = 0.5)]
     pub overlap: f64,
     /// Welch segment window.
     #[arg(long, value_enum, default_value_t = WindowChoice::Hann)]
@@ -124,7 +124,7 @@ pub struct FitArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Resample uneven or gappy input onto this spacing (m).
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::dx_m)]
     pub resample_m: Option<f64>,
     #[command(flatten)]
     pub welch: WelchArgs,
@@ -158,13 +158,29 @@ pub enum PsdCommand {
         #[arg(long, value_name = "MIN:MAX")]
         band_m: String,
         /// Rows in the table (log-spaced in wavelength).
-        #[arg(long, default_value_t = 12)]
+        #[arg(long, value_parser = super::limits::rows, default_value_t = 12)]
         rows: usize,
     },
 }
 
 fn required_psd(text: &str, option: &str) -> Result<Option<psd::Psd>> {
     output::resolve_psd(text, option)
+}
+
+/// Parses `--defect` specs; each must act somewhere on a track from 0 to `length_m`.
+pub(super) fn parse_defects(specs: &[String], length_m: f64) -> Result<Vec<DefectSpec>> {
+    specs
+        .iter()
+        .map(|text| {
+            let spec = DefectSpec::parse(text)?;
+            if spec.first_on_track(length_m).is_none() {
+                return Err(Error::input(format!(
+                    "--defect {text}: the defect lies outside the track (0 to {length_m} m)"
+                )));
+            }
+            Ok(spec)
+        })
+        .collect()
 }
 
 /// Runs `trackdet profile`.
@@ -175,11 +191,7 @@ pub fn run_profile(args: &ProfileArgs) -> Result<String> {
         band: Band::parse(&args.band_m)?,
         vertical: required_psd(&args.psd, "--psd")?,
         lateral: required_psd(&args.lateral_psd, "--lateral-psd")?,
-        defects: args
-            .defects
-            .iter()
-            .map(|d| DefectSpec::parse(d))
-            .collect::<Result<_>>()?,
+        defects: parse_defects(&args.defects, args.length_m)?,
         amplitudes: match args.amplitudes {
             AmplitudeChoice::Fixed => Amplitudes::Fixed,
             AmplitudeChoice::Rayleigh => Amplitudes::Rayleigh,

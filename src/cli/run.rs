@@ -22,13 +22,13 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Number of random realisations per policy (overrides the scenario's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::realisations)]
     pub realisations: Option<u64>,
     /// Base random seed (overrides the scenario's).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Worker threads; default all cores. Results do not depend on it.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_parser = super::limits::threads, default_value_t = 0)]
     pub threads: usize,
     /// Run only shard K of N (0 <= K < N) of the (policy, realisation) items, or `auto` to
     /// take K and N from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT (minus SLURM_ARRAY_TASK_MIN).

@@ -9,6 +9,9 @@ use crate::error::{Error, Result};
 use crate::profile::Profile;
 use crate::psd::{self, Psd};
 
+/// Largest profile value a file may hold (mm).
+pub const MAX_PROFILE_MM: f64 = 1e4;
+
 /// Reads a profile (CSV or Parquet, columns `x_m`, `vertical_mm`, optional `lateral_mm`).
 /// Uneven or missing samples are errors unless `resample_dx_m` is given.
 pub fn read_profile(path: &Path, resample_dx_m: Option<f64>) -> Result<Profile> {
@@ -35,8 +38,28 @@ pub fn read_profile(path: &Path, resample_dx_m: Option<f64>) -> Result<Profile> 
             table.names().join(", ")
         ))
     })?;
+    // Track geometry is millimetres to a few hundred: values beyond ±10 m are not a profile
+    // (and would overflow the variance sums).
+    let lateral_mm = column("lateral_mm")?;
+    for (name, values) in [
+        ("vertical_mm", Some(vertical_mm)),
+        ("lateral_mm", lateral_mm),
+    ] {
+        let values = values.unwrap_or_default();
+        if let Some((row, value)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && v.abs() <= MAX_PROFILE_MM))
+        {
+            return Err(Error::input(format!(
+                "{context}: {name} = {value:e} in data row {}: allowed -{MAX_PROFILE_MM} to \
+                 {MAX_PROFILE_MM} mm",
+                row + 1
+            )));
+        }
+    }
     let to_m = |values: &[f64]| values.iter().map(|v| v * 1e-3).collect::<Vec<f64>>();
-    let lateral = column("lateral_mm")?.map(to_m);
+    let lateral = lateral_mm.map(to_m);
     Profile::from_samples(
         x,
         &to_m(vertical_mm),

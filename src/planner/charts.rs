@@ -3,7 +3,7 @@
 //! force along the route.
 
 use super::run::Run;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::output::Table;
 use crate::plot::{Chart, Corner, Level, Series};
 
@@ -211,6 +211,12 @@ pub fn ballast(run: &Run, table: &Table) -> Chart {
 /// Every chart of a run: (file stem, chart).
 pub fn all(run: &Run, axis: TimeAxis) -> Result<Vec<(&'static str, Chart)>> {
     use super::tables;
+    if run.cycles.rows() == 0 {
+        return Err(Error::input(format!(
+            "{}: the run holds no realisations (an empty shard?), so there is nothing to plot",
+            run.dir.display()
+        )));
+    }
     let mut charts = vec![
         ("sd_d1_fan", sd_fan(run, &tables::route_sd(run)?, axis)),
         (

@@ -350,6 +350,9 @@ pub struct PeriodicDefects {
     pub joints: bool,
 }
 
+/// Defect positions (`at_m`, `first_m`) lie within ±1000 km, the longest route or profile.
+pub const MAX_OFFSET_M: f64 = 1e6;
+
 /// A defect as specified by a user: either one concrete shape, or a periodic family whose
 /// sizes are drawn from the realisation's random stream.
 #[derive(Debug, Clone, PartialEq)]
@@ -406,7 +409,7 @@ impl DefectSpec {
         let mut params = Params::new(pairs, context, shape)?;
         let spec = match shape {
             "dipped-weld" => DefectSpec::Single(Defect::DippedWeld {
-                at_m: params.required("at_m", f64::MIN, f64::MAX)?,
+                at_m: params.required("at_m", -MAX_OFFSET_M, MAX_OFFSET_M)?,
                 angle_rad: 1e-3 * params.required("angle_mrad", 0.0, 100.0)?,
                 length_m: params.required("length_m", 0.05, 50.0)?,
             }),
@@ -414,7 +417,7 @@ impl DefectSpec {
                 let depth_mm = params.required("depth_mm", -50.0, 50.0)?;
                 let default_long = 0.1 * depth_mm.signum();
                 DefectSpec::Single(Defect::XiaoCompound {
-                    at_m: params.required("at_m", f64::MIN, f64::MAX)?,
+                    at_m: params.required("at_m", -MAX_OFFSET_M, MAX_OFFSET_M)?,
                     wavelength_m: params.required_open("wavelength_m", 0.0, 1.0)?,
                     depth_m: 1e-3 * depth_mm,
                     long_depth_m: 1e-3
@@ -422,23 +425,23 @@ impl DefectSpec {
                 })
             }
             "xiao-swi" => DefectSpec::Single(Defect::XiaoSingle {
-                at_m: params.required("at_m", f64::MIN, f64::MAX)?,
+                at_m: params.required("at_m", -MAX_OFFSET_M, MAX_OFFSET_M)?,
                 wavelength_m: params.required_open("wavelength_m", 0.0, 100.0)?,
                 depth_m: 1e-3 * params.required("depth_mm", -50.0, 50.0)?,
             }),
             "xiao-tsi" | "xiao-tsi-printed" => DefectSpec::Single(Defect::XiaoStep {
-                at_m: params.required("at_m", f64::MIN, f64::MAX)?,
+                at_m: params.required("at_m", -MAX_OFFSET_M, MAX_OFFSET_M)?,
                 length_m: params.required_open("wavelength_m", 0.0, 1.0)?,
                 height_m: 1e-3 * params.required("depth_mm", -50.0, 50.0)?,
                 printed: shape == "xiao-tsi-printed",
             }),
             "cusp" => DefectSpec::Single(Defect::Cusp {
-                at_m: params.required("at_m", f64::MIN, f64::MAX)?,
+                at_m: params.required("at_m", -MAX_OFFSET_M, MAX_OFFSET_M)?,
                 depth_m: 1e-3 * params.required("depth_mm", -100.0, 100.0)?,
                 width_m: params.required_open("length_m", 0.0, 50.0)?,
             }),
             "periodic-welds" | "periodic-joints" => {
-                let every_m = params.required_open("every_m", 0.0, 1e4)?;
+                let every_m = params.required("every_m", 1.0, 1e4)?;
                 let joints = shape == "periodic-joints";
                 let length_m =
                     params.optional("length_m", DEFAULT_PERIODIC_LENGTH_M, 0.05, 50.0)?;
@@ -452,7 +455,12 @@ impl DefectSpec {
                 }
                 DefectSpec::Periodic(PeriodicDefects {
                     every_m,
-                    first_m: params.optional("first_m", every_m / 2.0, f64::MIN, f64::MAX)?,
+                    first_m: params.optional(
+                        "first_m",
+                        every_m / 2.0,
+                        -MAX_OFFSET_M,
+                        MAX_OFFSET_M,
+                    )?,
                     angle_mean_rad: 1e-3 * params.required("angle_mrad_mean", 0.0, 100.0)?,
                     angle_sd_rad: 1e-3 * params.optional("angle_mrad_sd", 0.0, 0.0, 100.0)?,
                     length_m,
@@ -463,7 +471,7 @@ impl DefectSpec {
             "lateral-kink" => {
                 let return_after = params.optional("return_m", 0.0, 0.0, 1e5)?;
                 DefectSpec::Single(Defect::LateralKink {
-                    at_m: params.required("at_m", f64::MIN, f64::MAX)?,
+                    at_m: params.required("at_m", -MAX_OFFSET_M, MAX_OFFSET_M)?,
                     angle_rad: 1e-3 * params.required("angle_mrad", -100.0, 100.0)?,
                     return_after_m: (return_after > 0.0).then_some(return_after),
                 })
@@ -479,6 +487,30 @@ impl DefectSpec {
         Ok(spec)
     }
 
+    /// Where on a track of `length_m` from 0 this spec acts: `None` if nowhere (a defect whose
+    /// support misses the track, or a periodic family with no member on it), else the first
+    /// position.
+    pub fn first_on_track(&self, length_m: f64) -> Option<f64> {
+        match self {
+            DefectSpec::Single(defect) => {
+                let (start, end) = defect.support();
+                let at = match *defect {
+                    Defect::DippedWeld { at_m, .. }
+                    | Defect::XiaoCompound { at_m, .. }
+                    | Defect::XiaoSingle { at_m, .. }
+                    | Defect::XiaoStep { at_m, .. }
+                    | Defect::Cusp { at_m, .. }
+                    | Defect::LateralKink { at_m, .. } => at_m,
+                };
+                (end >= 0.0 && start <= length_m).then_some(at)
+            }
+            DefectSpec::Periodic(family) => {
+                let first = family.first_index() as f64 * family.every_m + family.first_m;
+                (first <= length_m + family.jitter_m).then_some(first)
+            }
+        }
+    }
+
     /// Turns the spec into concrete defects over a profile of `length_m`, drawing random sizes
     /// from `rng` (only periodic families draw).
     pub fn realise<R: Rng + ?Sized>(&self, length_m: f64, rng: &mut R) -> Vec<Defect> {
@@ -490,11 +522,19 @@ impl DefectSpec {
 }
 
 impl PeriodicDefects {
+    /// Index of the first member that can lie at x >= 0 (members before it are never kept, so
+    /// a far negative `first_m` costs no loop).
+    fn first_index(&self) -> u64 {
+        ((-self.first_m - self.jitter_m) / self.every_m)
+            .floor()
+            .max(0.0) as u64
+    }
+
     fn realise<R: Rng + ?Sized>(&self, length_m: f64, rng: &mut R) -> Vec<Defect> {
         let angle = Normal::new(self.angle_mean_rad, self.angle_sd_rad.max(0.0))
             .expect("standard deviation validated as non-negative");
         let mut defects = Vec::new();
-        let mut index = 0u64;
+        let mut index = self.first_index();
         loop {
             let nominal = self.first_m + index as f64 * self.every_m;
             if nominal > length_m {

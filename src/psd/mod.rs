@@ -150,6 +150,26 @@ const DESCRIPTIVE_KEYS: [&str; 3] = ["name", "source", "fit"];
 pub fn from_toml(text: &str, context: &str) -> Result<Psd> {
     let mut table: toml::Table = toml::from_str(text)
         .map_err(|e| Error::input(format!("{context}: not valid TOML: {e}")))?;
+    // A fit record whose standard errors are not finite means the parameters were not
+    // determined by the data: refuse it rather than synthesise from it.
+    if let Some(errors) = table
+        .get("fit")
+        .and_then(|fit| fit.get("standard_errors"))
+        .and_then(|e| e.as_table())
+    {
+        for (key, value) in errors {
+            let finite = value
+                .as_float()
+                .or_else(|| value.as_integer().map(|i| i as f64))
+                .is_some_and(f64::is_finite);
+            if !finite {
+                return Err(Error::input(format!(
+                    "{context}: fit.standard_errors.{key} = {value} is not finite: the fitted \
+                     parameters are not determined by the profile"
+                )));
+            }
+        }
+    }
     for key in DESCRIPTIVE_KEYS {
         table.remove(key);
     }

@@ -59,11 +59,18 @@ impl Band {
         longest_m: 70.0,
     };
 
-    /// A band, checked: both ends positive and finite, shortest below longest.
+    /// Shortest and longest wavelength a band may name (m): 1 mm to 10 km, which bounds the
+    /// FFT lengths that synthesis and filtering allocate.
+    pub const LIMITS_M: (f64, f64) = (1e-3, 1e4);
+
+    /// A band, checked: both ends within [`Band::LIMITS_M`], shortest below longest.
     pub fn new(shortest_m: f64, longest_m: f64) -> Result<Band> {
-        if !(shortest_m.is_finite() && longest_m.is_finite() && shortest_m > 0.0) {
+        let (min, max) = Band::LIMITS_M;
+        let inside = |w: f64| w.is_finite() && (min..=max).contains(&w);
+        if !(inside(shortest_m) && inside(longest_m)) {
             return Err(Error::input(format!(
-                "wavelength band {shortest_m}:{longest_m} m: both ends must be positive finite wavelengths in metres"
+                "wavelength band {shortest_m}:{longest_m} m: both ends must be wavelengths from \
+                 {min} to {max} m"
             )));
         }
         if shortest_m >= longest_m {

@@ -125,8 +125,33 @@ pub struct Irregularity {
     /// Built-in PSD name or file for a random alignment (none: straight, plus lateral defects).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lateral_psd: Option<String>,
+    /// [shortest, longest] wavelength (m): exactly two values.
+    #[serde(deserialize_with = "two_wavelengths")]
     pub band_m: [f64; 2],
 }
+
+/// `band_m` as exactly two numbers (a longer array is an error, not truncated).
+fn two_wavelengths<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> std::result::Result<[f64; 2], D::Error> {
+    let values = Vec::<f64>::deserialize(deserializer)?;
+    <[f64; 2]>::try_from(values.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "band_m needs exactly two wavelengths [shortest, longest] in metres, got {}",
+            values.len()
+        ))
+    })
+}
+
+/// At most this many geometry cycles over the horizon (each reruns every pass).
+pub const MAX_CYCLES: f64 = 10_000.0;
+
+/// At most this many profile samples along the route (length_m / dx_m).
+pub const MAX_SAMPLES: f64 = 2e7;
+
+/// With maintenance a section must hold 4 sleepers even as a last half section at the widest
+/// allowed spacing (2 m): 16 m.
+pub const MIN_MAINTAINED_SECTION_M: f64 = 16.0;
 
 /// Per-sleeper ballast variability.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -262,9 +287,14 @@ impl Scenario {
         check_range(file, "horizon_years", self.horizon_years, 0.0, 200.0, true)?;
         match (self.cycle.mgt, self.cycle.years) {
             (Some(mgt), None) => check_range(file, "cycle.mgt", mgt, 0.0, 1000.0, true)?,
-            (None, Some(years)) => {
-                check_range(file, "cycle.years", years, 0.0, self.horizon_years, true)?
-            }
+            (None, Some(years)) => check_range(
+                file,
+                "cycle.years",
+                years,
+                self.horizon_years / MAX_CYCLES,
+                self.horizon_years,
+                false,
+            )?,
             _ => {
                 return Err(context_error(
                     file,
@@ -275,17 +305,47 @@ impl Scenario {
         }
         let route = &self.route;
         check_range(file, "route.length_m", route.length_m, 10.0, 1e6, false)?;
-        check_range(file, "route.dx_m", route.dx_m, 0.0, 1.0, true)?;
+        check_range(file, "route.dx_m", route.dx_m, 1e-3, 1.0, false)?;
+        if route.length_m / route.dx_m > MAX_SAMPLES {
+            return Err(context_error(
+                file,
+                "route.dx_m",
+                format!(
+                    "{} m gives {:.3e} samples over route.length_m = {} m; at most {MAX_SAMPLES:e} \
+                     are allowed (use a coarser spacing)",
+                    route.dx_m,
+                    route.length_m / route.dx_m,
+                    route.length_m
+                ),
+            ));
+        }
+        let maintained = self.policies.iter().any(|p| p.maintenance.is_some());
+        let shortest_section = if maintained {
+            MIN_MAINTAINED_SECTION_M.max(2.0 * route.dx_m)
+        } else {
+            2.0 * route.dx_m
+        };
         check_range(
             file,
             "route.section_m",
             route.section_m,
-            2.0 * route.dx_m,
+            shortest_section,
             route.length_m,
             false,
         )?;
         let [low, high] = route.irregularity.band_m;
         Band::new(low, high).map_err(|e| context_error(file, "route.irregularity.band_m", e))?;
+        if low < 2.0 * route.dx_m {
+            return Err(context_error(
+                file,
+                "route.irregularity.band_m",
+                format!(
+                    "the shortest wavelength {low} m must be at least twice route.dx_m ({} m) \
+                     to be resolved",
+                    2.0 * route.dx_m
+                ),
+            ));
+        }
         check_range(
             file,
             "route.ballast.variability_cov",
@@ -336,8 +396,27 @@ impl Scenario {
                 )?;
             }
         }
-        self.defect_specs(file)?;
+        for (i, spec) in self.defect_specs(file)?.iter().enumerate() {
+            if spec.first_on_track(route.length_m).is_none() {
+                return Err(context_error(
+                    file,
+                    &format!("route.defects[{i}]"),
+                    format!(
+                        "the defect lies outside the route (0 to route.length_m = {} m)",
+                        route.length_m
+                    ),
+                ));
+            }
+        }
         self.settlement.validate(&format!("{file}: settlement"))?;
+        if matches!(self.settlement, Law::BrLateral(_)) {
+            return Err(context_error(
+                file,
+                "settlement.law",
+                "br-lateral is a lateral law (it needs lateral/vertical sleeper force ratios); \
+                 the vertical settlement needs a vertical law such as shenton",
+            ));
+        }
         if self.policies.is_empty() {
             return Err(context_error(
                 file,
@@ -377,9 +456,9 @@ impl Scenario {
                     file,
                     &format!("{path}.speed_kmh"),
                     traffic.speed_kmh,
-                    0.0,
+                    1.0,
                     540.0,
-                    true,
+                    false,
                 )?;
                 match (traffic.per_year, traffic.mgt_per_year) {
                     (Some(n), None) => {
@@ -395,6 +474,23 @@ impl Scenario {
                             "give exactly one of per_year (vehicles) or mgt_per_year",
                         ));
                     }
+                }
+            }
+            // Tonnage cycles: their number follows from the policy's tonnage (vehicle counts
+            // need the vehicles' masses; the engine bounds those).
+            let mgt_per_year: Option<f64> = policy.traffic.iter().map(|t| t.mgt_per_year).sum();
+            if let (Some(cycle_mgt), Some(mgt_per_year)) = (self.cycle.mgt, mgt_per_year) {
+                let cycles = self.horizon_years * mgt_per_year / cycle_mgt;
+                if cycles > MAX_CYCLES {
+                    return Err(context_error(
+                        file,
+                        "cycle.mgt",
+                        format!(
+                            "{cycle_mgt} MGT gives {cycles:.3e} cycles over horizon_years = {} \
+                             for policy '{}'; at most {MAX_CYCLES} are allowed",
+                            self.horizon_years, policy.name
+                        ),
+                    ));
                 }
             }
         }

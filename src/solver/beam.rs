@@ -60,7 +60,7 @@ use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
     BeamTheory, Histories, Options, PassResult, Summary, damped_stability_limit, divergence,
-    largest_mass_normalised_eigenvalue, sleeper_grid, step_size, track_acceleration,
+    largest_mass_normalised_eigenvalue, sleeper_grid, step_count, step_size, track_acceleration,
 };
 use crate::error::{Error, Result};
 use crate::profile::Geometry;
@@ -707,7 +707,7 @@ impl BeamPass {
         let origin_index = ((nominal_front - self.front_s - offset) / spacing - 0.5).floor();
         let origin = offset + (origin_index + 0.5) * spacing; // window origin X0 at t = 0
         let start = origin + self.front_s;
-        let steps = ((end - start) / (v * dt)).ceil() as usize;
+        let steps = step_count(end - start, v, dt, &model.name)?;
         // Ground sleepers that will ever be in the window: first at s = l/2 at t = 0.
         let first_ground = origin_index as i64 + 1;
         let last_ground = ((end - self.front_s + length - offset) / spacing).ceil() as i64 + 1;

@@ -17,8 +17,8 @@ use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
     Histories, Options, PassResult, Summary, damped_stability_limit, divergence,
-    largest_mass_normalised_eigenvalue, nearest_axle, pass_extent, sleeper_grid, step_size,
-    track_acceleration,
+    largest_mass_normalised_eigenvalue, nearest_axle, pass_extent, sleeper_grid, step_count,
+    step_size, track_acceleration,
 };
 use crate::error::Result;
 use crate::profile::Geometry;
@@ -125,7 +125,7 @@ impl LumpedPass {
         let wheels = model.wheels.len();
         let (start, end) = pass_extent(geometry, model.length_m(), &model.name)?;
         let (v, dt) = (self.speed_m_s, self.dt_s);
-        let steps = ((end - start) / (v * dt)).ceil() as usize;
+        let steps = step_count(end - start, v, dt, &model.name)?;
         let g = model.hertz_coefficient_m_per_n_2_3;
         let track = &self.lumped;
 

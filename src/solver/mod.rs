@@ -397,6 +397,24 @@ pub(crate) fn largest_mass_normalised_eigenvalue(a: &nalgebra::DMatrix<f64>, mas
         .fold(0.0, f64::max)
 }
 
+/// Most time steps one pass may take (about an hour of computing).
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Steps of a pass over `distance_m` at `speed` and `dt_s`, refused beyond [`MAX_STEPS`] (a
+/// crawling speed over a long track) instead of looping without end or wrapping the count.
+pub(crate) fn step_count(distance_m: f64, speed: f64, dt_s: f64, name: &str) -> Result<usize> {
+    let steps = (distance_m / (speed * dt_s)).ceil();
+    if !(steps.is_finite() && steps <= MAX_STEPS) {
+        return Err(Error::input(format!(
+            "vehicle '{name}' at {:.3} km/h over {distance_m:.1} m with a step of {dt_s:e} s \
+             needs {steps:e} steps; at most {MAX_STEPS:e} are allowed (a shorter track or a \
+             higher speed)",
+            speed * 3.6
+        )));
+    }
+    Ok(steps.max(0.0) as usize)
+}
+
 /// Front-axle start and end positions of a pass over `geometry` by a vehicle `length_m` long.
 pub(crate) fn pass_extent(geometry: &Geometry, length_m: f64, name: &str) -> Result<(f64, f64)> {
     let start = geometry.start_m() + length_m;

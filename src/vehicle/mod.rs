@@ -330,24 +330,37 @@ impl Check<'_> {
         Ok(())
     }
 
+    /// A positive quantity within the physical range of its unit (from the field's suffix):
+    /// masses 1 kg to 1000 t, pitch inertias 1 to 1e9 kg m², lengths 0.1 to 50 m, stiffnesses
+    /// 1e3 to 1e11 N/m. Outside them a vehicle has no meaningful modes or forces.
     fn positive(&self, field: &str, value: f64, unit: &str) -> Result<()> {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(Error::input(format!(
-                "{}: field '{field}' = {value} must be a finite number > 0 {unit}",
-                self.context
-            )));
-        }
-        Ok(())
+        let (low, high, unit) = if field.ends_with("_kg_m2") {
+            (1.0, 1e9, "kg m²")
+        } else if field.ends_with("_kg") {
+            (1.0, 1e6, "kg")
+        } else if field.ends_with("_n_per_m") {
+            (1e3, 1e11, "N/m")
+        } else if field.ends_with("_m") {
+            (0.1, 50.0, "m")
+        } else {
+            (f64::MIN_POSITIVE, f64::MAX, unit)
+        };
+        self.range(field, value, low, high, unit)
     }
 
+    /// A quantity that may be zero (absent element): dampings up to 1e9 N s/m, forces up to
+    /// 1e7 N, series stiffnesses up to 1e12 N/m.
     fn non_negative(&self, field: &str, value: f64) -> Result<()> {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(Error::input(format!(
-                "{}: field '{field}' = {value} must be a finite number >= 0",
-                self.context
-            )));
-        }
-        Ok(())
+        let (high, unit) = if field.ends_with("_n_s_per_m") {
+            (1e9, "N s/m")
+        } else if field.ends_with("_n_per_m") {
+            (1e12, "N/m")
+        } else if field.ends_with("_n") {
+            (1e7, "N")
+        } else {
+            (f64::MAX, "")
+        };
+        self.range(field, value, 0.0, high, unit)
     }
 
     fn range(&self, field: &str, value: f64, low: f64, high: f64, unit: &str) -> Result<()> {
