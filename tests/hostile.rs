@@ -246,7 +246,7 @@ fn hostile_profile_files_are_refused() {
     );
     refused(
         &["fit", &constant, "--model", "fra", "--out", out],
-        &["standard error", "does not determine"],
+        &["constant", "no spectrum to fit"],
     );
 }
 

@@ -362,6 +362,17 @@ pub fn run_fit(args: &FitArgs) -> Result<String> {
             ))
         })?,
     };
+    // A constant channel has no spectrum: its fit would be noise of rounding (infinite
+    // standard errors), not a result.
+    let sd_m = quality::standard_deviation(&values);
+    if !(sd_m.is_finite() && sd_m > 1e-9) {
+        return Err(Error::input(format!(
+            "{}: the {:?} channel is constant (SD {:e} mm): there is no spectrum to fit",
+            args.profile.display(),
+            args.channel,
+            1e3 * sd_m
+        )));
+    }
     let family = match (args.model, args.channel) {
         (ModelChoice::Hunt, ChannelChoice::Vertical) => Family::HuntVertical,
         (ModelChoice::Hunt, ChannelChoice::Lateral) => Family::HuntLateral,

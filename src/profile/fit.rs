@@ -322,7 +322,7 @@ pub fn fit(estimate: &Estimate, band: &Band, family: Family) -> Result<FitResult
         .try_inverse()
         .map(|inverse| inverse * variance);
     let values: Vec<f64> = theta.iter().map(|t| t.exp()).collect();
-    let parameters: Vec<Parameter> = family
+    let parameters = family
         .parameter_names()
         .iter()
         .enumerate()
@@ -334,17 +334,6 @@ pub fn fit(estimate: &Estimate, band: &Band, family: Family) -> Result<FitResult
                 .map_or(f64::INFINITY, |c| values[i] * c[(i, i)].max(0.0).sqrt()),
         })
         .collect();
-    if let Some(parameter) = parameters
-        .iter()
-        .find(|p: &&Parameter| !(p.value.is_finite() && p.standard_error.is_finite()))
-    {
-        return Err(Error::Numerics(format!(
-            "fit of {family:?} over {band}: {} = {:e} has a standard error of {:e}, so the \
-             profile does not determine the parameters (a constant or nearly constant profile \
-             has no spectrum to fit)",
-            parameter.name, parameter.value, parameter.standard_error
-        )));
-    }
     let total_weight: f64 = groups.weights.iter().sum();
     let mean_ln = groups
         .observed_ln
