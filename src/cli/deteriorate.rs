@@ -284,7 +284,12 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
     if let Some(path) = &args.spectrum_out {
         write_spectra(path, &profile, &outcome)?;
     }
-    Ok(summary(&outcome, args))
+    let warnings: String = outcome
+        .warnings
+        .iter()
+        .map(|w| format!("warning: {w}\n"))
+        .collect();
+    Ok(warnings + &summary(&outcome, args))
 }
 
 fn write_outputs(dir: &Path, profile: &Profile, outcome: &Outcome, limits: Limits) -> Result<()> {

@@ -577,9 +577,17 @@ fn runnable_forces<R: Rng + ?Sized>(
         };
         let (Some(section), Some(policy), false) = (section, policy, action == Action::Nothing)
         else {
+            let why = match (section, policy) {
+                (None, _) => "it lies outside the maintained sections".to_string(),
+                (_, None) => "the policy has no maintenance to act on it".to_string(),
+                (Some(s), _) if treated[s] => {
+                    format!("maintaining section {s} out of plan did not make it runnable")
+                }
+                (Some(s), _) => format!("the policy does no more work on section {s}"),
+            };
             return Err(Error::Divergence {
                 x_m,
-                message: format!("cycle {cycle}: {message}; no maintenance could act on it there"),
+                message: format!("cycle {cycle}: {message}; {why}"),
             });
         };
         treated[section] = true;

@@ -431,3 +431,60 @@ fn a_lining_limit_lines_sections_whose_alignment_crosses_it() {
     }
     assert!(lateral_run(&profile, &quiet, 50_000.0).events.is_empty());
 }
+
+#[test]
+fn track_a_vehicle_cannot_run_over_is_maintained_out_of_plan_or_refused() {
+    // 30 mm voids under a third of the sleepers: the coach at 300 km/h leaves the rail and
+    // lands at 20 times its static load at every step size. The policy tamps those sections
+    // at once (cycle 0, a warning), after which the passes run.
+    let profile = flat_profile(120.0, &[]);
+    let voids = Variability {
+        void_fraction: 0.3,
+        void_depth_m: 0.03,
+        ..Variability::default()
+    };
+    let coach = vec![Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 300.0 / 3.6,
+        vehicles_per_cycle: 1000.0,
+    }];
+    let policy: Policy = toml::from_str(
+        "trigger = { kind = \"section-sd\", limit_mm = 1.5 }\n\
+         recovery = { model = \"soleimanmeigouni\" }\nmemory_fraction = 0.0\n",
+    )
+    .unwrap();
+    let run_with = |maintenance: Option<Policy>| {
+        let settings = Settings {
+            variability: voids,
+            maintenance,
+            ..settings(1, true)
+        };
+        let mut rng = crate::rng::stream(3, &["test".into()]);
+        run(
+            &profile,
+            &solver("hunt-standard"),
+            &coach,
+            &settings,
+            &mut rng.clone(),
+            &mut rng,
+        )
+    };
+    let outcome = run_with(Some(policy)).unwrap();
+    assert!(
+        outcome
+            .warnings
+            .iter()
+            .any(|w| w.contains("cycle 0") && w.contains("out of plan")),
+        "{:?}",
+        outcome.warnings
+    );
+    assert!(
+        outcome.events.iter().any(|e| e.cycle == 0),
+        "{:?}",
+        outcome.events
+    );
+    let Err(Error::Divergence { message, .. }) = run_with(None) else {
+        panic!("without maintenance the divergence stands");
+    };
+    assert!(message.contains("no maintenance"), "{message}");
+}
