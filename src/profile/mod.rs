@@ -258,15 +258,11 @@ pub fn generate(spec: &ProfileSpec, seed: u64, prefix: &[Label]) -> Result<Profi
     let mut defect_stream = stream("profile/defects");
     let mut defects = Vec::new();
     for defect in &spec.defects {
-        if let DefectSpec::Single(single) = defect {
-            let (start, end) = single.support();
-            let at = 0.5 * (start + end.min(start + 1e3));
-            if at < 0.0 || start > spec.length_m {
-                return Err(Error::input(format!(
-                    "defect {single:?} lies outside the profile (0 to {} m); check at_m",
-                    spec.length_m
-                )));
-            }
+        if defect.first_on_track(spec.length_m).is_none() {
+            return Err(Error::input(format!(
+                "a defect lies outside the profile (0 to {} m); check at_m or first_m",
+                spec.length_m
+            )));
         }
         defects.extend(defect.realise(spec.length_m, &mut defect_stream));
     }
