@@ -26,7 +26,7 @@ use crate::error::{Error, Result};
 use crate::maintenance::{Policy, SdMetric, restore_section};
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
-use crate::settlement::{BrLateral, EffectiveLoad, SettlementLaw, SleeperState};
+use crate::settlement::{BrLateral, EffectiveLoad, LoadBlock, SettlementLaw, SleeperState};
 use crate::solver::Solver;
 use crate::solver::lateral::{LateralPass, LateralSleeperLoads, WheelLoads};
 
@@ -269,8 +269,10 @@ impl LateralChannel {
         cycle: usize,
     ) -> Result<()> {
         let rate = self.law.ratio_scale * self.law.base.ln() / self.law.cycles_exponent;
+        let unit = EffectiveLoad::from_peak(1.0, 1.0, 1.0, 0.0)?;
+        let mut blocks = Vec::new();
         for s in 0..self.shift_m.len() {
-            let mut mix = self.law.mix();
+            blocks.clear();
             // Net and total lateral "push": each pass weighted by its share of the excess
             // shift, exp(k |r|) − 1 (a pass without lateral force pushes nothing).
             let (mut net, mut total) = (0.0, 0.0);
@@ -279,17 +281,16 @@ impl LateralChannel {
                 let axles = ratios.len() / self.shift_m.len().max(1);
                 for axle in 0..axles {
                     let r = ratios[s * axles + axle];
-                    let load =
-                        EffectiveLoad::from_peak(1.0, 1.0, 1.0, 0.0)?.with_lateral_ratio(r.abs());
-                    mix.add(load, item.vehicles_per_cycle);
+                    let load = unit.with_lateral_ratio(r.abs());
+                    blocks.push(LoadBlock::new(load, item.vehicles_per_cycle));
                     let push = (rate * r.abs()).exp_m1() * item.vehicles_per_cycle;
                     net += if r > 0.0 { push } else { -push };
                     total += push;
                 }
             }
-            let (load, passes) = mix.finish();
+            let passes: f64 = blocks.iter().map(|block| block.passes).sum();
             let excess_before = self.states[s].settlement_m - self.baseline[s].settlement_m;
-            let at_zero = load.with_lateral_ratio(0.0);
+            let at_zero = unit.with_lateral_ratio(0.0);
             let numerics = |e: Error| {
                 Error::Numerics(format!(
                     "cycle {cycle}, sleeper at {:.2} m (lateral): {e}",
@@ -297,7 +298,7 @@ impl LateralChannel {
                 ))
             };
             self.law
-                .advance(&mut self.states[s], load, passes)
+                .advance_cycle(&mut self.states[s], &blocks)
                 .map_err(numerics)?;
             self.law
                 .advance(&mut self.baseline[s], at_zero, passes)

@@ -35,7 +35,7 @@ use crate::maintenance::{
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
 use crate::psd::Band;
-use crate::settlement::{EffectiveLoad, Law, SettlementLaw, SleeperState};
+use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
 use crate::solver::lateral::WheelLoads;
 use crate::solver::{Options, PassResult, Prepared, Solver};
 
@@ -633,8 +633,12 @@ fn settle(
     law: &Law,
     cycle: usize,
 ) -> Result<()> {
+    // One buffer for every sleeper's blocks (each axle of each vehicle type): no allocation
+    // per sleeper.
+    let blocks_per_sleeper = forces.static_axle_n.iter().map(Vec::len).sum();
+    let mut blocks = Vec::with_capacity(blocks_per_sleeper);
     for s in 0..sleepers.x_m.len() {
-        let mut mix = law.mix();
+        blocks.clear();
         for (t, item) in traffic.iter().enumerate() {
             let axles = forces.static_axle_n[t].len();
             for axle in 0..axles {
@@ -646,12 +650,11 @@ fn settle(
                     forces.peak_n[t][i],
                     statics / sleepers.seat_stiffness_n_per_m,
                 )?;
-                mix.add(load, item.vehicles_per_cycle);
+                blocks.push(LoadBlock::new(load, item.vehicles_per_cycle));
             }
         }
-        let (load, passes) = mix.finish();
         let increment = law
-            .advance(&mut sleepers.states[s], load, passes)
+            .advance_cycle(&mut sleepers.states[s], &blocks)
             .map_err(|e| {
                 Error::Numerics(format!(
                     "cycle {cycle}, sleeper at {:.2} m: {e}",

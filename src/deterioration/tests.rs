@@ -431,3 +431,68 @@ fn a_lining_limit_lines_sections_whose_alignment_crosses_it() {
     }
     assert!(lateral_run(&profile, &quiet, 50_000.0).events.is_empty());
 }
+
+#[test]
+fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
+    use crate::settlement::tests::{closed_form_mix_mm, every_law};
+    // Two vehicle types of two axles each: four load levels on one sleeper. Per axle: static
+    // axle load (N), static and peak sleeper force (N); vehicles per cycle per type.
+    let t = crate::settlement::TONNE_FORCE_N;
+    let types = [
+        ([25.0 * t, 25.0 * t], [62e3, 62e3], [78e3, 70e3], 3000.0),
+        ([8.5 * t, 8.0 * t], [21e3, 20e3], [26e3, 23e3], 7000.0),
+    ];
+    let seat_stiffness = 60e6;
+    let forces = CycleForces {
+        peak_n: types.iter().map(|k| k.2.to_vec()).collect(),
+        static_n: types.iter().map(|k| k.1.to_vec()).collect(),
+        static_axle_n: types.iter().map(|k| k.0.to_vec()).collect(),
+        section_wheel_n: vec![],
+        section_ballast_n: vec![],
+        type_wheel_n: vec![],
+        type_ballast_n: vec![],
+    };
+    let traffic: Vec<Traffic> = types
+        .iter()
+        .map(|k| Traffic {
+            vehicles_per_cycle: k.3,
+            ..wagon(0.0).remove(0)
+        })
+        .collect();
+    // The §1 rule by hand: r = peak / static scales the axle load and the static deflection.
+    let mut levels = Vec::new();
+    for (axle_n, static_n, peak_n, vehicles) in &types {
+        for axle in 0..2 {
+            let r = peak_n[axle] / static_n[axle];
+            levels.push((
+                r * axle_n[axle] / t,
+                peak_n[axle] * 1e-3,
+                r * static_n[axle] / seat_stiffness * 1e3,
+                *vehicles,
+            ));
+        }
+    }
+    for law in every_law() {
+        if matches!(law, Law::BrLateral(_)) {
+            continue;
+        }
+        let mut sleepers = Sleepers {
+            x_m: vec![0.0],
+            base_m: vec![0.0],
+            change_m: vec![0.0],
+            states: vec![SleeperState::default()],
+            beta_per_m: 1.0,
+            seat_stiffness_n_per_m: seat_stiffness,
+            section: vec![None],
+            spans: vec![],
+        };
+        settle(&mut sleepers, &traffic, &forces, &law, 0).unwrap();
+        let expected_mm = closed_form_mix_mm(&law, &levels);
+        let settled_mm = -1e3 * sleepers.change_m[0];
+        assert!(
+            (settled_mm / expected_mm - 1.0).abs() < 1e-9,
+            "{}: {settled_mm} mm vs {expected_mm} mm",
+            law.name()
+        );
+    }
+}

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::{EffectiveLoad, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
 /// Guérin (1996); Guérin, Sab & Moucheront (1999), *Can. Geotech. J.* 36:523 [M form,
@@ -12,8 +12,10 @@ use crate::error::Result;
 ///
 /// Fitted on reduced-scale tests, so α and β have no defaults here: both are required. The
 /// deflection comes from the §1 rule (static deflection × dynamic force ratio) or directly from
-/// the solver. The rate does not depend on the history, so continuation is exact and the
-/// within-cycle mix is the power mean of y with exponent β (the mean rate).
+/// the solver. The rate does not depend on the history, so continuation is exact. Mixed
+/// traffic: the papers fit constant-amplitude tests and give no rule; trackdet superposes pass
+/// by pass (the trait's default), Σ α y_i^β N_i, which is what the rate form implies and does
+/// not depend on the order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Guerin {
@@ -45,10 +47,6 @@ impl Guerin {
 impl SettlementLaw for Guerin {
     fn name(&self) -> &'static str {
         "guerin"
-    }
-
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(self.beta)
     }
 
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::{EffectiveLoad, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::{Error, Result};
 
 /// BR lateral law (Gilchrist, Hunt ref. 44; Hunt 1986 eq. 5.3) [M-H]:
@@ -16,8 +16,8 @@ use crate::error::{Error, Result};
 /// δ = C [ Σ_cycles B^(s (L/P)_i / e) ]^e,
 ///
 /// so D = (δ / C)^(1/e) is additive over passes: continuation across cycles is exact (strain
-/// hardening and the mixed-load form coincide) and the within-cycle mix is
-/// B^(s (L/P)_e / e) = Σ N_i B^(s (L/P)_i / e) / Σ N_i ([`LoadMix::with_lateral_rate`]).
+/// hardening and the mixed-load form coincide), and mixed traffic within a cycle is this form
+/// itself, reached by superposing the blocks pass by pass (the trait's default; any order).
 ///
 /// Inputs ([M], trackdet's choice): L and P simultaneous, at the instant of peak L, and the
 /// ratio as a magnitude; the law returns the magnitude of the shift (the caller gives it the
@@ -112,10 +112,6 @@ impl BrLateral {
 impl SettlementLaw for BrLateral {
     fn name(&self) -> &'static str {
         "br-lateral"
-    }
-
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(1.0).with_lateral_rate(self.lateral_rate())
     }
 
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {

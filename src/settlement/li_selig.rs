@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::{EffectiveLoad, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
 /// Li & Selig's soil classes (Li & Selig 1996, as tabulated in settlement.md §6) [M-H].
@@ -40,8 +40,11 @@ impl SoilClass {
 /// to the layer's depth) is a user input [L]: no value is given in the reference.
 /// (a, b, m) come from the soil class, each overridable.
 ///
-/// Continuation: strain hardening, in closed form (N_eq = (S / c)^(1/b)). Within-cycle mix: the
-/// power mean of the force with exponent m / b, which makes the pure power law exact.
+/// Continuation: strain hardening, in closed form (N_eq = (S / c)^(1/b)). Mixed traffic: the
+/// paper fits constant-stress tests and gives no rule for varying stress, so trackdet
+/// superposes pass by pass (the trait's default), each stress level in turn by strain
+/// hardening. For this pure power law that is order-independent: (S / (a h))^(1/b) =
+/// Σ N_i (σ_i / σ_s)^(m/b), an equivalent number of passes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LiSelig {
@@ -138,11 +141,6 @@ impl LiSelig {
 impl SettlementLaw for LiSelig {
     fn name(&self) -> &'static str {
         "li-selig"
-    }
-
-    fn mix(&self) -> LoadMix {
-        let (_, b, m) = self.coefficients();
-        LoadMix::power(m / b)
     }
 
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {

@@ -1,6 +1,6 @@
 //! Settlement laws: one trait ([`SettlementLaw`]), per-sleeper state ([`SleeperState`]), the
-//! effective-load rule ([`EffectiveLoad::from_peak`], `settlement.md` §1) and the equivalent-load
-//! aggregation across axles and vehicle types ([`LoadMix`], Hunt eq. 5.2 and its analogues).
+//! effective-load rule ([`EffectiveLoad::from_peak`], `docs/settlement.md` §1) and each law's own
+//! rule for the mixed traffic of one cycle ([`SettlementLaw::advance_cycle`] over [`LoadBlock`]s).
 //!
 //! Laws (each documents its equation, source, units and confidence marker):
 //! [`Shenton`] (Hunt eq. 5.1), [`BrLateral`] (Hunt eq. 5.3), [`Sato`] (consolidation + linear),
@@ -12,17 +12,20 @@
 //! it). Each law converts to its native units (t, kN, mm, MGT) inside and says so.
 //!
 //! **How the loop uses it, per realisation and cycle:**
-//! 1. for each sleeper and vehicle type, turn each axle's peak sleeper force into an
-//!    [`EffectiveLoad`] with [`EffectiveLoad::from_peak`] and add it to a [`LoadMix`] made by
-//!    [`SettlementLaw::mix`], weighted by that axle's passes in the cycle (vehicles × 1);
-//! 2. [`LoadMix::finish`] gives one equivalent load and the cycle's total axle passes;
-//! 3. [`SettlementLaw::advance`] moves the sleeper's state on and returns the settlement
-//!    increment (m, downwards positive) to subtract from the sleeper's level;
-//! 4. after tamping, [`SleeperState::tamp`] sets Shenton's lift and restarts consolidation.
+//! 1. for each sleeper, turn each axle's peak sleeper force (every axle of every vehicle type)
+//!    into an [`EffectiveLoad`] with [`EffectiveLoad::from_peak`] and list it as a
+//!    [`LoadBlock`] with that axle's passes in the cycle (vehicles of the type × 1);
+//! 2. [`SettlementLaw::advance_cycle`] applies the whole list by the law's own mixed-traffic
+//!    rule, moves the sleeper's state on and returns the settlement increment (m, downwards
+//!    positive) to subtract from the sleeper's level;
+//! 3. after tamping, [`SleeperState::tamp`] sets Shenton's lift and restarts consolidation.
 //!
-//! Within a cycle, loads combine by the law's equivalence rule (eq. 5.2 for Shenton); across
-//! cycles, the nonlinear laws continue by strain hardening (equivalent cycles, §4). Both are
-//! modelling choices ([M]); the alternative across cycles, time hardening (keep N, scale the
+//! Mixed traffic within a cycle follows each law's source where it has a rule (Shenton: Hunt's
+//! eq. 5.2 equivalent load; Varandas: the load histogram; BR lateral: Hunt's mixed-load form),
+//! else pass-by-pass superposition: each load level in turn, continued by strain hardening
+//! (equivalent cycles, §4), which is exact for every law whose state is additive (tonnage,
+//! rate laws, pure power laws). Across cycles the nonlinear laws continue by strain hardening
+//! too, a modelling choice ([M]); the alternative, time hardening (keep N, scale the
 //! increment), is not implemented.
 //!
 //! Plain Rust over values: no I/O, no printing. Must not depend on `solver`, `profile`,
@@ -40,7 +43,7 @@ mod varandas;
 pub use guerin::Guerin;
 pub use lateral::BrLateral;
 pub use li_selig::{LiSelig, SoilClass};
-pub use load::{EffectiveLoad, LoadMix, TONNE_FORCE_N, power_mean};
+pub use load::{EffectiveLoad, LoadBlock, TONNE_FORCE_N, power_mean};
 pub use shenton::Shenton;
 pub use state::SleeperState;
 pub use tonnage::{OreD117, Sato};
@@ -52,20 +55,29 @@ use crate::error::{Error, Result};
 
 /// A settlement law: how one sleeper's permanent displacement grows under a load.
 ///
-/// `advance` is called in the loop's innermost position (sleepers × cycles × policies), so it
-/// never allocates (except [`Varandas`], whose load history grows by one entry per call).
+/// `advance` and `advance_cycle` are called in the loop's innermost position (sleepers ×
+/// cycles × policies), so they never allocate (except [`Varandas`], whose load history grows
+/// by one entry per new load level: amortised).
 pub trait SettlementLaw {
     /// Short name for messages and outputs ("shenton", "varandas", ...).
     fn name(&self) -> &'static str;
-
-    /// The law's rule for combining different loads within one cycle into one equivalent load
-    /// (Hunt eq. 5.2 for Shenton; see each law for its exponent and why).
-    fn mix(&self) -> LoadMix;
 
     /// Applies `cycles` axle passes of the constant `load` to `state` and returns the settlement
     /// increment in m (downwards positive, never negative). Errors (numerics) if the load or the
     /// state is not finite, so no NaN reaches an output; the caller adds which sleeper.
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64>;
+
+    /// Applies one cycle of mixed traffic, `loads` (every axle class of every vehicle type with
+    /// its passes), and returns the settlement increment in m. Default: pass-by-pass
+    /// superposition, each block in turn by [`Self::advance`] (strain hardening between them);
+    /// a law whose source defines a mixed-traffic rule overrides it. Errors as `advance`.
+    fn advance_cycle(&self, state: &mut SleeperState, loads: &[LoadBlock]) -> Result<f64> {
+        let mut increment = 0.0;
+        for block in loads {
+            increment += self.advance(state, block.load, block.passes)?;
+        }
+        Ok(increment)
+    }
 }
 
 /// The serialisable choice of a settlement law, tagged by `law = "..."` in a scenario, e.g.
@@ -114,12 +126,12 @@ impl SettlementLaw for Law {
         self.inner().name()
     }
 
-    fn mix(&self) -> LoadMix {
-        self.inner().mix()
-    }
-
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
         self.inner().advance(state, load, cycles)
+    }
+
+    fn advance_cycle(&self, state: &mut SleeperState, loads: &[LoadBlock]) -> Result<f64> {
+        self.inner().advance_cycle(state, loads)
     }
 }
 
@@ -164,4 +176,4 @@ fn check_inputs(law: &str, state: &SleeperState, load: &EffectiveLoad, cycles: f
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

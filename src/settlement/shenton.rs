@@ -2,7 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::load::PowerSum;
+use super::{EffectiveLoad, LoadBlock, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
 /// Shenton's law (Shenton 1985, "Ballast deformation and track deterioration"; Hunt 1986
@@ -23,11 +24,12 @@ use crate::error::Result;
 /// above the root (at the smaller of s/c' and (s/d)^b) decreases monotonically onto it:
 /// no bracketing fallback is needed, a handful of steps reach machine precision.
 ///
-/// Mixing within a cycle: eq. 5.2, the power mean with exponent 1/b = 5 (Hunt). Hunt derives
-/// it neglecting the linear term; because the 5th-power mean also scales that term (which is
-/// additive in A N), eq. 5.2 settles more than advancing each vehicle type in turn (about
-/// +12 % for 30 % 25 t / 70 % 12 t axles over 10⁶ passes, pinned by a test). A loop that
-/// prefers the sequential reading calls `advance` once per vehicle type instead.
+/// Mixed traffic within a cycle: the law's own rule, Hunt's eq. 5.2 equivalent axle load
+/// A_e = (Σ N_i A_i^(1/b) / Σ N_i)^b over every axle of every vehicle type (1/b = 5), then
+/// eq. 5.1 for Σ N_i passes. Hunt derives it neglecting the linear term; because the
+/// 5th-power mean also scales that term (which is additive in A N), eq. 5.2 settles more than
+/// advancing each vehicle type in turn (about +12 % for 30 % 25 t / 70 % 12 t axles over 10⁶
+/// passes, pinned by a test). The sequential reading is `advance` once per block.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shenton {
@@ -190,10 +192,6 @@ impl SettlementLaw for Shenton {
         "shenton"
     }
 
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(1.0 / self.consolidation_exponent)
-    }
-
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
         check_inputs(self.name(), state, &load, cycles)?;
         let factor = state.rate_factor();
@@ -209,5 +207,21 @@ impl SettlementLaw for Shenton {
         let increment_m = factor * increment_mm * 1e-3;
         state.settlement_m += increment_m;
         Ok(increment_m)
+    }
+
+    /// Eq. 5.2 over the blocks, then eq. 5.1 (the doc comment of [`Shenton`]).
+    fn advance_cycle(&self, state: &mut SleeperState, loads: &[LoadBlock]) -> Result<f64> {
+        let exponent = 1.0 / self.consolidation_exponent;
+        let (mut sum, mut passes) = (PowerSum::default(), 0.0);
+        for block in loads {
+            check_inputs(self.name(), state, &block.load, block.passes)?;
+            sum.add(block.load.axle_load_n, block.passes, exponent);
+            passes += block.passes;
+        }
+        let equivalent = EffectiveLoad {
+            axle_load_n: sum.mean(passes, exponent),
+            ..EffectiveLoad::default()
+        };
+        self.advance(state, equivalent, passes)
     }
 }

@@ -29,11 +29,114 @@ fn split_run(
     state.settlement_m
 }
 
+/// Varandas' law by its definition, one pass at a time in the given order of load levels
+/// F / F_0: u_n = (γ / M) ∫_0^{F_n} F^α (h(F) + 1)^(−β) dF, h(F) the earlier passes above F.
+fn varandas_by_definition(law: &Varandas, order: &[f64]) -> f64 {
+    let (alpha, beta) = (law.alpha, law.beta);
+    let normalisation: f64 = (1..=law.reference_cycles as u64)
+        .map(|n| (n as f64).powf(-beta))
+        .sum::<f64>()
+        / (alpha + 1.0);
+    let mut seen: Vec<f64> = Vec::new();
+    let mut total = 0.0;
+    for &level in order {
+        let mut edges: Vec<f64> = seen.iter().copied().filter(|&f| f < level).collect();
+        edges.extend([0.0, level]);
+        edges.sort_by(f64::total_cmp);
+        edges.dedup();
+        for pair in edges.windows(2) {
+            let middle = 0.5 * (pair[0] + pair[1]);
+            let exceeded = seen.iter().filter(|&&f| f > middle).count() as f64;
+            let integral = (pair[1].powf(alpha + 1.0) - pair[0].powf(alpha + 1.0)) / (alpha + 1.0);
+            total += integral * (exceeded + 1.0).powf(-beta);
+        }
+        seen.push(level);
+    }
+    law.gamma_mm * total / normalisation
+}
+
+/// Varandas' law for a whole histogram in closed form (order-independent): with H(f) the
+/// passes above f = F / F_0 and P(H) = Σ_{k=1}^H k^(−β) summed term by term,
+/// u = γ Σ_intervals (f_hi^(α+1) − f_lo^(α+1)) P(H) / Σ_{n=1}^{N_0} n^(−β)   (mm).
+/// `levels` are (F / F_0, whole passes).
+pub(crate) fn varandas_histogram_mm(law: &Varandas, levels: &[(f64, f64)]) -> f64 {
+    let power = law.alpha + 1.0;
+    let partial = |count: f64| -> f64 {
+        (1..=count as u64)
+            .map(|k| (k as f64).powf(-law.beta))
+            .sum()
+    };
+    let mut sorted = levels.to_vec();
+    sorted.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let (mut above, mut total) = (0.0, 0.0);
+    for (i, &(level, passes)) in sorted.iter().enumerate() {
+        above += passes;
+        let lower = sorted.get(i + 1).map_or(0.0, |next| next.0);
+        total += (level.powf(power) - lower.powf(power)) * partial(above);
+    }
+    law.gamma_mm * total / partial(law.reference_cycles)
+}
+
+/// Mixed traffic on a fresh sleeper, by each law's closed form for a mix (evaluated here from
+/// the equations, not by the laws' code): `levels` are (axle load t, sleeper force kN,
+/// deflection mm, whole passes); returns the settlement in mm. BR lateral is not vertical.
+pub(crate) fn closed_form_mix_mm(law: &Law, levels: &[(f64, f64, f64, f64)]) -> f64 {
+    let passes: f64 = levels.iter().map(|l| l.3).sum();
+    let tonnage_t: f64 = levels.iter().map(|l| l.0 * l.3).sum();
+    match law {
+        // Hunt eq. 5.2 then eq. 5.1.
+        Law::Shenton(law) => {
+            let b = law.consolidation_exponent;
+            let fifth: f64 = levels.iter().map(|l| l.3 * l.0.powf(1.0 / b)).sum();
+            let equivalent_t = (fifth / passes).powf(b);
+            law.sleeper_factor * equivalent_t / law.reference_axle_load_t
+                * (law.consolidation_coefficient * passes.powf(b)
+                    + law.linear_coefficient * passes)
+        }
+        Law::Sato(law) => {
+            let x = tonnage_t / 1e6;
+            law.gamma_mm * (1.0 - (-law.alpha_per_mgt * x).exp()) + law.beta_mm_per_mgt * x
+        }
+        Law::OreD117(law) => (law.settlement_at_reference_mm
+            + law.slope_mm_per_decade * (tonnage_t / law.reference_tonnage_t).log10())
+        .max(0.0),
+        Law::Guerin(law) => levels
+            .iter()
+            .map(|l| law.alpha_mm_per_cycle * l.2.powf(law.beta) * l.3)
+            .sum(),
+        Law::Varandas(law) => {
+            let histogram: Vec<(f64, f64)> = levels
+                .iter()
+                .map(|l| (l.1 / law.reference_force_kn, l.3))
+                .collect();
+            varandas_histogram_mm(law, &histogram)
+        }
+        // Equivalent passes at σ_s: (ε / a)^(1/b) = Σ N_i (σ_i / σ_s)^(m/b).
+        Law::LiSelig(law) => {
+            let (a, b, m) = law.coefficients();
+            let equivalent: f64 = levels
+                .iter()
+                .map(|l| l.3 * (l.1 * law.stress_kpa_per_kn / law.strength_kpa).powf(m / b))
+                .sum();
+            a * equivalent.powf(b) / 100.0 * law.thickness_m * 1e3
+        }
+        Law::BrLateral(_) => panic!("br-lateral is a lateral law"),
+    }
+}
+
+/// Four load levels of one cycle: (axle load t, sleeper force kN, deflection mm, passes).
+pub(crate) const MIXED_LEVELS: [(f64, f64, f64, f64); 4] = [
+    (25.0, 78.0, 1.3, 3000.0),
+    (8.5, 26.0, 0.45, 9000.0),
+    (17.0, 52.0, 0.9, 5000.0),
+    (22.5, 70.0, 1.15, 2000.0),
+];
+
 fn li_selig() -> LiSelig {
     LiSelig::new(SoilClass::CL, 2.0, 100.0, 0.4)
 }
 
-fn every_law() -> Vec<Law> {
+pub(crate) fn every_law() -> Vec<Law> {
     vec![
         Law::Shenton(Shenton::default()),
         Law::BrLateral(BrLateral::default()),
@@ -133,12 +236,16 @@ fn a_switch_to_a_heavier_load_lies_between_light_continuation_and_fresh_heavy_tr
 fn eq_5_2_is_the_fifth_power_mean_over_axles() {
     let expected_t = ((25f64.powi(5) + 3.0 * 10f64.powi(5)) / 4.0).powf(0.2);
     assert!(relative(power_mean(&[25.0, 10.0], &[1.0, 3.0], 5.0), expected_t) < 1e-14);
-    let mut mix = Shenton::default().mix();
-    mix.add(static_load(25.0, 80e3, 1e-3), 100.0);
-    mix.add(static_load(10.0, 32e3, 0.4e-3), 300.0);
-    let (load, passes) = mix.finish();
-    assert_eq!(passes, 400.0);
-    assert!(relative(load.axle_load_t(), expected_t) < 1e-14);
+    let law = Shenton::default();
+    let blocks = [
+        LoadBlock::new(static_load(25.0, 80e3, 1e-3), 100.0),
+        LoadBlock::new(static_load(10.0, 32e3, 0.4e-3), 300.0),
+    ];
+    let mixed = law
+        .advance_cycle(&mut SleeperState::default(), &blocks)
+        .unwrap();
+    let expected_mm = law.settlement_mm(expected_t, 400.0, 0.0);
+    assert!(relative(mixed * 1e3, expected_mm) < 1e-12);
 }
 
 #[test]
@@ -157,38 +264,28 @@ fn flat_track_with_one_vehicle_settles_uniformly_by_the_laws_amount() {
     let mut levels = Vec::new();
     for _sleeper in 0..40 {
         let mut state = SleeperState::default();
-        let mut mix = law.mix();
-        for _axle in 0..4 {
-            let load =
-                EffectiveLoad::from_peak(25.0 * T, static_force_n, static_force_n, deflection_m)
-                    .unwrap();
-            mix.add(load, vehicles);
-        }
-        let (load, passes) = mix.finish();
-        assert_eq!(passes, 800_000.0);
-        levels.push(law.advance(&mut state, load, passes).unwrap());
+        let load =
+            EffectiveLoad::from_peak(25.0 * T, static_force_n, static_force_n, deflection_m)
+                .unwrap();
+        let axles = [LoadBlock::new(load, vehicles); 4];
+        levels.push(law.advance_cycle(&mut state, &axles).unwrap());
+        assert_eq!(state.cycles, 800_000.0);
     }
     let expected_m = 1.1 * 1.25 * (0.69 * 800_000f64.powf(0.2) + 2.7e-6 * 800_000.0) * 1e-3;
     for level in &levels {
         assert!(relative(*level, expected_m) < 1e-12);
     }
     for law in every_law() {
-        let mut mix = law.mix();
-        for _axle in 0..4 {
-            mix.add(
-                static_load(25.0, static_force_n, deflection_m).with_lateral_ratio(0.2),
-                vehicles,
-            );
-        }
-        let (load, passes) = mix.finish();
-        assert!(relative(load.axle_load_t(), 25.0) < 1e-14, "{}", law.name());
+        let load = static_load(25.0, static_force_n, deflection_m).with_lateral_ratio(0.2);
+        let axles = [LoadBlock::new(load, vehicles); 4];
         let first = law
-            .advance(&mut SleeperState::default(), load, passes)
+            .advance_cycle(&mut SleeperState::default(), &axles)
             .unwrap();
-        let again = law
-            .advance(&mut SleeperState::default(), load, passes)
+        let whole = law
+            .advance(&mut SleeperState::default(), load, 4.0 * vehicles)
             .unwrap();
-        assert!(first > 0.0 && first == again, "{}", law.name());
+        assert!(first > 0.0, "{}", law.name());
+        assert!(relative(first, whole) < 1e-12, "{}", law.name());
     }
 }
 
@@ -225,16 +322,14 @@ fn br_lateral_closed_form_and_mixed_load_form() {
         0.0324 * (1e5 * 2.1f64.powf(40.0 * 0.3) + 3e4 * 2.1f64.powf(40.0 * 0.5)).powf(0.25);
     assert!(relative(state.settlement_m * 1e3, mixed_mm) < 1e-12);
 
-    let mut mix = law.mix();
-    mix.add(EffectiveLoad::default().with_lateral_ratio(0.3), 1e5);
-    mix.add(EffectiveLoad::default().with_lateral_ratio(0.5), 3e4);
-    let (load, passes) = mix.finish();
-    let mean = (1e5 * 2.1f64.powf(12.0) + 3e4 * 2.1f64.powf(20.0)) / 1.3e5;
-    assert!(relative(2.1f64.powf(10.0 * load.lateral_ratio), mean.powf(0.25)) < 1e-12);
-    let equivalent = law
-        .advance(&mut SleeperState::default(), load, passes)
+    let blocks = [
+        LoadBlock::new(EffectiveLoad::default().with_lateral_ratio(0.5), 3e4),
+        LoadBlock::new(EffectiveLoad::default().with_lateral_ratio(0.3), 1e5),
+    ];
+    let one_cycle = law
+        .advance_cycle(&mut SleeperState::default(), &blocks)
         .unwrap();
-    assert!(relative(equivalent * 1e3, mixed_mm) < 1e-12);
+    assert!(relative(one_cycle * 1e3, mixed_mm) < 1e-12);
 }
 
 #[test]
@@ -358,28 +453,11 @@ fn varandas_blocks_equal_pass_by_pass_histogram_integral() {
         law.advance(&mut state, static_load(10.0, level * 50e3, 1e-3), passes)
             .unwrap();
     }
-    // The definition, one pass at a time: h(F) counts earlier passes with a larger load.
-    let (alpha, beta) = (0.6, 0.82);
-    let normalisation: f64 = (1..=100).map(|n| (n as f64).powf(-beta)).sum::<f64>() / (alpha + 1.0);
-    let mut seen: Vec<f64> = Vec::new();
-    let mut total = 0.0;
-    for &(level, passes) in &blocks {
-        for _ in 0..passes as usize {
-            let mut edges: Vec<f64> = seen.iter().copied().filter(|&f| f < level).collect();
-            edges.extend([0.0, level]);
-            edges.sort_by(f64::total_cmp);
-            edges.dedup();
-            for pair in edges.windows(2) {
-                let middle = 0.5 * (pair[0] + pair[1]);
-                let exceeded = seen.iter().filter(|&&f| f > middle).count() as f64;
-                let integral =
-                    (pair[1].powf(alpha + 1.0) - pair[0].powf(alpha + 1.0)) / (alpha + 1.0);
-                total += integral * (exceeded + 1.0).powf(-beta);
-            }
-            seen.push(level);
-        }
-    }
-    let expected_mm = 10.0 * total / normalisation;
+    let order: Vec<f64> = blocks
+        .iter()
+        .flat_map(|&(level, passes)| std::iter::repeat_n(level, passes as usize))
+        .collect();
+    let expected_mm = varandas_by_definition(&law, &order);
     assert!(
         relative(state.settlement_m * 1e3, expected_mm) < 1e-9,
         "{} vs {expected_mm}",
@@ -511,7 +589,7 @@ fn laws_deserialise_with_defaults_and_refuse_unknown_or_missing_fields() {
 }
 
 #[test]
-fn the_mix_exponent_makes_pure_power_laws_independent_of_how_loads_are_grouped() {
+fn pure_power_laws_do_not_depend_on_how_the_blocks_of_a_cycle_are_ordered() {
     let pure_shenton = Shenton {
         linear_coefficient: 0.0,
         ..Shenton::default()
@@ -533,12 +611,9 @@ fn the_mix_exponent_makes_pure_power_laws_independent_of_how_loads_are_grouped()
     let heavy = static_load(25.0, 80e3, 1.3e-3).with_lateral_ratio(0.35);
     let light = static_load(12.0, 40e3, 0.6e-3).with_lateral_ratio(-0.1);
     for law in &laws {
-        let mut mix = law.mix();
-        mix.add(heavy, 3e5);
-        mix.add(light, 7e5);
-        let (load, passes) = mix.finish();
+        let blocks = [LoadBlock::new(heavy, 3e5), LoadBlock::new(light, 7e5)];
         let mixed = law
-            .advance(&mut SleeperState::default(), load, passes)
+            .advance_cycle(&mut SleeperState::default(), &blocks)
             .unwrap();
         let mut sequential = SleeperState::default();
         law.advance(&mut sequential, light, 7e5).unwrap();
@@ -559,12 +634,9 @@ fn shenton_eq_5_2_overweights_the_linear_term_for_mixed_traffic() {
     let law = Shenton::default();
     let heavy = static_load(25.0, 80e3, 1e-3);
     let light = static_load(12.0, 40e3, 1e-3);
-    let mut mix = law.mix();
-    mix.add(heavy, 3e5);
-    mix.add(light, 7e5);
-    let (load, passes) = mix.finish();
+    let blocks = [LoadBlock::new(heavy, 3e5), LoadBlock::new(light, 7e5)];
     let mixed = law
-        .advance(&mut SleeperState::default(), load, passes)
+        .advance_cycle(&mut SleeperState::default(), &blocks)
         .unwrap();
     let mut sequential = SleeperState::default();
     law.advance(&mut sequential, light, 7e5).unwrap();
@@ -573,4 +645,125 @@ fn shenton_eq_5_2_overweights_the_linear_term_for_mixed_traffic() {
     // eq. 5.2 settles more than the sequential (strain-hardening) run, by about a tenth.
     let excess = mixed / sequential.settlement_m - 1.0;
     assert!(excess > 0.05 && excess < 0.2, "{excess}");
+}
+
+/// The blocks of `levels` as effective loads (deflection as given, not from the ratio rule).
+fn blocks_of(levels: &[(f64, f64, f64, f64)]) -> Vec<LoadBlock> {
+    levels
+        .iter()
+        .map(|&(axle_t, force_kn, deflection_mm, passes)| {
+            let load = EffectiveLoad {
+                axle_load_n: axle_t * T,
+                sleeper_force_n: force_kn * 1e3,
+                deflection_m: deflection_mm * 1e-3,
+                lateral_ratio: 0.0,
+            };
+            LoadBlock::new(load, passes)
+        })
+        .collect()
+}
+
+#[test]
+fn every_vertical_law_applies_mixed_traffic_by_its_closed_form() {
+    for law in every_law() {
+        if matches!(law, Law::BrLateral(_)) {
+            continue;
+        }
+        let expected_mm = closed_form_mix_mm(&law, &MIXED_LEVELS);
+        let mut state = SleeperState::default();
+        let increment = law
+            .advance_cycle(&mut state, &blocks_of(&MIXED_LEVELS))
+            .unwrap();
+        assert!(expected_mm > 0.0, "{}", law.name());
+        assert!(
+            relative(increment * 1e3, expected_mm) < 1e-9,
+            "{}: {} mm vs {expected_mm} mm",
+            law.name(),
+            increment * 1e3
+        );
+        assert_eq!(state.cycles, 19_000.0, "{}", law.name());
+        // Any order of the blocks gives the same cycle (Shenton: eq. 5.2 is symmetric).
+        let mut reversed = blocks_of(&MIXED_LEVELS);
+        reversed.reverse();
+        let again = law
+            .advance_cycle(&mut SleeperState::default(), &reversed)
+            .unwrap();
+        assert!(relative(again, increment) < 1e-12, "{}", law.name());
+    }
+}
+
+#[test]
+fn br_lateral_applies_mixed_traffic_by_hunts_mixed_load_form() {
+    let law = BrLateral::default();
+    let levels = [(0.1, 4000.0), (0.35, 500.0), (0.22, 1500.0)];
+    let blocks: Vec<LoadBlock> = levels
+        .iter()
+        .map(|&(r, n)| LoadBlock::new(EffectiveLoad::default().with_lateral_ratio(r), n))
+        .collect();
+    // δ = C [Σ N_i B^(4 s (L/P)_i)]^e with C = 0.0324 mm, B = 2.1, 4 s = 40, e = 0.25.
+    let sum: f64 = levels.iter().map(|&(r, n)| n * 2.1f64.powf(40.0 * r)).sum();
+    let expected_mm = 0.0324 * sum.powf(0.25);
+    let shift = law
+        .advance_cycle(&mut SleeperState::default(), &blocks)
+        .unwrap();
+    assert!(relative(shift * 1e3, expected_mm) < 1e-12);
+}
+
+#[test]
+fn varandas_cycles_of_mixed_traffic_equal_the_law_pass_by_pass_interleaved() {
+    let law = Varandas {
+        reference_cycles: 200.0,
+        ..Varandas::default()
+    };
+    // Two cycles of three levels, the passes of each cycle interleaved (as real traffic).
+    let cycles = [
+        [(1.2, 30.0), (0.5, 60.0), (0.8, 40.0)],
+        [(1.0, 30.0), (0.5, 60.0), (1.4, 10.0)],
+    ];
+    let mut state = SleeperState::default();
+    let mut order = Vec::new();
+    for cycle in &cycles {
+        let blocks: Vec<LoadBlock> = cycle
+            .iter()
+            .map(|&(level, n)| LoadBlock::new(static_load(10.0, level * 50e3, 1e-3), n))
+            .collect();
+        law.advance_cycle(&mut state, &blocks).unwrap();
+        let most = cycle.iter().map(|c| c.1 as usize).max().unwrap();
+        for pass in 0..most {
+            for &(level, n) in cycle {
+                if pass < n as usize {
+                    order.push(level);
+                }
+            }
+        }
+    }
+    let expected_mm = varandas_by_definition(&law, &order);
+    assert!(
+        relative(state.settlement_m * 1e3, expected_mm) < 1e-9,
+        "{} mm vs {expected_mm} mm",
+        state.settlement_m * 1e3
+    );
+    // 0.5 appears in both cycles: one history entry.
+    assert_eq!(state.history_len(), 5);
+}
+
+#[test]
+fn varandas_two_traffic_types_exact_and_the_power_mean_26_7_percent_low() {
+    // The cross-check's case: 10 000 passes each at 41.87 and 20.93 kN sleeper force.
+    let law = Varandas::default();
+    let (heavy, light) = (41.87, 20.93);
+    let exact_mm = varandas_histogram_mm(&law, &[(heavy / 50.0, 1e4), (light / 50.0, 1e4)]);
+    let blocks = [
+        LoadBlock::new(static_load(10.0, heavy * 1e3, 1e-3), 1e4),
+        LoadBlock::new(static_load(5.0, light * 1e3, 1e-3), 1e4),
+    ];
+    let cycle = law
+        .advance_cycle(&mut SleeperState::default(), &blocks)
+        .unwrap();
+    assert!(relative(cycle * 1e3, exact_mm) < 1e-9, "{} vs {exact_mm}", cycle * 1e3);
+    // The former rule: one equivalent load, the power mean with exponent α + 1, for 2×10⁴ passes.
+    let mean_kn = power_mean(&[heavy, light], &[1.0, 1.0], 1.6);
+    let mean_mm = varandas_histogram_mm(&law, &[(mean_kn / 50.0, 2e4)]);
+    let shortfall = 1.0 - mean_mm / exact_mm;
+    assert!((shortfall - 0.267).abs() < 0.0005, "{shortfall}");
 }

@@ -3,11 +3,13 @@
 //! The load enters through the **effective tonnage** T = Σ A_eff ΔN (t), with A_eff the
 //! effective axle load of the §1 rule: dynamic overload counts as extra tonnage, the same rule
 //! as every other law [M]. The state variable is T since tamping, which is additive, so
-//! continuation across load changes is exact and the within-cycle mix is the plain mean (q = 1).
+//! continuation across load changes is exact. Mixed traffic is the laws' own variable: the
+//! tonnage of every axle of every vehicle type adds up (pass-by-pass superposition, the trait's
+//! default, gives T = Σ A_i N_i whatever the order).
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::{EffectiveLoad, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
 /// Tonnes per MGT.
@@ -87,10 +89,6 @@ impl SettlementLaw for Sato {
         "sato"
     }
 
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(1.0)
-    }
-
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
         check_inputs(self.name(), state, &load, cycles)?;
         Ok(advance_tonnage(state, &load, cycles, |t| {
@@ -165,10 +163,6 @@ impl OreD117 {
 impl SettlementLaw for OreD117 {
     fn name(&self) -> &'static str {
         "ore-d117"
-    }
-
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(1.0)
     }
 
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::{EffectiveLoad, LoadBlock, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
 /// Varandas, Hölscher & Silva (2014), *Proc. IMechE F* 228:242 [M]: the settlement of pass n is
@@ -21,10 +21,16 @@ use crate::error::Result;
 /// of Hurwitz zeta values (Euler-Maclaurin). Splitting a constant load into any number of
 /// blocks therefore gives the same settlement, and one block of N_0 passes at F_0 gives γ.
 ///
-/// The load is the effective sleeper force of the §1 rule (peak sleeper force), in N. Mixing
-/// within a cycle [M]: power mean with exponent α + 1, exact for a load level not seen before;
-/// the alternative is to call `advance` once per vehicle type so the histogram sees each.
-/// The history grows by one entry per call with a new load (amortised allocation only).
+/// **Mixed traffic** is the law's own load histogram: every pass is one entry of h, so the
+/// settlement after any traffic is (γ / M) ∫_0^∞ F^α Σ_{k=1}^{H(F)} k^(−β) dF with H(F) the
+/// total passes above F, which does not depend on the order of the passes. One cycle's blocks
+/// are therefore swept together, from the highest level down over the union of the cycle's and
+/// the history's levels: on each interval the cycle adds Σ_{n=H_old+1}^{H_old+M} n^(−β), M its
+/// passes above the interval. This is exact, not an equivalent load (a power mean of the levels
+/// underestimates: 10⁴ passes each at 41.87 and 20.93 kN settle 26.7 % less with the mean).
+///
+/// The load is the effective sleeper force of the §1 rule (peak sleeper force), in N. The
+/// history grows by one entry per new load level (amortised allocation only).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Varandas {
@@ -115,38 +121,95 @@ impl SettlementLaw for Varandas {
         "varandas"
     }
 
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(self.alpha + 1.0)
+    fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
+        self.advance_cycle(state, &[LoadBlock::new(load, cycles)])
     }
 
-    fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
-        check_inputs(self.name(), state, &load, cycles)?;
-        state.cycles += cycles;
-        let level = load.sleeper_force_n.max(0.0) * 1e-3 / self.reference_force_kn;
-        if level == 0.0 || cycles == 0.0 {
-            return Ok(0.0);
+    fn advance_cycle(&self, state: &mut SleeperState, loads: &[LoadBlock]) -> Result<f64> {
+        let mut passes = 0.0;
+        for block in loads {
+            check_inputs(self.name(), state, &block.load, block.passes)?;
+            passes += block.passes;
         }
-        let power = self.alpha + 1.0;
-        let history = &mut state.history;
-        let split = history.partition_point(|&(seen, _)| seen < level * (1.0 - SAME_LEVEL));
-        let mut exceeding: f64 = history[split..].iter().map(|&(_, passes)| passes).sum();
-        let mut upper = level;
-        let mut weighted = 0.0;
-        for &(seen, passes) in history[..split].iter().rev() {
-            weighted += (upper.powf(power) - seen.powf(power))
-                * power_sum(exceeding + 1.0, cycles, self.beta);
-            exceeding += passes;
-            upper = seen;
-        }
-        weighted += upper.powf(power) * power_sum(exceeding + 1.0, cycles, self.beta);
-        match history.get_mut(split) {
-            Some(entry) if entry.0 <= level * (1.0 + SAME_LEVEL) => entry.1 += cycles,
-            _ => history.insert(split, (level, cycles)),
+        state.cycles += passes;
+        let weighted = self.cycle_integral(&state.history, loads);
+        for block in loads {
+            let level = self.level(block);
+            if level > 0.0 {
+                record(&mut state.history, level, block.passes);
+            }
         }
         let increment_m =
             state.rate_factor() * self.gamma_mm * weighted / self.normalisation() * 1e-3;
         state.settlement_m += increment_m;
         Ok(increment_m)
+    }
+}
+
+impl Varandas {
+    /// The block's load level F / F_0, or 0 if it carries no load or no passes.
+    fn level(&self, block: &LoadBlock) -> f64 {
+        if block.passes > 0.0 {
+            block.load.sleeper_force_n.max(0.0) * 1e-3 / self.reference_force_kn
+        } else {
+            0.0
+        }
+    }
+
+    /// (α+1) ∫_0^∞ f^α Σ_{n=H_old(f)+1}^{H_old(f)+M(f)} n^(−β) df with f = F/F_0, H_old the
+    /// history's passes above f and M the cycle's: the cycle's settlement in units of
+    /// γ / Σ_{n=1}^{N_0} n^(−β), summed interval by interval down the union of the levels.
+    fn cycle_integral(&self, history: &[(f64, f64)], loads: &[LoadBlock]) -> f64 {
+        let power = self.alpha + 1.0;
+        let below = |level: f64, upper: f64| level > 0.0 && level < upper * (1.0 - SAME_LEVEL);
+        // The cycle's next level below `upper` by a scan (a cycle has a few dozen blocks at
+        // most), so nothing is sorted or allocated.
+        let next_below = |upper: f64| {
+            loads
+                .iter()
+                .map(|block| self.level(block))
+                .filter(|&level| below(level, upper))
+                .fold(0.0, f64::max)
+        };
+        let mut cycle_level = next_below(f64::INFINITY);
+        let mut ceiling = f64::INFINITY;
+        let mut upper = cycle_level;
+        let (mut index, mut old, mut new) = (history.len(), 0.0, 0.0);
+        let mut weighted = 0.0;
+        while upper > 0.0 {
+            // Absorb every pass at `upper` (within the merge tolerance), old and new.
+            while index > 0 && history[index - 1].0 >= upper * (1.0 - SAME_LEVEL) {
+                index -= 1;
+                old += history[index].1;
+            }
+            if cycle_level > 0.0 && !below(cycle_level, upper) {
+                new += loads
+                    .iter()
+                    .filter(|block| {
+                        let level = self.level(block);
+                        !below(level, upper) && below(level, ceiling)
+                    })
+                    .map(|block| block.passes)
+                    .sum::<f64>();
+                ceiling = upper;
+                cycle_level = next_below(upper);
+            }
+            let history_below = if index > 0 { history[index - 1].0 } else { 0.0 };
+            let lower = cycle_level.max(history_below);
+            weighted +=
+                (upper.powf(power) - lower.powf(power)) * power_sum(old + 1.0, new, self.beta);
+            upper = lower;
+        }
+        weighted
+    }
+}
+
+/// Adds `passes` at `level` to the sorted history, merging equal levels.
+fn record(history: &mut Vec<(f64, f64)>, level: f64, passes: f64) {
+    let split = history.partition_point(|&(seen, _)| seen < level * (1.0 - SAME_LEVEL));
+    match history.get_mut(split) {
+        Some(entry) if entry.0 <= level * (1.0 + SAME_LEVEL) => entry.1 += passes,
+        _ => history.insert(split, (level, passes)),
     }
 }
 
