@@ -165,8 +165,8 @@ fn parse_traffic(text: &str, cycles: usize) -> Result<Traffic> {
     })
 }
 
-/// A law by name (default parameters) or from a TOML file.
-fn parse_law(text: &str) -> Result<Law> {
+/// A law by name (default parameters) or from a TOML file (also `settle --law`).
+pub(super) fn parse_law(text: &str) -> Result<Law> {
     let path = Path::new(text);
     let (source, context) = if path.exists() {
         (output::read_text(path)?, text.to_string())

@@ -6,6 +6,7 @@ mod dynamics;
 mod planner;
 mod profiles;
 mod run;
+mod settle;
 
 use std::process::ExitCode;
 
@@ -50,6 +51,9 @@ pub enum Command {
     Psd(profiles::PsdCommand),
     /// Forecast the settlement of one profile under traffic, cycle by cycle, with tamping.
     Deteriorate(deteriorate::DeteriorateArgs),
+    /// Settlement of each sleeper under given sleeper loads (CSV/Parquet: x_m, force_kn,
+    /// passes), by one settlement law: no dynamics.
+    Settle(settle::SettleArgs),
     /// One vehicle pass over a profile: wheel/rail and sleeper/ballast forces (lumped or beam track).
     Pass(dynamics::PassArgs),
     /// Natural frequencies and names of a vehicle's modes on a lumped track.
@@ -86,6 +90,7 @@ fn run(command: &Command) -> crate::Result<String> {
         Command::Fit(args) => profiles::run_fit(args),
         Command::Psd(command) => profiles::run_psd(command),
         Command::Deteriorate(args) => deteriorate::run_deteriorate(args),
+        Command::Settle(args) => settle::run_settle(args),
         Command::Pass(args) => dynamics::run_pass(args),
         Command::Modes(args) => dynamics::run_modes(args),
     }

@@ -5,9 +5,11 @@
 //!
 //! This is the only module that touches polars. It knows tables and files, not physics.
 
+mod loads;
 mod profiles;
 mod table;
 
+pub use loads::{LoadColumns, read_loads};
 pub use profiles::{profile_table, read_profile, read_tabulated, resolve_psd};
 pub use table::{Column, Sheet, Table, default_format, read_table, write_table, write_workbook};
 

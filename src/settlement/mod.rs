@@ -35,6 +35,7 @@ mod guerin;
 mod lateral;
 mod li_selig;
 mod load;
+mod series;
 mod shenton;
 mod state;
 mod tonnage;
@@ -44,6 +45,7 @@ pub use guerin::Guerin;
 pub use lateral::BrLateral;
 pub use li_selig::{LiSelig, SoilClass};
 pub use load::{EffectiveLoad, LoadBlock, TONNE_FORCE_N, power_mean};
+pub use series::{LoadRow, SAME_SLEEPER_M, SeriesSettlement, settle_series};
 pub use shenton::Shenton;
 pub use state::SleeperState;
 pub use tonnage::{OreD117, Sato};
@@ -108,6 +110,16 @@ impl Law {
         }
     }
 
+    /// Which magnitude of an [`EffectiveLoad`] the law reads.
+    pub fn reads(&self) -> LoadQuantity {
+        match self {
+            Law::Shenton(_) | Law::Sato(_) | Law::OreD117(_) => LoadQuantity::AxleLoad,
+            Law::Varandas(_) | Law::LiSelig(_) => LoadQuantity::SleeperForce,
+            Law::Guerin(_) => LoadQuantity::Deflection,
+            Law::BrLateral(_) => LoadQuantity::LateralRatio,
+        }
+    }
+
     fn inner(&self) -> &dyn SettlementLaw {
         match self {
             Law::Shenton(law) => law,
@@ -133,6 +145,19 @@ impl SettlementLaw for Law {
     fn advance_cycle(&self, state: &mut SleeperState, loads: &[LoadBlock]) -> Result<f64> {
         self.inner().advance_cycle(state, loads)
     }
+}
+
+/// The magnitude of an [`EffectiveLoad`] a law reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoadQuantity {
+    /// Effective axle load (Shenton, tonnage laws).
+    AxleLoad,
+    /// Peak sleeper force (Varandas, Li & Selig).
+    SleeperForce,
+    /// Elastic sleeper deflection (Guérin).
+    Deflection,
+    /// Lateral/vertical sleeper force ratio (BR lateral).
+    LateralRatio,
 }
 
 /// Fails with a message naming `context.field`, its value and the allowed range unless `ok`.

@@ -61,11 +61,8 @@ fn varandas_by_definition(law: &Varandas, order: &[f64]) -> f64 {
 /// `levels` are (F / F_0, whole passes).
 pub(crate) fn varandas_histogram_mm(law: &Varandas, levels: &[(f64, f64)]) -> f64 {
     let power = law.alpha + 1.0;
-    let partial = |count: f64| -> f64 {
-        (1..=count as u64)
-            .map(|k| (k as f64).powf(-law.beta))
-            .sum()
-    };
+    let partial =
+        |count: f64| -> f64 { (1..=count as u64).map(|k| (k as f64).powf(-law.beta)).sum() };
     let mut sorted = levels.to_vec();
     sorted.sort_by(|a, b| b.0.total_cmp(&a.0));
     let (mut above, mut total) = (0.0, 0.0);
@@ -90,8 +87,7 @@ pub(crate) fn closed_form_mix_mm(law: &Law, levels: &[(f64, f64, f64, f64)]) -> 
             let fifth: f64 = levels.iter().map(|l| l.3 * l.0.powf(1.0 / b)).sum();
             let equivalent_t = (fifth / passes).powf(b);
             law.sleeper_factor * equivalent_t / law.reference_axle_load_t
-                * (law.consolidation_coefficient * passes.powf(b)
-                    + law.linear_coefficient * passes)
+                * (law.consolidation_coefficient * passes.powf(b) + law.linear_coefficient * passes)
         }
         Law::Sato(law) => {
             let x = tonnage_t / 1e6;
@@ -264,9 +260,8 @@ fn flat_track_with_one_vehicle_settles_uniformly_by_the_laws_amount() {
     let mut levels = Vec::new();
     for _sleeper in 0..40 {
         let mut state = SleeperState::default();
-        let load =
-            EffectiveLoad::from_peak(25.0 * T, static_force_n, static_force_n, deflection_m)
-                .unwrap();
+        let load = EffectiveLoad::from_peak(25.0 * T, static_force_n, static_force_n, deflection_m)
+            .unwrap();
         let axles = [LoadBlock::new(load, vehicles); 4];
         levels.push(law.advance_cycle(&mut state, &axles).unwrap());
         assert_eq!(state.cycles, 800_000.0);
@@ -760,7 +755,11 @@ fn varandas_two_traffic_types_exact_and_the_power_mean_26_7_percent_low() {
     let cycle = law
         .advance_cycle(&mut SleeperState::default(), &blocks)
         .unwrap();
-    assert!(relative(cycle * 1e3, exact_mm) < 1e-9, "{} vs {exact_mm}", cycle * 1e3);
+    assert!(
+        relative(cycle * 1e3, exact_mm) < 1e-9,
+        "{} vs {exact_mm}",
+        cycle * 1e3
+    );
     // The former rule: one equivalent load, the power mean with exponent α + 1, for 2×10⁴ passes.
     let mean_kn = power_mean(&[heavy, light], &[1.0, 1.0], 1.6);
     let mean_mm = varandas_histogram_mm(&law, &[(mean_kn / 50.0, 2e4)]);
