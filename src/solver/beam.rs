@@ -9,8 +9,12 @@
 //!   q̈_k + a_k q_k - c_k w_k = Σ_j P_j Z_k(s_j) - Σ_i R_i Z_k(s_i) and ẅ_k + b_k w_k - c_k q_k = 0,
 //!   a_k = (κGA/m)(kπ/L)², b_k = κGA/(ρI) + (E/ρ)(kπ/L)², c_k = κGA(kπ/L)/sqrt(mρI) (the printed
 //!   sign and index misprints corrected, [M]). Euler option: q̈_k + (EI/m)(kπ/L)⁴ q_k = ....
-//!   Modes are kept up to 1.3 times the pinned-pinned index (half-wavelength = sleeper spacing).
-//!   No modal damping (Xiao).
+//!   Modes are kept up to [`MODES_PER_BAY`] = 3 times the pinned-pinned index (half-wavelength =
+//!   sleeper spacing): the quasi-static rail bending between the seats, and with it the
+//!   compliance variation across a bay that excites sleeper passing, lives at wavenumbers 2π/l
+//!   (index 2N for N bays) and above, which the former 1.3 N cut off (test
+//!   `the_static_compliance_across_a_bay_matches_the_discretely_supported_beam`). No modal
+//!   damping (Xiao).
 //! * Ground sleepers pass backwards through the window at the train speed. Each rail seat:
 //!   pad R_i = K_p (z_r - z_s) + C_p (ż_r - ż_s), with the rail velocity at the moving sleeper
 //!   including the convective term -v ∂z_r/∂s; sleeper m_s z̈_s = R_i - B_i with the ballast force
@@ -66,6 +70,17 @@ use crate::error::{Error, Result};
 use crate::profile::Geometry;
 use crate::track::{InfluenceLine, Seat, Track};
 use crate::vehicle::RailModel;
+
+/// Rail modes kept per sleeper bay of the window. The static compliance under a wheel varies
+/// across a bay through the rail's bending between the seats, whose first harmonic has the
+/// wavelength of the bay (mode index 2N for N bays); the hinged-beam Green's function on the
+/// discrete seats (closed form) gives its amplitude. With 3 N modes the first harmonic and the
+/// mean compliance are within 2 % of it (Timoshenko; Euler exact to 0.1 %): sleeper passing is
+/// resolved. The former 1.3 N kept a tenth of the first harmonic. The peak-to-peak variation of
+/// a Timoshenko rail converges slowly (the shear kink under a point force; 88 % at 3 N) and
+/// would need a residual-flexibility correction; the force at the sleeper-passing frequency
+/// is set by the first harmonic.
+const MODES_PER_BAY: f64 = 3.0;
 
 /// Modal rail of the window.
 #[derive(Debug, Clone)]
@@ -306,7 +321,7 @@ impl BeamPass {
         }
         let bays = ((model.length_m() + 2.0 * margin) / spacing).ceil() as usize;
         let length = bays as f64 * spacing;
-        let modes = (1.3 * bays as f64).ceil() as usize;
+        let modes = (MODES_PER_BAY * bays as f64).ceil() as usize;
         let rail = ModalRail::new(track, length, modes, options.beam_theory);
         let front_s = 0.5 * (length + model.length_m());
         let mut wheel_shapes = vec![0.0; model.wheels.len() * modes];
@@ -1277,6 +1292,120 @@ mod tests {
                     .map(|n| pad[n] * rail.amplitude * ((k + 1) as f64 * theta[n]).sin())
                     .sum();
                 assert!((force[k] + direct).abs() < 1e-9 * 1e4, "mode {k}");
+            }
+        }
+    }
+
+    /// Static compliance (m/N) of the hinged rail of length `length` on springs `seat` (N/m)
+    /// at `seats`, under a unit force at `s`, from the closed-form Green's function of the
+    /// hinged beam: bending a (L − b)(2Lb − b² − a²)/(6 EI L) plus, for Timoshenko, shear
+    /// a (L − b)/(κGA L) (a <= b): c(s) = g(s,s) − g(s,·)ᵀ (G + I/k)⁻¹ g(·,s).
+    fn discretely_supported_compliance(
+        length: f64,
+        ei: f64,
+        kga: Option<f64>,
+        seat: f64,
+        seats: &[f64],
+        s: f64,
+    ) -> f64 {
+        let g = |x: f64, y: f64| {
+            let (a, b) = (x.min(y), x.max(y));
+            let bending =
+                a * (length - b) * (2.0 * length * b - b * b - a * a) / (6.0 * ei * length);
+            bending + kga.map_or(0.0, |kga| a * (length - b) / (kga * length))
+        };
+        let n = seats.len();
+        let matrix = DMatrix::from_fn(n, n, |i, j| {
+            g(seats[i], seats[j]) + if i == j { 1.0 / seat } else { 0.0 }
+        });
+        let load = DVector::from_fn(n, |i, _| g(seats[i], s));
+        let reactions = matrix.lu().solve(&load).unwrap();
+        g(s, s) - load.dot(&reactions)
+    }
+
+    #[test]
+    fn the_static_compliance_across_a_bay_matches_the_discretely_supported_beam() {
+        let track = Track::load("hunt-standard").unwrap();
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let r = &track.data.rail;
+        let kga = r.shear_coefficient * r.shear_modulus_pa * r.mass_kg_per_m / r.density_kg_per_m3;
+        let seat = track.series_foundation_n_per_m2() * track.spacing_m();
+        for (theory, shear) in [
+            (BeamTheory::Timoshenko, Some(kga)),
+            (BeamTheory::Euler, None),
+        ] {
+            let options = Options {
+                beam_theory: theory,
+                ..Options::default()
+            };
+            let pass = BeamPass::new(model.clone(), &track, 30.0, 0.1, &options).unwrap();
+            let (layout, stiffness, _) = pass.track_system(false, true);
+            let lu = stiffness.lu();
+            let seats = pass.reference_sleepers();
+            let centre = seats[seats.len() / 2];
+            let modes = pass.rail.modes;
+            let mut shape = vec![0.0; modes];
+            // Sixteen wheel positions across the centre bay: the model's compliance Zᵀ K⁻¹ Z and
+            // the closed form; their means and first harmonics (period = the bay).
+            let phases = 16;
+            let (mut model_c, mut exact_c) = (Vec::new(), Vec::new());
+            for p in 0..phases {
+                let s = centre + track.spacing_m() * p as f64 / phases as f64;
+                pass.rail.shape(s, &mut shape);
+                let rhs = DVector::from_fn(
+                    layout.total(),
+                    |i, _| if i < modes { shape[i] } else { 0.0 },
+                );
+                let u = lu.solve(&rhs).unwrap();
+                model_c.push((0..modes).map(|k| shape[k] * u[k]).sum::<f64>());
+                exact_c.push(discretely_supported_compliance(
+                    pass.rail.length_m,
+                    r.bending_stiffness_n_m2,
+                    shear,
+                    seat,
+                    &seats,
+                    s,
+                ));
+            }
+            let harmonics = |c: &[f64]| {
+                let mean = c.iter().sum::<f64>() / phases as f64;
+                let (mut re, mut im) = (0.0, 0.0);
+                for (p, value) in c.iter().enumerate() {
+                    let angle = 2.0 * PI * p as f64 / phases as f64;
+                    re += value * angle.cos();
+                    im += value * angle.sin();
+                }
+                let first = 2.0 * re.hypot(im) / phases as f64;
+                let spread = c.iter().copied().fold(f64::MIN, f64::max)
+                    / c.iter().copied().fold(f64::MAX, f64::min)
+                    - 1.0;
+                (mean, first / mean, spread)
+            };
+            let (mean, first, spread) = harmonics(&model_c);
+            let (exact_mean, exact_first, exact_spread) = harmonics(&exact_c);
+            eprintln!(
+                "{theory:?}: mean {mean:.4e} vs {exact_mean:.4e} m/N, first harmonic {:.3} % vs \
+                 {:.3} %, peak to peak {:.3} % vs {:.3} %",
+                100.0 * first,
+                100.0 * exact_first,
+                100.0 * spread,
+                100.0 * exact_spread
+            );
+            assert!((mean / exact_mean - 1.0).abs() < 0.02, "{theory:?} mean");
+            assert!(
+                (first / exact_first - 1.0).abs() < 0.03,
+                "{theory:?} first harmonic"
+            );
+            if theory == BeamTheory::Euler {
+                assert!(
+                    (spread / exact_spread - 1.0).abs() < 0.03,
+                    "Euler peak to peak"
+                );
+            } else {
+                // The shear kink under the force converges slowly in the modes (see MODES_PER_BAY).
+                assert!(spread / exact_spread > 0.8, "Timoshenko peak to peak");
             }
         }
     }
