@@ -52,6 +52,12 @@ pub fn run_settle(args: &SettleArgs) -> Result<String> {
             )));
         }
     }
+    if args.history.as_ref() == Some(&args.out) {
+        return Err(Error::input(format!(
+            "--history {}: the same file as --out",
+            args.out.display()
+        )));
+    }
     let load_of = load_rule(&law, args.track.as_deref())?;
     let columns = output::read_loads(&args.loads)?;
     let rows: Vec<LoadRow> = (0..columns.x_m.len())
