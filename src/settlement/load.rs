@@ -1,4 +1,4 @@
-//! The effective load a law sees (`docs/settlement.md` §1), one cycle's traffic on a sleeper as
+//! The effective load a law sees (docs/settlement.md §1), one cycle's traffic on a sleeper as
 //! a list of [`LoadBlock`]s, and the weighted power mean of Hunt's eq. 5.2.
 
 use crate::error::{Error, Result};
@@ -23,7 +23,7 @@ pub struct EffectiveLoad {
 }
 
 impl EffectiveLoad {
-    /// **The effective-load rule (settlement.md §1, trackdet's choice [M], the same for every
+    /// **The effective-load rule (docs/settlement.md §1, trackdet's choice [M], the same for every
     /// law):** with r = F_peak / F_static, the ratio of the peak sleeper force while the axle
     /// passes (static load included) to the static sleeper force the same axle produces on
     /// the same track model,

@@ -1,5 +1,5 @@
 //! Settlement laws: one trait ([`SettlementLaw`]), per-sleeper state ([`SleeperState`]), the
-//! effective-load rule ([`EffectiveLoad::from_peak`], `docs/settlement.md` §1) and each law's own
+//! effective-load rule ([`EffectiveLoad::from_peak`], docs/settlement.md §1) and each law's own
 //! rule for the mixed traffic of one cycle ([`SettlementLaw::advance_cycle`] over [`LoadBlock`]s).
 //!
 //! Laws (each documents its equation, source, units and confidence marker):
