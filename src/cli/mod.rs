@@ -7,6 +7,7 @@ mod planner;
 mod profiles;
 mod run;
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -60,17 +61,30 @@ pub enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli.command) {
-        Ok(text) => {
-            if !text.is_empty() {
-                println!("{text}");
+        Ok(text) => match print(&text) {
+            Ok(()) => ExitCode::SUCCESS,
+            // A reader that stopped reading (`| head`) wants no more: not an error.
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+            Err(e) => {
+                let _ = writeln!(std::io::stderr(), "error: writing to stdout: {e}");
+                ExitCode::from(2)
             }
-            ExitCode::SUCCESS
-        }
+        },
         Err(error) => {
-            eprintln!("error: {error}");
+            let _ = writeln!(std::io::stderr(), "error: {error}");
             ExitCode::from(2)
         }
     }
+}
+
+/// Prints a command's result on stdout, reporting a full or closed stdout instead of panicking.
+fn print(text: &str) -> std::io::Result<()> {
+    if text.is_empty() {
+        return Ok(());
+    }
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "{text}")?;
+    stdout.flush()
 }
 
 fn run(command: &Command) -> crate::Result<String> {

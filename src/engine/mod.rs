@@ -18,17 +18,21 @@
 //! before and after without keeping whole profiles.
 //!
 //! Depends on `scenario`, `deterioration` and below, and on `output` for tables; never prints
-//! (progress goes through a callback).
+//! (progress goes to an `Observer`). The run directory, its manifest and checkpoint: `rundir`.
 
+pub mod rundir;
 mod summary;
 
-pub use summary::{percentile, summary_table};
+pub use rundir::{Checkpoint, Observer};
+pub use summary::{SummaryBuilder, percentile, summary_table};
+
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
 use crate::deterioration::{self, Outcome, Settings, Traffic, Variability};
 use crate::error::{Error, Result};
-use crate::output::{Column, Table};
+use crate::output::{Column, ParquetStream, Table};
 use crate::profile::quality::Limits;
 use crate::profile::{self, Amplitudes, ProfileSpec};
 use crate::psd::{Band, Psd};
@@ -68,7 +72,7 @@ pub struct Item {
 }
 
 /// A shard of the items: index K of N, 0 <= K < N.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Shard {
     pub index: u64,
     pub count: u64,
@@ -261,21 +265,44 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
 }
 
 impl Plan {
-    /// A fingerprint of everything the results depend on: the scenario hash, the trackdet
-    /// and schema versions, and the resolved track, vehicles and PSD (which may come from
-    /// files). Resume reuses work only under the same fingerprint.
+    /// A fingerprint of everything the results depend on: the scenario, the trackdet and
+    /// schema versions, and the resolved track, vehicles, PSDs and solver options (which may
+    /// come from files), hashed as serde JSON. Resume reuses work only under the same
+    /// fingerprint.
     pub fn fingerprint(&self) -> String {
         use sha2::{Digest, Sha256};
-        let mut hash = Sha256::new();
-        hash.update(self.scenario.hash());
-        hash.update(env!("CARGO_PKG_VERSION"));
-        hash.update(SCHEMA_VERSION.to_le_bytes());
-        hash.update(format!("{:?}", self.solver));
-        hash.update(format!("{:?}", self.profile));
-        for policy in &self.policies {
-            hash.update(format!("{:?}", policy.traffic));
+        #[derive(serde::Serialize)]
+        struct Inputs<'a> {
+            trackdet_version: &'a str,
+            schema_version: u32,
+            scenario: &'a Scenario,
+            solver: &'a str,
+            options: &'a Options,
+            track: &'a crate::track::TrackData,
+            vertical_psd: Option<&'a Psd>,
+            lateral_psd: Option<&'a Psd>,
+            vehicles: Vec<Vec<&'a Vehicle>>,
         }
-        hash.finalize().iter().map(|b| format!("{b:02x}")).collect()
+        let inputs = Inputs {
+            trackdet_version: env!("CARGO_PKG_VERSION"),
+            schema_version: SCHEMA_VERSION,
+            scenario: &self.scenario,
+            solver: match self.solver.kind {
+                SolverKind::Lumped => "lumped",
+                SolverKind::Beam => "beam",
+            },
+            options: &self.solver.options,
+            track: &self.solver.track.data,
+            vertical_psd: self.profile.vertical.as_ref(),
+            lateral_psd: self.profile.lateral.as_ref(),
+            vehicles: self
+                .policies
+                .iter()
+                .map(|p| p.traffic.iter().map(|t| &t.vehicle).collect())
+                .collect(),
+        };
+        let json = serde_json::to_string(&inputs).expect("the inputs serialise");
+        crate::output::hex(&Sha256::digest(json.as_bytes()))
     }
 
     /// Every item in canonical order: policies in scenario order, realisations ascending.
@@ -346,43 +373,83 @@ impl Plan {
         })
     }
 
-    /// Runs `items` on `threads` threads (0 = all cores), calling `progress(done, total)` as
-    /// items finish. `cached` returns the tables of an item already complete (resume).
-    pub fn run_items(
+    /// Runs `items` on `threads` threads (0 = all cores) into `checkpoint`, telling
+    /// `observer` as items finish. With `resume`, items complete in the checkpoint are kept.
+    /// Fails fast: after the first failure no further item starts, and its error is returned.
+    /// Memory holds only the items in flight.
+    pub fn execute(
         &self,
         items: &[Item],
         threads: usize,
-        cached: &(dyn Fn(Item) -> Option<ItemTables> + Sync),
-        store: &(dyn Fn(Item, &ItemTables) -> Result<()> + Sync),
-        progress: &(dyn Fn(usize, usize) + Sync),
-    ) -> Result<Vec<ItemTables>> {
+        checkpoint: &dyn Checkpoint,
+        resume: bool,
+        observer: &dyn Observer,
+    ) -> Result<()> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Error::input(format!("--threads {threads}: {e}")))?;
-        let done = std::sync::atomic::AtomicUsize::new(0);
+        let reused: Vec<bool> = if resume {
+            items
+                .iter()
+                .map(|&item| checkpoint.load(item).is_ok_and(|t| t.is_some()))
+                .collect()
+        } else {
+            vec![false; items.len()]
+        };
         let total = items.len();
-        progress(0, total);
-        let results: Vec<Result<ItemTables>> = pool.install(|| {
+        let done = AtomicUsize::new(reused.iter().filter(|r| **r).count());
+        observer.started(total, done.load(Ordering::Relaxed));
+        observer.progressed(done.load(Ordering::Relaxed), total);
+        pool.install(|| {
             items
                 .par_iter()
-                .map(|&item| {
-                    let tables = match cached(item) {
-                        Some(tables) => tables,
-                        None => {
-                            let outcome = self.run_item(item)?;
-                            let tables = self.item_tables(item, &outcome);
-                            store(item, &tables)?;
-                            tables
-                        }
-                    };
-                    let finished = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress(finished, total);
-                    Ok(tables)
+                .zip(&reused)
+                .filter(|(_, reused)| !**reused)
+                .try_for_each(|(&item, _)| {
+                    let outcome = self.run_item(item)?;
+                    checkpoint.save(item, &self.item_tables(item, &outcome))?;
+                    observer.progressed(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    Ok(())
                 })
-                .collect()
-        });
-        results.into_iter().collect()
+        })
+    }
+
+    /// Writes the run's tables into `dir` from the items in `checkpoint`, streamed in item
+    /// order (one item in memory at a time), and returns the summary table.
+    pub fn write_tables(
+        &self,
+        items: &[Item],
+        checkpoint: &dyn Checkpoint,
+        dir: &std::path::Path,
+    ) -> Result<Table> {
+        let empty = self.empty_tables();
+        let path = |name: &str| dir.join(format!("{name}.parquet"));
+        let mut cycles = ParquetStream::create(&path("cycles"), &empty.cycles)?;
+        let mut events = ParquetStream::create(&path("events"), &empty.events)?;
+        let mut spectra = ParquetStream::create(&path("spectra"), &empty.spectra)?;
+        let mut summary = SummaryBuilder::new(self);
+        for &item in items {
+            let tables = checkpoint.load(item)?.ok_or_else(|| {
+                Error::Format(format!(
+                    "policy '{}' realisation {}: not in the work directory",
+                    self.policies[item.policy].name, item.realisation
+                ))
+            })?;
+            cycles.push(&tables.cycles)?;
+            events.push(&tables.events)?;
+            spectra.push(&tables.spectra)?;
+            summary.add(&tables.cycles, &tables.events)?;
+        }
+        cycles.finish()?;
+        events.finish()?;
+        spectra.finish()?;
+        let cycles_path = path("cycles");
+        let table = summary.finish(&|start, end, columns| {
+            crate::output::read_parquet_rows(&cycles_path, Some(columns), start, end - start)
+        })?;
+        crate::output::write_table(&path("summary"), &table)?;
+        Ok(table)
     }
 
     /// The cycles and events rows of one item.
@@ -497,25 +564,6 @@ impl Plan {
             },
         )
     }
-
-    /// Joins item tables (in the given order) into the run's output tables.
-    pub fn assemble(&self, items: &[ItemTables]) -> Result<RunTables> {
-        let empty = self.empty_tables();
-        let join = |pick: fn(&ItemTables) -> &Table| -> Result<Table> {
-            let parts: Vec<Table> = items.iter().map(|t| pick(t).clone()).collect();
-            Table::concat(&parts, pick(&empty))
-        };
-        let cycles = join(|t| &t.cycles)?;
-        let events = join(|t| &t.events)?;
-        let spectra = join(|t| &t.spectra)?;
-        let summary = summary_table(self, &cycles, &events)?;
-        Ok(RunTables {
-            cycles,
-            events,
-            summary,
-            spectra,
-        })
-    }
 }
 
 /// The per-section rows of a deterioration run as a table: `cycle`, (`years`), `mgt`, `axles`,
@@ -603,92 +651,4 @@ pub struct ItemTables {
     pub cycles: Table,
     pub events: Table,
     pub spectra: Table,
-}
-
-/// The tables a run writes: `cycles`, `events`, `summary` and `spectra` (`.parquet`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunTables {
-    pub cycles: Table,
-    pub events: Table,
-    pub summary: Table,
-    pub spectra: Table,
-}
-
-impl RunTables {
-    /// (file stem, table) in the order they are written.
-    pub fn named(&self) -> [(&'static str, &Table); 4] {
-        [
-            ("cycles", &self.cycles),
-            ("events", &self.events),
-            ("spectra", &self.spectra),
-            ("summary", &self.summary),
-        ]
-    }
-}
-
-/// Splits joined cycles, events and spectra tables back into items (rows keep their order).
-pub fn split_items(
-    plan: &Plan,
-    cycles: &Table,
-    events: &Table,
-    spectra: &Table,
-    context: &str,
-) -> Result<Vec<(Item, ItemTables)>> {
-    let index_of = |name: &str| {
-        plan.policies
-            .iter()
-            .position(|p| p.name == name)
-            .ok_or_else(|| {
-                Error::input(format!("{context}: policy '{name}' is not in the scenario"))
-            })
-    };
-    let group = |table: &Table| -> Result<std::collections::BTreeMap<Item, Vec<usize>>> {
-        let policies = table
-            .strs("policy")
-            .ok_or_else(|| Error::input(format!("{context}: no policy column")))?;
-        let realisations = table
-            .i64s("realisation")
-            .ok_or_else(|| Error::input(format!("{context}: no realisation column")))?;
-        let mut groups: std::collections::BTreeMap<Item, Vec<usize>> = Default::default();
-        for row in 0..table.rows() {
-            let item = Item {
-                policy: index_of(&policies[row])?,
-                realisation: realisations[row] as u64,
-            };
-            groups.entry(item).or_default().push(row);
-        }
-        Ok(groups)
-    };
-    let cycle_groups = group(cycles)?;
-    let event_groups = group(events)?;
-    let spectra_groups = group(spectra)?;
-    for (kind, groups) in [("events", &event_groups), ("spectra", &spectra_groups)] {
-        for item in groups.keys() {
-            if !cycle_groups.contains_key(item) {
-                return Err(Error::input(format!(
-                    "{context}: {kind} for policy {} realisation {} without cycles",
-                    plan.policies[item.policy].name, item.realisation
-                )));
-            }
-        }
-    }
-    let rows_of = |groups: &std::collections::BTreeMap<Item, Vec<usize>>, table: &Table, item| {
-        groups
-            .get(&item)
-            .map(|rows| table.select_rows(rows))
-            .unwrap_or_else(|| table.select_rows(&[]))
-    };
-    Ok(cycle_groups
-        .into_iter()
-        .map(|(item, rows)| {
-            (
-                item,
-                ItemTables {
-                    cycles: cycles.select_rows(&rows),
-                    events: rows_of(&event_groups, events, item),
-                    spectra: rows_of(&spectra_groups, spectra, item),
-                },
-            )
-        })
-        .collect())
 }

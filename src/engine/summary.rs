@@ -7,7 +7,7 @@
 //! Percentiles interpolate linearly between order statistics (Hyndman & Fan type 7); values
 //! are sorted first, so the result does not depend on the order realisations arrive in.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use super::Plan;
 use crate::error::{Error, Result};
@@ -106,133 +106,253 @@ impl Rows {
     }
 }
 
-fn column<'a>(table: &'a Table, name: &str) -> Result<&'a [f64]> {
-    table
-        .f64s(name)
-        .ok_or_else(|| Error::Format(format!("summary: column {name} missing")))
+/// Values held at once while the summary reads the cycles back (f64s, about 128 MB): the
+/// groups are summarised a bounded batch at a time, so memory does not grow with the number
+/// of realisations beyond one group's values.
+const VALUES_PER_PASS: usize = 16 << 20;
+
+/// What the summary keeps of a (policy order, section, cycle) group while items stream past:
+/// its size and the time and traffic of its first row.
+#[derive(Debug, Clone, Copy)]
+struct Group {
+    count: usize,
+    years: f64,
+    mgt: f64,
 }
 
-/// Builds the summary from the joined cycles and events tables.
-pub fn summary_table(plan: &Plan, cycles: &Table, events: &Table) -> Result<Table> {
-    let missing = |name: &str| Error::Format(format!("summary: column {name} missing"));
-    let policy = cycles.strs("policy").ok_or_else(|| missing("policy"))?;
-    let section = cycles.i64s("section").ok_or_else(|| missing("section"))?;
-    let cycle = cycles.i64s("cycle").ok_or_else(|| missing("cycle"))?;
-    let realisation = cycles
-        .i64s("realisation")
-        .ok_or_else(|| missing("realisation"))?;
-    let years = column(cycles, "years")?;
-    let mgt = column(cycles, "mgt")?;
-    let names: Vec<&str> = SECTION_METRICS
-        .iter()
-        .copied()
-        .chain(
-            LATERAL_METRICS
+/// The summary built as items stream past (`add`, in item order), finished by reading the
+/// joined cycles back a bounded batch of groups at a time (`finish`). Events need only a first
+/// time and a count per (policy, realisation, scope), kept as they pass.
+pub struct SummaryBuilder<'a> {
+    plan: &'a Plan,
+    metrics: Option<Vec<&'static str>>,
+    groups: BTreeMap<(usize, i64, i64), Group>,
+    realisations: BTreeMap<usize, BTreeSet<i64>>,
+    sections: BTreeMap<usize, BTreeSet<i64>>,
+    /// (policy order, realisation, scope: -1 route or a section) -> (first event years, events)
+    events: BTreeMap<(usize, i64, i64), (f64, usize)>,
+    rows: usize,
+}
+
+fn missing(name: &str) -> Error {
+    Error::Format(format!("summary: column {name} missing"))
+}
+
+fn column<'a>(table: &'a Table, name: &str) -> Result<&'a [f64]> {
+    table.f64s(name).ok_or_else(|| missing(name))
+}
+
+impl<'a> SummaryBuilder<'a> {
+    /// An empty summary of `plan`'s run.
+    pub fn new(plan: &'a Plan) -> SummaryBuilder<'a> {
+        SummaryBuilder {
+            plan,
+            metrics: None,
+            groups: BTreeMap::new(),
+            realisations: BTreeMap::new(),
+            sections: BTreeMap::new(),
+            events: BTreeMap::new(),
+            rows: 0,
+        }
+    }
+
+    fn order(&self, name: &str) -> Option<usize> {
+        self.plan.policies.iter().position(|p| p.name == name)
+    }
+
+    /// Takes in the next cycles and events rows (in item order).
+    pub fn add(&mut self, cycles: &Table, events: &Table) -> Result<()> {
+        let policy = cycles.strs("policy").ok_or_else(|| missing("policy"))?;
+        let section = cycles.i64s("section").ok_or_else(|| missing("section"))?;
+        let cycle = cycles.i64s("cycle").ok_or_else(|| missing("cycle"))?;
+        let realisation = cycles
+            .i64s("realisation")
+            .ok_or_else(|| missing("realisation"))?;
+        let (years, mgt) = (column(cycles, "years")?, column(cycles, "mgt")?);
+        if self.metrics.is_none() {
+            let names: Vec<&'static str> = SECTION_METRICS
                 .iter()
                 .copied()
-                .filter(|m| cycles.f64s(m).is_some()),
-        )
-        .collect();
-    let metrics: Vec<&[f64]> = names
-        .iter()
-        .map(|m| column(cycles, m))
-        .collect::<Result<_>>()?;
-    let order = |name: &str| {
-        plan.policies
-            .iter()
-            .position(|p| p.name == name)
-            .unwrap_or(usize::MAX)
-    };
-    // (policy order, section, cycle) -> rows
-    let mut groups: BTreeMap<(usize, i64, i64), Vec<usize>> = BTreeMap::new();
-    let mut realisations: BTreeMap<usize, std::collections::BTreeSet<i64>> = BTreeMap::new();
-    let mut sections: BTreeMap<usize, std::collections::BTreeSet<i64>> = BTreeMap::new();
-    for row in 0..cycles.rows() {
-        let p = order(&policy[row]);
-        groups
-            .entry((p, section[row], cycle[row]))
-            .or_default()
-            .push(row);
-        realisations.entry(p).or_default().insert(realisation[row]);
-        sections.entry(p).or_default().insert(section[row]);
-    }
-    let mut rows = Rows::default();
-    for (&(p, s, c), members) in &groups {
-        let name = &plan.policies[p].name;
-        let first = members[0];
-        for (metric, values) in names.iter().zip(&metrics) {
-            let picked: Vec<f64> = members.iter().map(|&r| values[r]).collect();
-            rows.push(
-                name,
-                s,
-                c,
-                years[first],
-                mgt[first],
-                metric,
-                picked,
-                members.len(),
-            );
+                .chain(
+                    LATERAL_METRICS
+                        .iter()
+                        .copied()
+                        .filter(|m| cycles.f64s(m).is_some()),
+                )
+                .collect();
+            self.metrics = Some(names);
         }
-    }
-    let event_policy = events.strs("policy").ok_or_else(|| missing("policy"))?;
-    let event_realisation = events
-        .i64s("realisation")
-        .ok_or_else(|| missing("realisation"))?;
-    let event_section = events.i64s("section").ok_or_else(|| missing("section"))?;
-    let event_years = column(events, "years")?;
-    let horizon = plan.scenario.horizon_years;
-    for (&p, members) in &realisations {
-        let name = &plan.policies[p].name;
-        let final_mgt = groups
-            .iter()
-            .filter(|((q, _, _), _)| *q == p)
-            .map(|(_, rows)| mgt[rows[0]])
-            .fold(0.0, f64::max);
-        let scopes: Vec<i64> = std::iter::once(-1)
-            .chain(sections[&p].iter().copied())
-            .collect();
-        for scope in scopes {
-            let mut first = Vec::new();
-            let mut counts = Vec::new();
-            let mut with_event = 0;
-            for &r in members {
-                let times: Vec<f64> = (0..events.rows())
-                    .filter(|&e| {
-                        event_policy[e] == *name
-                            && event_realisation[e] == r
-                            && (scope < 0 || event_section[e] == scope)
-                    })
-                    .map(|e| event_years[e])
-                    .collect();
-                if !times.is_empty() {
-                    with_event += 1;
-                }
-                first.push(times.iter().copied().fold(horizon, f64::min));
-                counts.push(times.len() as f64);
+        for row in 0..cycles.rows() {
+            let p = self.order(&policy[row]).ok_or_else(|| {
+                Error::Format(format!("summary: policy '{}' is not in the plan", policy[row]))
+            })?;
+            self.groups
+                .entry((p, section[row], cycle[row]))
+                .or_insert(Group {
+                    count: 0,
+                    years: years[row],
+                    mgt: mgt[row],
+                })
+                .count += 1;
+            self.realisations.entry(p).or_default().insert(realisation[row]);
+            self.sections.entry(p).or_default().insert(section[row]);
+        }
+        self.rows += cycles.rows();
+        let event_policy = events.strs("policy").ok_or_else(|| missing("policy"))?;
+        let event_realisation = events
+            .i64s("realisation")
+            .ok_or_else(|| missing("realisation"))?;
+        let event_section = events.i64s("section").ok_or_else(|| missing("section"))?;
+        let event_years = column(events, "years")?;
+        let horizon = self.plan.scenario.horizon_years;
+        for e in 0..events.rows() {
+            let Some(p) = self.order(&event_policy[e]) else {
+                continue;
+            };
+            for scope in [-1, event_section[e]] {
+                let (first, count) = self
+                    .events
+                    .entry((p, event_realisation[e], scope))
+                    .or_insert((horizon, 0));
+                *first = first.min(event_years[e]);
+                *count += 1;
             }
-            rows.push(
-                name,
-                scope,
-                -1,
-                horizon,
-                final_mgt,
-                "years_to_first_intervention",
-                first,
-                with_event,
-            );
-            rows.push(
-                name,
-                scope,
-                -1,
-                horizon,
-                final_mgt,
-                "interventions_over_horizon",
-                counts,
-                members.len(),
-            );
+        }
+        Ok(())
+    }
+
+    /// The summary table. `read(start, end, columns)` returns rows `start..end` of the joined
+    /// cycles added so far (only the columns named).
+    pub fn finish(self, read: &dyn Fn(usize, usize, &[&str]) -> Result<Table>) -> Result<Table> {
+        let names = self.metrics.clone().unwrap_or_else(|| SECTION_METRICS.to_vec());
+        let mut rows = Rows::default();
+        let keys: Vec<((usize, i64, i64), Group)> =
+            self.groups.iter().map(|(k, g)| (*k, *g)).collect();
+        let mut columns = vec!["policy", "section", "cycle"];
+        columns.extend(names.iter().copied());
+        let mut start = 0;
+        while start < keys.len() {
+            // A batch of whole groups within the value budget (at least one group).
+            let mut end = start;
+            let mut values = 0;
+            while end < keys.len()
+                && (end == start || values + keys[end].1.count * names.len() <= VALUES_PER_PASS)
+            {
+                values += keys[end].1.count * names.len();
+                end += 1;
+            }
+            let batch = &keys[start..end];
+            let index: BTreeMap<(usize, i64, i64), usize> =
+                batch.iter().enumerate().map(|(i, (k, _))| (*k, i)).collect();
+            let mut picked: Vec<Vec<Vec<f64>>> = batch
+                .iter()
+                .map(|(_, g)| vec![Vec::with_capacity(g.count); names.len()])
+                .collect();
+            let mut row = 0;
+            while row < self.rows {
+                let chunk = read(row, (row + crate::output::ROW_GROUP_ROWS).min(self.rows), &columns)?;
+                self.pick(&chunk, &names, &index, &mut picked)?;
+                row += crate::output::ROW_GROUP_ROWS;
+            }
+            for (((p, s, c), group), values) in batch.iter().zip(picked) {
+                let name = &self.plan.policies[*p].name;
+                for (metric, values) in names.iter().zip(values) {
+                    rows.push(name, *s, *c, group.years, group.mgt, metric, values, group.count);
+                }
+            }
+            start = end;
+        }
+        self.push_events(&mut rows);
+        Ok(rows.table())
+    }
+
+    /// Sorts a chunk's metric values into the groups of the current batch.
+    fn pick(
+        &self,
+        chunk: &Table,
+        names: &[&str],
+        index: &BTreeMap<(usize, i64, i64), usize>,
+        picked: &mut [Vec<Vec<f64>>],
+    ) -> Result<()> {
+        let policy = chunk.strs("policy").ok_or_else(|| missing("policy"))?;
+        let section = chunk.i64s("section").ok_or_else(|| missing("section"))?;
+        let cycle = chunk.i64s("cycle").ok_or_else(|| missing("cycle"))?;
+        let metrics: Vec<&[f64]> = names
+            .iter()
+            .map(|m| column(chunk, m))
+            .collect::<Result<_>>()?;
+        for row in 0..chunk.rows() {
+            let Some(p) = self.order(&policy[row]) else {
+                continue;
+            };
+            if let Some(&g) = index.get(&(p, section[row], cycle[row])) {
+                for (m, values) in metrics.iter().enumerate() {
+                    picked[g][m].push(values[row]);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The whole-horizon rows: time to the first intervention and interventions, per policy
+    /// and scope (the route, then each section).
+    fn push_events(&self, rows: &mut Rows) {
+        let horizon = self.plan.scenario.horizon_years;
+        for (&p, members) in &self.realisations {
+            let name = &self.plan.policies[p].name;
+            let final_mgt = self
+                .groups
+                .iter()
+                .filter(|((q, _, _), _)| *q == p)
+                .map(|(_, g)| g.mgt)
+                .fold(0.0, f64::max);
+            let scopes = std::iter::once(-1).chain(self.sections[&p].iter().copied());
+            for scope in scopes {
+                let mut first = Vec::with_capacity(members.len());
+                let mut counts = Vec::with_capacity(members.len());
+                let mut with_event = 0;
+                for &r in members {
+                    let (time, count) = self
+                        .events
+                        .get(&(p, r, scope))
+                        .copied()
+                        .unwrap_or((horizon, 0));
+                    if count > 0 {
+                        with_event += 1;
+                    }
+                    first.push(time);
+                    counts.push(count as f64);
+                }
+                rows.push(
+                    name,
+                    scope,
+                    -1,
+                    horizon,
+                    final_mgt,
+                    "years_to_first_intervention",
+                    first,
+                    with_event,
+                );
+                rows.push(
+                    name,
+                    scope,
+                    -1,
+                    horizon,
+                    final_mgt,
+                    "interventions_over_horizon",
+                    counts,
+                    members.len(),
+                );
+            }
         }
     }
-    Ok(rows.table())
+}
+
+/// Builds the summary from joined cycles and events tables held in memory.
+pub fn summary_table(plan: &Plan, cycles: &Table, events: &Table) -> Result<Table> {
+    let mut builder = SummaryBuilder::new(plan);
+    builder.add(cycles, events)?;
+    builder.finish(&|start, end, _| Ok(cycles.slice(start, end)))
 }
 
 #[cfg(test)]

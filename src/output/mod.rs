@@ -9,7 +9,10 @@ mod profiles;
 mod table;
 
 pub use profiles::{profile_table, read_profile, read_tabulated, resolve_psd};
-pub use table::{Column, Sheet, Table, default_format, read_table, write_table, write_workbook};
+pub use table::{
+    Column, ParquetStream, ROW_GROUP_ROWS, Sheet, Table, default_format, parquet_rows,
+    read_parquet_rows, read_table, write_table, write_workbook,
+};
 
 use std::fs;
 use std::io::Write;
@@ -17,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
-/// The temporary sibling a file is written to before its final rename.
+/// The temporary sibling a file is written to before its final rename: `.NAME.PID.tmp`.
 fn temporary_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
@@ -26,6 +29,19 @@ fn temporary_path(path: &Path) -> PathBuf {
     let mut temporary = path.to_path_buf();
     temporary.set_file_name(format!(".{name}.{}.tmp", std::process::id()));
     temporary
+}
+
+/// The file a temporary of `temporary_path` was going to become (`.NAME.PID.tmp` -> `NAME`),
+/// or `None` when `file_name` is not such a temporary.
+pub fn temporary_target(file_name: &str) -> Option<&str> {
+    let inner = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (name, pid) = inner.rsplit_once('.')?;
+    (!name.is_empty() && !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit())).then_some(name)
+}
+
+/// Lower-case hexadecimal text of bytes (digests in manifests and fingerprints).
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Writes a file atomically: `write` fills a temporary file next to `path`, which is synced and

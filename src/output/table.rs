@@ -4,14 +4,15 @@
 
 use std::fs;
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use polars::io::parquet::write::BatchedWriter;
 use polars::prelude::{
-    DataFrame, DataType, NamedFrom, ParquetCompression, ParquetReader, ParquetWriter, SerReader,
-    Series,
+    DataFrame, DataType, NamedFrom, ParquetCompression, ParquetReader,
+    ParquetWriter, SerReader, Series,
 };
 
-use super::write_atomic;
+use super::{temporary_path, write_atomic};
 use crate::error::{Error, Result};
 
 /// One typed column.
@@ -151,6 +152,48 @@ impl Table {
             table.push(name.clone(), picked);
         }
         table
+    }
+
+    /// Rows `start..end` (clamped to the table).
+    pub fn slice(&self, start: usize, end: usize) -> Table {
+        let end = end.min(self.rows());
+        let start = start.min(end);
+        let mut table = Table::new();
+        for (name, column) in self.names.iter().zip(&self.columns) {
+            let picked = match column {
+                Column::F64(v) => Column::F64(v[start..end].to_vec()),
+                Column::I64(v) => Column::I64(v[start..end].to_vec()),
+                Column::Bool(v) => Column::Bool(v[start..end].to_vec()),
+                Column::Str(v) => Column::Str(v[start..end].to_vec()),
+            };
+            table.push(name.clone(), picked);
+        }
+        table
+    }
+
+    /// Appends the rows of `other`, which must have the same columns.
+    pub fn extend(&mut self, other: &Table) -> Result<()> {
+        if self.names != other.names {
+            return Err(Error::Format(format!(
+                "tables to join differ in their columns ({} vs {})",
+                self.names.join(","),
+                other.names.join(",")
+            )));
+        }
+        for (name, (a, b)) in self.names.iter().zip(self.columns.iter_mut().zip(&other.columns)) {
+            match (a, b) {
+                (Column::F64(a), Column::F64(b)) => a.extend_from_slice(b),
+                (Column::I64(a), Column::I64(b)) => a.extend_from_slice(b),
+                (Column::Bool(a), Column::Bool(b)) => a.extend_from_slice(b),
+                (Column::Str(a), Column::Str(b)) => a.extend_from_slice(b),
+                _ => {
+                    return Err(Error::Format(format!(
+                        "tables to join differ in the type of column {name}"
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Tables with the same columns, one after the other. `template` gives the columns when
@@ -322,6 +365,123 @@ pub fn write_table(path: &Path, table: &Table) -> Result<()> {
         }
         Format::Xlsx => write_xlsx(file, table, path),
     })
+}
+
+/// Rows per Parquet row group: polars' default, so that a table of fewer rows gives the same
+/// bytes streamed through `ParquetStream` as written at once by `write_table`.
+pub const ROW_GROUP_ROWS: usize = 512 * 512;
+
+/// A Parquet file written a table at a time (same options as `write_table`): rows are cut into
+/// row groups of `ROW_GROUP_ROWS` (the last one shorter), so the bytes depend only on the rows
+/// in order, never on how they were pushed, and memory holds at most one row group. The file
+/// appears under its name only at `finish`; dropped unfinished, it leaves nothing.
+pub struct ParquetStream {
+    path: PathBuf,
+    temporary: PathBuf,
+    writer: Option<BatchedWriter<fs::File>>,
+    pending: Table,
+}
+
+impl ParquetStream {
+    /// Starts `path` (a .parquet file) with the columns of `template`.
+    pub fn create(path: &Path, template: &Table) -> Result<ParquetStream> {
+        if format_of(path)? != Format::Parquet {
+            return Err(Error::Format(format!(
+                "{}: streamed tables are Parquet",
+                path.display()
+            )));
+        }
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+        }
+        let temporary = temporary_path(path);
+        let file = fs::File::create(&temporary).map_err(|e| Error::io(&temporary, e))?;
+        let frame = template.slice(0, 0).to_frame()?;
+        let writer = ParquetWriter::new(file)
+            .with_compression(ParquetCompression::Zstd(None))
+            .set_parallel(false)
+            .batched(frame.schema())
+            .map_err(|e| Error::Format(format!("{}: {e}", path.display())))?;
+        Ok(ParquetStream {
+            path: path.to_path_buf(),
+            temporary,
+            writer: Some(writer),
+            pending: template.slice(0, 0),
+        })
+    }
+
+    /// Appends the rows of `table` (the template's columns).
+    pub fn push(&mut self, table: &Table) -> Result<()> {
+        self.pending
+            .extend(table)
+            .map_err(|e| Error::Format(format!("{}: {e}", self.path.display())))?;
+        while self.pending.rows() >= ROW_GROUP_ROWS {
+            let group = self.pending.slice(0, ROW_GROUP_ROWS);
+            self.pending = self.pending.slice(ROW_GROUP_ROWS, usize::MAX);
+            self.write_group(&group)?;
+        }
+        Ok(())
+    }
+
+    fn write_group(&mut self, group: &Table) -> Result<()> {
+        let frame = group.to_frame()?;
+        let writer = self.writer.as_mut().expect("an unfinished stream");
+        writer
+            .write_batch(&frame)
+            .map_err(|e| Error::Format(format!("{}: {e}", self.path.display())))
+    }
+
+    /// Writes the last row group and the footer, and renames the file into place.
+    pub fn finish(mut self) -> Result<()> {
+        let rest = std::mem::take(&mut self.pending);
+        if rest.rows() > 0 {
+            self.write_group(&rest)?;
+        }
+        let writer = self.writer.take().expect("an unfinished stream");
+        writer
+            .finish()
+            .map_err(|e| Error::Format(format!("{}: {e}", self.path.display())))?;
+        drop(writer);
+        let file = fs::OpenOptions::new()
+            .write(true)
+            .open(&self.temporary)
+            .map_err(|e| Error::io(&self.temporary, e))?;
+        file.sync_all().map_err(|e| Error::io(&self.temporary, e))?;
+        fs::rename(&self.temporary, &self.path).map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+impl Drop for ParquetStream {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            self.writer = None;
+            let _ = fs::remove_file(&self.temporary);
+        }
+    }
+}
+
+/// Rows `start..start + len` of a Parquet file, only the columns named (all when `None`).
+pub fn read_parquet_rows(
+    path: &Path,
+    columns: Option<&[&str]>,
+    start: usize,
+    len: usize,
+) -> Result<Table> {
+    let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let frame = ParquetReader::new(file)
+        .with_columns(columns.map(|c| c.iter().map(|n| n.to_string()).collect()))
+        .with_slice(Some((start, len)))
+        .finish()
+        .map_err(|e| Error::Format(format!("{}: {e}", path.display())))?;
+    Table::from_frame(&frame, path)
+}
+
+/// The number of rows of a Parquet file (from its footer).
+pub fn parquet_rows(path: &Path) -> Result<usize> {
+    let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    ParquetReader::new(file)
+        .num_rows()
+        .map_err(|e| Error::Format(format!("{}: {e}", path.display())))
 }
 
 fn write_csv(file: &mut fs::File, table: &Table) -> std::io::Result<()> {

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::engine::rundir;
 use crate::error::{Error, Result};
 use crate::maintenance::Trigger;
 use crate::output::{self, Table};
@@ -21,28 +22,9 @@ pub struct Run {
 }
 
 impl Run {
-    /// Reads `DIR/manifest.json` and the tables next to it.
+    /// Reads `DIR/manifest.json` (`engine::rundir::Manifest`) and the tables next to it.
     pub fn load(dir: &Path) -> Result<Run> {
-        if !dir.is_dir() {
-            return Err(Error::input(format!(
-                "{}: no such directory; give the output directory of `trackdet run` or `merge`",
-                dir.display()
-            )));
-        }
-        let manifest_path = dir.join("manifest.json");
-        if !manifest_path.exists() {
-            return Err(Error::input(format!(
-                "{}: not found, so {} does not hold a finished run (run and merge write it last)",
-                manifest_path.display(),
-                dir.display()
-            )));
-        }
-        let manifest: serde_json::Value = serde_json::from_str(&output::read_text(&manifest_path)?)
-            .map_err(|e| Error::input(format!("{}: {e}", manifest_path.display())))?;
-        let text = manifest["scenario"].as_str().ok_or_else(|| {
-            Error::input(format!("{}: no scenario field", manifest_path.display()))
-        })?;
-        let scenario = Scenario::from_toml(text, &format!("{} scenario", manifest_path.display()))?;
+        let (_, scenario) = rundir::read_finished(dir)?;
         let table = |name: &str| -> Result<Table> {
             let path = dir.join(name);
             if !path.exists() {

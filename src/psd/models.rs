@@ -255,7 +255,7 @@ impl Sncf {
 
 /// A tabulated PSD: points (n, S_n) with log-log interpolation (a power law between points),
 /// zero outside the table. Integrated exactly segment by segment.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Tabulated {
     pub cycles_per_m: Vec<f64>,
     pub density_m2_per_cycle_per_m: Vec<f64>,
@@ -301,7 +301,7 @@ impl Tabulated {
 }
 
 /// Any PSD trackdet can synthesise from. One-sided; S_n in m^2/(cycle/m).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Psd {
     HuntVertical(HuntVertical),
     HuntLateral(HuntLateral),

@@ -33,14 +33,14 @@ pub enum SolverKind {
 }
 
 /// Beam theory for the rail of the `beam` solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum BeamTheory {
     Timoshenko,
     Euler,
 }
 
 /// Settings of a pass.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Options {
     /// Time step (s); `None` chooses it from the model (see `step_size`).
     pub dt_s: Option<f64>,

@@ -10,13 +10,13 @@
 
 use std::f64::consts::PI;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::influence::InfluenceLine;
 use crate::error::{Error, Result};
 
 /// The `[lateral]` table of a track file; absent fields take Hunt's §2.8 values.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LateralTrackData {
     /// EI_h, lateral bending stiffness of one rail head (N m²).

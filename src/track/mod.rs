@@ -14,7 +14,7 @@ pub mod lumped;
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
@@ -50,7 +50,7 @@ pub fn builtin_names() -> Vec<&'static str> {
 pub const RIGID_PAD_STIFFNESS_FACTOR: f64 = 100.0;
 
 /// The rail (one rail).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rail {
     /// EI (N m²).
@@ -68,7 +68,7 @@ pub struct Rail {
 }
 
 /// Sleepers: spacing and mass per rail (smeared per metre, or per rail seat).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Sleepers {
     pub spacing_m: f64,
@@ -80,7 +80,7 @@ pub struct Sleepers {
 }
 
 /// A spring-damper layer, smeared (per metre of rail) or per rail seat; exactly one basis.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Layer {
     pub stiffness_n_per_m2: Option<f64>,
@@ -98,7 +98,7 @@ pub struct Layer {
 }
 
 /// A track file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackData {
     pub name: String,

@@ -3,14 +3,14 @@
 //!
 //! Owns the parameters and their validation only; the equations are in `solver::lateral`.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
 /// Lateral parameters of a two-axle vehicle. Suspension values are per axle (both axle boxes),
 /// inertias are whole-body. The vertical part of the same file (masses, vertical primary) gives
 /// the wheel loads.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LateralData {
     /// Wheelset yaw inertia I_w (kg m²), Hunt 1.66 t m².

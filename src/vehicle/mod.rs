@@ -12,7 +12,7 @@ pub mod modes;
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
@@ -71,7 +71,7 @@ pub fn builtin_names() -> Vec<&'static str> {
 }
 
 /// The vehicle layouts of Hunt §3.1 and §3.5.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Kind {
     /// Hunt's 10-DOF bogie vehicle: body bounce/pitch, two bogie frames bounce/pitch, four
@@ -85,7 +85,7 @@ pub enum Kind {
 
 /// One suspension stage as written in a vehicle file. Values per wheelset (primary) or per
 /// bogie (secondary), both rails together.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SuspensionData {
     /// Linear spring (N/m).
@@ -105,7 +105,7 @@ pub struct SuspensionData {
 }
 
 /// A vehicle as read from its file: whole-vehicle masses and inertias.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Vehicle {
     pub name: String,
