@@ -2,23 +2,11 @@
 //! resume, the output schema (also read from Python when pyarrow is available) and bad
 //! scenarios.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 mod common;
-use common::{ok, trackdet};
-
-/// The default scenario cut down to a fast test: 300 m, 3 realisations, two 2-year cycles.
-fn small_scenario(dir: &Path) -> PathBuf {
-    let text = ok(&["scenario", "show"])
-        .replace("realisations = 8", "realisations = 3")
-        .replace("length_m = 1000", "length_m = 300")
-        .replace("section_m = 200", "section_m = 100")
-        .replace("horizon_years = 10", "horizon_years = 4");
-    let path = dir.join("small.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
+use common::{ok, small_scenario, trackdet};
 
 fn bytes(dir: &Path, file: &str) -> Vec<u8> {
     std::fs::read(dir.join(file)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))

@@ -567,12 +567,14 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Report> {
     let manifests = read_parts(parts)?;
     let scenario = manifests[0].scenario(&parts[0])?;
     let plan = super::plan(scenario, "manifest.json scenario")?;
+    let items = plan.items();
+    // Every refusal before `out` changes.
+    check_items(&plan, parts, &items)?;
     let dir = RunDir::open(out)?;
     let work = dir.start(&plan.fingerprint(), false)?;
     for part in parts {
         import_part(&plan, part, &work)?;
     }
-    let items = plan.items();
     check_complete(&plan, &items, &work)?;
     let summary = plan.write_tables(&items, &work, dir.path())?;
     // The parts' items are copies: the merged tables hold them now.
@@ -639,6 +641,51 @@ fn read_parts(parts: &[PathBuf]) -> Result<Vec<Manifest>> {
         }
     }
     Ok(manifests)
+}
+
+/// The parts must hold every item exactly once (read from their cycles, a row group at a time).
+fn check_items(plan: &Plan, parts: &[PathBuf], items: &[Item]) -> Result<()> {
+    let mut found = std::collections::BTreeSet::new();
+    for part in parts {
+        let context = part.display().to_string();
+        let path = part.join("cycles.parquet");
+        let rows = output::parquet_rows(&path)?;
+        let mut last = None;
+        let mut start = 0;
+        while start < rows {
+            let end = (start + output::ROW_GROUP_ROWS).min(rows);
+            let chunk =
+                output::read_parquet_rows(&path, Some(&["policy", "realisation"]), start, end - start)?;
+            for (item, _) in item_runs(plan, &chunk, &context)? {
+                if last != Some(item) && !found.insert(item) {
+                    return Err(Error::input(format!(
+                        "{context}: policy '{}' realisation {} is also in another part (duplicated)",
+                        plan.policies[item.policy].name, item.realisation
+                    )));
+                }
+                last = Some(item);
+            }
+            start = end;
+        }
+    }
+    let missing: Vec<String> = items
+        .iter()
+        .filter(|item| !found.contains(*item))
+        .map(|item| format!("{}#{}", plan.policies[item.policy].name, item.realisation))
+        .collect();
+    if !missing.is_empty() {
+        return Err(Error::input(format!(
+            "merge: {} realisation(s) missing from the parts, e.g. {}; run the missing shards first",
+            missing.len(),
+            missing
+                .iter()
+                .take(5)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    Ok(())
 }
 
 /// Splits a part's tables into items in the work directory, a row group at a time. Each
@@ -747,23 +794,12 @@ fn save_kind(
     output::write_table(&path, table)
 }
 
-/// Every item must be in the parts, and no events or spectra without their cycles.
+/// After the import: every item complete, and no events or spectra without their cycles.
 fn check_complete(plan: &Plan, items: &[Item], work: &WorkDir) -> Result<()> {
-    let missing: Vec<String> = items
-        .iter()
-        .filter(|item| !work.path(**item, "cycles").exists())
-        .map(|item| format!("{}#{}", plan.policies[item.policy].name, item.realisation))
-        .collect();
-    if !missing.is_empty() {
-        return Err(Error::input(format!(
-            "merge: {} realisation(s) missing from the parts, e.g. {}; run the missing shards first",
-            missing.len(),
-            missing
-                .iter()
-                .take(5)
-                .cloned()
-                .collect::<Vec<_>>()
-                .join(", ")
+    if let Some(item) = items.iter().find(|item| !work.path(**item, "cycles").exists()) {
+        return Err(Error::Format(format!(
+            "merge: policy '{}' realisation {} was not imported",
+            plan.policies[item.policy].name, item.realisation
         )));
     }
     for name in entries(&work.dir)? {

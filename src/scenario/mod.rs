@@ -242,11 +242,17 @@ impl Scenario {
 
     /// Checks every value, naming the key path and its allowed range.
     pub fn validate(&self, file: &str) -> Result<()> {
-        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
+        // The name is a directory name (the default output is out/NAME): never a path.
+        let name = self.name.as_str();
+        if name.trim().is_empty() || name.contains(['/', '\\', '\0']) || matches!(name, "." | "..")
+        {
             return Err(context_error(
                 file,
                 "name",
-                "must be a non-empty name without slashes",
+                format!(
+                    "'{name}' is not allowed: give a non-empty name without slashes that is not \
+                     . or .. (it names the output directory out/NAME)"
+                ),
             ));
         }
         if self.realisations == 0 || self.realisations > 1_000_000 {
