@@ -4,7 +4,7 @@
 //! | layer | module | owns |
 //! | --- | --- | --- |
 //! | interface | [`cli`] | clap commands; the only module that prints |
-//! | orchestration | [`engine`] | realisations x policies on rayon, seeding, shards, resume, summaries |
+//! | orchestration | [`engine`] | realisations x policies on rayon, seeding, shards, summaries; `engine::rundir`: the run directory (manifest, lock, ownership, checkpoint, merge) |
 //! | | [`planner`] | policy comparison with Monte-Carlo noise, quality bands, export and chart tables |
 //! | | [`scenario`] | TOML schema, validation with precise messages, examples, hashing |
 //! | | [`deterioration`] | the cycle loop: forces, settlement, running surface, tamping |

@@ -29,10 +29,16 @@ fn a_users_work_directory_survives() {
     let user = dir.path().join("project");
     std::fs::create_dir_all(user.join("work")).unwrap();
     std::fs::write(user.join("work/thesis.tex"), "mine").unwrap();
-    let out = trackdet_in(&user, &["run", s, "--out", ".", "--realisations", "1", "--quiet"]);
+    let out = trackdet_in(
+        &user,
+        &["run", s, "--out", ".", "--realisations", "1", "--quiet"],
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("work") && stderr.contains("trackdet did not write"), "{stderr}");
+    assert!(
+        stderr.contains("work") && stderr.contains("trackdet did not write"),
+        "{stderr}"
+    );
     assert_eq!(text(&user.join("work/thesis.tex")), "mine");
     // The same in a run directory trackdet owns: its work/ is replaced only when it is
     // trackdet's (a user's work/ dropped into it is refused, not emptied).
@@ -73,7 +79,11 @@ fn scenario_names_that_are_path_components_are_refused() {
         .to_string();
     for name in ["..", ".", "a/b"] {
         let path = dir.path().join("bad.toml");
-        std::fs::write(&path, base.replacen(&line, &format!("name = \"{name}\""), 1)).unwrap();
+        std::fs::write(
+            &path,
+            base.replacen(&line, &format!("name = \"{name}\""), 1),
+        )
+        .unwrap();
         let p = path.to_str().unwrap();
         for args in [vec!["scenario", "check", p], vec!["run", p, "--quiet"]] {
             let out = trackdet_in(dir.path(), &args);
@@ -114,7 +124,10 @@ fn a_second_run_on_a_locked_directory_fails_clearly() {
             .unwrap()
     };
     let (first, second) = (spawn(), spawn());
-    let results = [first.wait_with_output().unwrap(), second.wait_with_output().unwrap()];
+    let results = [
+        first.wait_with_output().unwrap(),
+        second.wait_with_output().unwrap(),
+    ];
     let succeeded = results.iter().filter(|r| r.status.success()).count();
     assert!(succeeded >= 1);
     for result in results.iter().filter(|r| !r.status.success()) {
@@ -148,7 +161,8 @@ fn refused_resumes_change_nothing() {
     assert!(out.join("work/p0-r0.cycles.parquet").exists());
     // Without --resume the old work goes and the new seed runs.
     ok(&["run", s, "--out", o, "--seed", "5", "--quiet"]);
-    let manifest: serde_json::Value = serde_json::from_str(&text(&out.join("manifest.json"))).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&text(&out.join("manifest.json"))).unwrap();
     assert_eq!(manifest["seed"], 5);
 }
 
@@ -158,8 +172,24 @@ fn merge_into_a_finished_run_never_leaves_its_manifest_over_new_tables() {
     let scenario = small_scenario(dir.path());
     let s = scenario.to_str().unwrap();
     let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
-    ok(&["run", s, "--out", &path("part0"), "--shard", "0/2", "--quiet"]);
-    ok(&["run", s, "--out", &path("part1"), "--shard", "1/2", "--quiet"]);
+    ok(&[
+        "run",
+        s,
+        "--out",
+        &path("part0"),
+        "--shard",
+        "0/2",
+        "--quiet",
+    ]);
+    ok(&[
+        "run",
+        s,
+        "--out",
+        &path("part1"),
+        "--shard",
+        "1/2",
+        "--quiet",
+    ]);
     ok(&["run", s, "--out", &path("whole"), "--quiet"]);
     // A finished run of another seed in the target directory.
     ok(&["run", s, "--out", &path("target"), "--seed", "5", "--quiet"]);
@@ -195,7 +225,8 @@ fn merge_into_a_finished_run_never_leaves_its_manifest_over_new_tables() {
             "{file}"
         );
     }
-    let merged: serde_json::Value = serde_json::from_str(&text(&target.join("manifest.json"))).unwrap();
+    let merged: serde_json::Value =
+        serde_json::from_str(&text(&target.join("manifest.json"))).unwrap();
     let whole: serde_json::Value =
         serde_json::from_str(&text(&dir.path().join("whole/manifest.json"))).unwrap();
     assert_eq!(merged["scenario_hash"], whole["scenario_hash"]);
@@ -223,7 +254,17 @@ fn a_new_run_removes_stale_outputs_and_temporaries_only() {
     ] {
         std::fs::write(out.join(file), "x").unwrap();
     }
-    ok(&["run", s, "--out", o, "--realisations", "1", "--seed", "9", "--quiet"]);
+    ok(&[
+        "run",
+        s,
+        "--out",
+        o,
+        "--realisations",
+        "1",
+        "--seed",
+        "9",
+        "--quiet",
+    ]);
     for gone in [
         "compare.parquet",
         "spectrum.png",
@@ -249,7 +290,10 @@ fn a_full_or_closed_stdout_is_an_error_not_a_panic() {
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{stderr}");
-        assert!(stderr.contains("stdout") && !stderr.contains("panicked"), "{stderr}");
+        assert!(
+            stderr.contains("stdout") && !stderr.contains("panicked"),
+            "{stderr}"
+        );
     }
     // `| head`: the reader is gone before the output is written.
     let mut child = Command::new(env!("CARGO_BIN_EXE_trackdet"))
@@ -275,9 +319,18 @@ fn without_a_terminal_progress_goes_to_stderr_as_lines() {
     // The test harness's stderr pipe is not a terminal.
     let (success, stdout, stderr) = captured(&["run", s, "--out", o]);
     assert!(success, "{stderr}");
-    assert!(stderr.contains("trackdet run: 6 items (policy x realisation)"), "{stderr}");
-    assert!(stderr.contains("6/6 items (policy x realisation) done (100 %)"), "{stderr}");
-    let lines = stderr.lines().filter(|l| l.starts_with("trackdet run:")).count();
+    assert!(
+        stderr.contains("trackdet run: 6 items (policy x realisation)"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("6/6 items (policy x realisation) done (100 %)"),
+        "{stderr}"
+    );
+    let lines = stderr
+        .lines()
+        .filter(|l| l.starts_with("trackdet run:"))
+        .count();
     assert!((2..=12).contains(&lines), "{stderr}");
     assert!(stdout.contains("6 realisations x policies"), "{stdout}");
     let (success, _, stderr) = captured(&["run", s, "--out", o, "--quiet", "--resume"]);

@@ -201,7 +201,10 @@ impl Observer for Progress {
         lines.last = now;
         let elapsed = now.duration_since(lines.started).as_secs_f64();
         let eta = if done > 0 && done < total {
-            format!(", about {:.0} s left", elapsed * (total - done) as f64 / done as f64)
+            format!(
+                ", about {:.0} s left",
+                elapsed * (total - done) as f64 / done as f64
+            )
         } else {
             String::new()
         };

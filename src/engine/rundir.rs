@@ -139,7 +139,8 @@ impl Manifest {
     /// The manifest's scenario, checked against its hash.
     pub fn scenario(&self, dir: &Path) -> Result<Scenario> {
         let path = dir.join(MANIFEST);
-        let scenario = Scenario::from_toml(&self.scenario, &format!("{} scenario", path.display()))?;
+        let scenario =
+            Scenario::from_toml(&self.scenario, &format!("{} scenario", path.display()))?;
         if scenario.hash() != self.scenario_hash {
             return Err(Error::input(format!(
                 "{}: the scenario in manifest.json does not reproduce its hash {}",
@@ -153,7 +154,8 @@ impl Manifest {
     /// Writes `DIR/manifest.json` (keys in alphabetical order, as JSON objects serialise).
     fn write(&self, dir: &Path) -> Result<()> {
         let value = serde_json::to_value(self).map_err(|e| Error::Format(e.to_string()))?;
-        let text = serde_json::to_string_pretty(&value).map_err(|e| Error::Format(e.to_string()))?;
+        let text =
+            serde_json::to_string_pretty(&value).map_err(|e| Error::Format(e.to_string()))?;
         output::write_text(&dir.join(MANIFEST), &(text + "\n"))
     }
 }
@@ -654,8 +656,12 @@ fn check_items(plan: &Plan, parts: &[PathBuf], items: &[Item]) -> Result<()> {
         let mut start = 0;
         while start < rows {
             let end = (start + output::ROW_GROUP_ROWS).min(rows);
-            let chunk =
-                output::read_parquet_rows(&path, Some(&["policy", "realisation"]), start, end - start)?;
+            let chunk = output::read_parquet_rows(
+                &path,
+                Some(&["policy", "realisation"]),
+                start,
+                end - start,
+            )?;
             for (item, _) in item_runs(plan, &chunk, &context)? {
                 if last != Some(item) && !found.insert(item) {
                     return Err(Error::input(format!(
@@ -796,7 +802,10 @@ fn save_kind(
 
 /// After the import: every item complete, and no events or spectra without their cycles.
 fn check_complete(plan: &Plan, items: &[Item], work: &WorkDir) -> Result<()> {
-    if let Some(item) = items.iter().find(|item| !work.path(**item, "cycles").exists()) {
+    if let Some(item) = items
+        .iter()
+        .find(|item| !work.path(**item, "cycles").exists())
+    {
         return Err(Error::Format(format!(
             "merge: policy '{}' realisation {} was not imported",
             plan.policies[item.policy].name, item.realisation
@@ -836,6 +845,7 @@ pub fn read_finished(dir: &Path) -> Result<(Manifest, Scenario)> {
         )));
     }
     let manifest = Manifest::read(dir)?;
-    let scenario = Scenario::from_toml(&manifest.scenario, &format!("{} scenario", path.display()))?;
+    let scenario =
+        Scenario::from_toml(&manifest.scenario, &format!("{} scenario", path.display()))?;
     Ok((manifest, scenario))
 }

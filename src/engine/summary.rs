@@ -184,7 +184,10 @@ impl<'a> SummaryBuilder<'a> {
         }
         for row in 0..cycles.rows() {
             let p = self.order(&policy[row]).ok_or_else(|| {
-                Error::Format(format!("summary: policy '{}' is not in the plan", policy[row]))
+                Error::Format(format!(
+                    "summary: policy '{}' is not in the plan",
+                    policy[row]
+                ))
             })?;
             self.groups
                 .entry((p, section[row], cycle[row]))
@@ -194,7 +197,10 @@ impl<'a> SummaryBuilder<'a> {
                     mgt: mgt[row],
                 })
                 .count += 1;
-            self.realisations.entry(p).or_default().insert(realisation[row]);
+            self.realisations
+                .entry(p)
+                .or_default()
+                .insert(realisation[row]);
             self.sections.entry(p).or_default().insert(section[row]);
         }
         self.rows += cycles.rows();
@@ -224,7 +230,19 @@ impl<'a> SummaryBuilder<'a> {
     /// The summary table. `read(start, end, columns)` returns rows `start..end` of the joined
     /// cycles added so far (only the columns named).
     pub fn finish(self, read: &dyn Fn(usize, usize, &[&str]) -> Result<Table>) -> Result<Table> {
-        let names = self.metrics.clone().unwrap_or_else(|| SECTION_METRICS.to_vec());
+        self.finish_within(read, VALUES_PER_PASS)
+    }
+
+    /// `finish`, holding at most `budget` values (or one group) per pass over the cycles.
+    fn finish_within(
+        self,
+        read: &dyn Fn(usize, usize, &[&str]) -> Result<Table>,
+        budget: usize,
+    ) -> Result<Table> {
+        let names = self
+            .metrics
+            .clone()
+            .unwrap_or_else(|| SECTION_METRICS.to_vec());
         let mut rows = Rows::default();
         let keys: Vec<((usize, i64, i64), Group)> =
             self.groups.iter().map(|(k, g)| (*k, *g)).collect();
@@ -236,28 +254,44 @@ impl<'a> SummaryBuilder<'a> {
             let mut end = start;
             let mut values = 0;
             while end < keys.len()
-                && (end == start || values + keys[end].1.count * names.len() <= VALUES_PER_PASS)
+                && (end == start || values + keys[end].1.count * names.len() <= budget)
             {
                 values += keys[end].1.count * names.len();
                 end += 1;
             }
             let batch = &keys[start..end];
-            let index: BTreeMap<(usize, i64, i64), usize> =
-                batch.iter().enumerate().map(|(i, (k, _))| (*k, i)).collect();
+            let index: BTreeMap<(usize, i64, i64), usize> = batch
+                .iter()
+                .enumerate()
+                .map(|(i, (k, _))| (*k, i))
+                .collect();
             let mut picked: Vec<Vec<Vec<f64>>> = batch
                 .iter()
                 .map(|(_, g)| vec![Vec::with_capacity(g.count); names.len()])
                 .collect();
             let mut row = 0;
             while row < self.rows {
-                let chunk = read(row, (row + crate::output::ROW_GROUP_ROWS).min(self.rows), &columns)?;
+                let chunk = read(
+                    row,
+                    (row + crate::output::ROW_GROUP_ROWS).min(self.rows),
+                    &columns,
+                )?;
                 self.pick(&chunk, &names, &index, &mut picked)?;
                 row += crate::output::ROW_GROUP_ROWS;
             }
             for (((p, s, c), group), values) in batch.iter().zip(picked) {
                 let name = &self.plan.policies[*p].name;
                 for (metric, values) in names.iter().zip(values) {
-                    rows.push(name, *s, *c, group.years, group.mgt, metric, values, group.count);
+                    rows.push(
+                        name,
+                        *s,
+                        *c,
+                        group.years,
+                        group.mgt,
+                        metric,
+                        values,
+                        group.count,
+                    );
                 }
             }
             start = end;
@@ -357,7 +391,93 @@ pub fn summary_table(plan: &Plan, cycles: &Table, events: &Table) -> Result<Tabl
 
 #[cfg(test)]
 mod tests {
-    use super::percentile;
+    use super::*;
+    use crate::scenario::Scenario;
+
+    /// Cycles of `realisations` realisations of the default scenario's first policy, two
+    /// sections and two cycles, with metric value r + 1 for realisation r.
+    fn cycles(plan: &Plan, realisations: i64) -> Table {
+        let mut keys = Vec::new();
+        for r in 0..realisations {
+            for c in 0..2 {
+                for s in 0..2 {
+                    keys.push((r, c, s));
+                }
+            }
+        }
+        let n = keys.len();
+        let value = |k: &(i64, i64, i64)| (k.0 + 1) as f64;
+        let mut table = Table::new()
+            .with(
+                "policy",
+                Column::Str(vec![plan.policies[0].name.clone(); n]),
+            )
+            .with(
+                "realisation",
+                Column::I64(keys.iter().map(|k| k.0).collect()),
+            )
+            .with("cycle", Column::I64(keys.iter().map(|k| k.1).collect()))
+            .with(
+                "years",
+                Column::F64(keys.iter().map(|k| k.1 as f64).collect()),
+            )
+            .with(
+                "mgt",
+                Column::F64(keys.iter().map(|k| 10.0 * k.1 as f64).collect()),
+            )
+            .with("section", Column::I64(keys.iter().map(|k| k.2).collect()));
+        for metric in SECTION_METRICS {
+            table.push(metric, Column::F64(keys.iter().map(value).collect()));
+        }
+        table
+    }
+
+    #[test]
+    fn summary_in_bounded_passes_equals_one_pass() {
+        let plan = crate::engine::plan(Scenario::example("default").unwrap().0, "default").unwrap();
+        let cycles = cycles(&plan, 5);
+        let name = plan.policies[0].name.clone();
+        let events = Table::new()
+            .with("policy", Column::Str(vec![name.clone(); 3]))
+            .with("realisation", Column::I64(vec![0, 0, 3]))
+            .with("section", Column::I64(vec![1, 0, 1]))
+            .with("years", Column::F64(vec![2.0, 1.0, 3.0]));
+        let read = |start: usize, end: usize, _: &[&str]| Ok(cycles.slice(start, end));
+        let summary = |budget: usize| {
+            let mut builder = SummaryBuilder::new(&plan);
+            builder
+                .add(&cycles.slice(0, 7), &events.slice(0, 1))
+                .unwrap();
+            builder
+                .add(&cycles.slice(7, usize::MAX), &events.slice(1, 3))
+                .unwrap();
+            builder.finish_within(&read, budget).unwrap()
+        };
+        let one_pass = summary(usize::MAX);
+        assert_eq!(summary(1), one_pass);
+        assert_eq!(one_pass, summary_table(&plan, &cycles, &events).unwrap());
+        // Values 1..5 per group: mean 3, P10 1.4 (type 7), count 5.
+        assert_eq!(one_pass.f64s("mean").unwrap()[0], 3.0);
+        assert!((one_pass.f64s("p10").unwrap()[0] - 1.4).abs() < 1e-12);
+        assert_eq!(one_pass.i64s("count").unwrap()[0], 5);
+        // Route scope: realisations 0 and 3 have events (first at 1 and 3 years), the others
+        // none (censored at the 10-year horizon): first times {1, 3, 10, 10, 10}, counts
+        // {2, 1, 0, 0, 0}.
+        let metric = one_pass.strs("metric").unwrap();
+        let section = one_pass.i64s("section").unwrap();
+        let row = |m: &str| {
+            (0..one_pass.rows())
+                .find(|&r| metric[r] == m && section[r] == -1)
+                .unwrap()
+        };
+        let first = row("years_to_first_intervention");
+        assert_eq!(one_pass.f64s("mean").unwrap()[first], 34.0 / 5.0);
+        assert_eq!(one_pass.i64s("count").unwrap()[first], 2);
+        assert_eq!(
+            one_pass.f64s("mean").unwrap()[row("interventions_over_horizon")],
+            3.0 / 5.0
+        );
+    }
 
     #[test]
     fn percentiles_interpolate_between_order_statistics() {

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use polars::io::parquet::write::BatchedWriter;
 use polars::prelude::{
-    DataFrame, DataType, NamedFrom, ParquetCompression, ParquetReader,
-    ParquetWriter, SerReader, Series,
+    DataFrame, DataType, NamedFrom, ParquetCompression, ParquetReader, ParquetWriter, SerReader,
+    Series,
 };
 
 use super::{temporary_path, write_atomic};
@@ -180,7 +180,11 @@ impl Table {
                 other.names.join(",")
             )));
         }
-        for (name, (a, b)) in self.names.iter().zip(self.columns.iter_mut().zip(&other.columns)) {
+        for (name, (a, b)) in self
+            .names
+            .iter()
+            .zip(self.columns.iter_mut().zip(&other.columns))
+        {
             match (a, b) {
                 (Column::F64(a), Column::F64(b)) => a.extend_from_slice(b),
                 (Column::I64(a), Column::I64(b)) => a.extend_from_slice(b),
@@ -698,6 +702,66 @@ mod tests {
         write_table(&b, &sample()).unwrap();
         assert_eq!(fs::read(&a).unwrap(), fs::read(&b).unwrap());
         assert_eq!(read_table(&a).unwrap(), sample());
+    }
+
+    fn numbered(rows: usize) -> Table {
+        Table::new()
+            .with("row", Column::I64((0..rows as i64).collect()))
+            .with(
+                "half",
+                Column::F64((0..rows).map(|r| r as f64 * 0.5).collect()),
+            )
+            .with("odd", Column::Bool((0..rows).map(|r| r % 2 == 1).collect()))
+    }
+
+    fn streamed(path: &Path, table: &Table, cuts: &[usize]) -> Vec<u8> {
+        let mut stream = ParquetStream::create(path, table).unwrap();
+        let mut start = 0;
+        for &end in cuts.iter().chain([&table.rows()]) {
+            stream.push(&table.slice(start, end)).unwrap();
+            start = end;
+        }
+        stream.finish().unwrap();
+        fs::read(path).unwrap()
+    }
+
+    #[test]
+    fn streamed_parquet_depends_only_on_the_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let at = |name: &str| dir.path().join(name);
+        // Under one row group: the same bytes as writing the table at once.
+        let small = numbered(1000);
+        write_table(&at("whole.parquet"), &small).unwrap();
+        let pieces = streamed(&at("pieces.parquet"), &small, &[0, 1, 17, 500]);
+        assert_eq!(pieces, fs::read(at("whole.parquet")).unwrap());
+        // Across row groups: the cut points do not matter, and the rows read back.
+        let large = numbered(ROW_GROUP_ROWS + 1234);
+        let one = streamed(&at("one.parquet"), &large, &[]);
+        let many = streamed(
+            &at("many.parquet"),
+            &large,
+            &[3, ROW_GROUP_ROWS - 1, ROW_GROUP_ROWS + 5],
+        );
+        assert_eq!(one, many);
+        assert_eq!(parquet_rows(&at("one.parquet")).unwrap(), large.rows());
+        let tail =
+            read_parquet_rows(&at("one.parquet"), Some(&["row"]), ROW_GROUP_ROWS - 2, 4).unwrap();
+        let expected = ROW_GROUP_ROWS as i64 - 2;
+        assert_eq!(
+            tail.i64s("row"),
+            Some(&[expected, expected + 1, expected + 2, expected + 3][..])
+        );
+        // Unfinished, it leaves nothing behind.
+        drop(ParquetStream::create(&at("dropped.parquet"), &small).unwrap());
+        let left: Vec<_> = fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert!(
+            !left.iter().any(|n| n.to_string_lossy().contains("dropped")),
+            "{left:?}"
+        );
     }
 
     #[test]
