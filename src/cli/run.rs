@@ -1,4 +1,6 @@
 //! `trackdet run`, `merge` and `scenario`: the Monte-Carlo forecast and its cluster workflow.
+//! Flags become a `RunRequest` here; the run directory itself (layout, manifest, lock, resume,
+//! merge) is `engine::rundir`, and this module only shows its progress and report.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -39,7 +41,7 @@ pub struct RunArgs {
     /// Keep realisations already complete in OUT/work from an earlier run of the same scenario.
     #[arg(long)]
     pub resume: bool,
-    /// No progress bar and no summary on the terminal.
+    /// No progress (a bar on a terminal, lines on stderr otherwise) and no summary.
     #[arg(long)]
     pub quiet: bool,
 }

@@ -106,6 +106,9 @@ impl Rows {
     }
 }
 
+/// Rows `start..end` of the joined cycles, only the columns named.
+pub type ReadRows<'r> = dyn Fn(usize, usize, &[&str]) -> Result<Table> + 'r;
+
 /// Values held at once while the summary reads the cycles back (f64s, about 128 MB): the
 /// groups are summarised a bounded batch at a time, so memory does not grow with the number
 /// of realisations beyond one group's values.
@@ -229,16 +232,12 @@ impl<'a> SummaryBuilder<'a> {
 
     /// The summary table. `read(start, end, columns)` returns rows `start..end` of the joined
     /// cycles added so far (only the columns named).
-    pub fn finish(self, read: &dyn Fn(usize, usize, &[&str]) -> Result<Table>) -> Result<Table> {
+    pub fn finish(self, read: &ReadRows) -> Result<Table> {
         self.finish_within(read, VALUES_PER_PASS)
     }
 
     /// `finish`, holding at most `budget` values (or one group) per pass over the cycles.
-    fn finish_within(
-        self,
-        read: &dyn Fn(usize, usize, &[&str]) -> Result<Table>,
-        budget: usize,
-    ) -> Result<Table> {
+    fn finish_within(self, read: &ReadRows, budget: usize) -> Result<Table> {
         let names = self
             .metrics
             .clone()

@@ -437,8 +437,7 @@ impl Scenario {
     /// Hash of the effective scenario (after overrides): SHA-256 of its canonical JSON form.
     pub fn hash(&self) -> String {
         let json = serde_json::to_string(self).expect("a scenario serialises");
-        let digest = Sha256::digest(json.as_bytes());
-        digest.iter().map(|b| format!("{b:02x}")).collect()
+        crate::output::hex(&Sha256::digest(json.as_bytes()))
     }
 
     /// The effective scenario as TOML (for the manifest).
