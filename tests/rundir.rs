@@ -280,6 +280,41 @@ fn a_new_run_removes_stale_outputs_and_temporaries_only() {
 }
 
 #[test]
+fn an_item_that_fails_stops_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = small_scenario(dir.path());
+    let s = scenario.to_str().unwrap();
+    let out = dir.path().join("run");
+    let o = out.to_str().unwrap();
+    ok(&["run", s, "--out", o, "--quiet"]);
+    // Two items to redo; the first cannot be saved (its events file is a directory).
+    let work = out.join("work");
+    for file in [
+        "p0-r1.cycles.parquet",
+        "p0-r1.events.parquet",
+        "p1-r2.cycles.parquet",
+    ] {
+        std::fs::remove_file(work.join(file)).unwrap();
+    }
+    std::fs::create_dir_all(work.join("p0-r1.events.parquet/blocked")).unwrap();
+    let args = [
+        "run",
+        s,
+        "--out",
+        o,
+        "--resume",
+        "--threads",
+        "1",
+        "--quiet",
+    ];
+    let stderr = refused(&args);
+    assert!(stderr.contains("p0-r1.events.parquet"), "{stderr}");
+    // The failure stopped the run: the later item was never started, no manifest was written.
+    assert!(!work.join("p1-r2.cycles.parquet").exists());
+    assert!(!out.join("manifest.json").exists());
+}
+
+#[test]
 fn a_full_or_closed_stdout_is_an_error_not_a_panic() {
     let full = std::fs::OpenOptions::new().write(true).open("/dev/full");
     if let Ok(full) = full {

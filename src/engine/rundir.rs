@@ -72,7 +72,7 @@ pub const TABLE_FILES: [&str; 4] = [
 
 /// Every name trackdet owns at the top of a run directory.
 fn own_names() -> impl Iterator<Item = &'static str> {
-    [MANIFEST, WORK]
+    [MANIFEST, WORK, MARKER]
         .into_iter()
         .chain(TABLE_FILES)
         .chain(DERIVED_FILES)
@@ -257,7 +257,7 @@ impl RunDir {
             write_marker(&work)?;
         }
         remove_temporaries(&work, |name| {
-            name == FINGERPRINT || parse_item_file(name).is_some()
+            [FINGERPRINT, MARKER].contains(&name) || parse_item_file(name).is_some()
         })?;
         if !keep {
             clear_items(&work)?;
