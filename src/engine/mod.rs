@@ -1,6 +1,8 @@
 //! The Monte-Carlo engine: realisations x policies of the deterioration loop, in parallel on
 //! rayon, with seeding that makes every result a pure function of the scenario and its seed;
-//! shards (for cluster arrays), resume, and the assembly of the output tables.
+//! shards (for cluster arrays); the executor (`Plan::execute`: items in parallel into a
+//! `Checkpoint`, failing fast) and the output tables streamed from it (`Plan::write_tables`,
+//! memory bounded whatever the number of realisations).
 //!
 //! **Streams** (see `rng`): a realisation's route — random profile, defect sizes, ballast
 //! variability — comes from (seed, "scenario", name, "realisation", r, purpose), shared by all
