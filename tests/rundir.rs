@@ -244,6 +244,17 @@ fn a_new_run_removes_stale_outputs_and_temporaries_only() {
     ok(&["run", s, "--out", o, "--realisations", "1", "--quiet"]);
     ok(&["compare", o, "--resamples", "0"]);
     assert!(out.join("compare.parquet").exists());
+    let plots = out.join("plots");
+    ok(&[
+        "plot",
+        o,
+        "--out",
+        plots.to_str().unwrap(),
+        "--format",
+        "svg",
+    ]);
+    assert!(plots.join("sd_d1_fan.svg").exists());
+    std::fs::write(plots.join("mine.svg"), "x").unwrap();
     for file in [
         "spectrum.png",
         "sd_d1_fan.svg",
@@ -274,7 +285,14 @@ fn a_new_run_removes_stale_outputs_and_temporaries_only() {
     ] {
         assert!(!out.join(gone).exists(), "{gone} survived");
     }
-    for kept in ["notes.txt", ".notes.txt.4242.tmp"] {
+    // Every chart plot wrote is one trackdet names as its own: only the user's file is left.
+    let mut left: Vec<String> = std::fs::read_dir(&plots)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, [".trackdet", "mine.svg"], "stale charts survived");
+    for kept in ["notes.txt", ".notes.txt.4242.tmp", "plots/mine.svg"] {
         assert!(out.join(kept).exists(), "{kept} was deleted");
     }
 }

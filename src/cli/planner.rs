@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{ArgGroup, Args, ValueEnum};
 
+use crate::engine::rundir;
 use crate::error::{Error, Result};
 use crate::output::{self, Sheet};
 use crate::planner::{self, Comparison, Run, charts::TimeAxis};
@@ -242,6 +243,7 @@ pub fn run_plot(args: &PlotArgs) -> Result<String> {
     };
     let size = (args.width, args.height);
     let charts = planner::charts::all(&run, axis)?;
+    let created = !args.out.exists();
     let mut written = Vec::new();
     for (name, chart) in &charts {
         if args.format != ImageFormat::Svg {
@@ -254,6 +256,9 @@ pub fn run_plot(args: &PlotArgs) -> Result<String> {
             output::write_text(&path, &plot::svg(chart, size)?)?;
             written.push(path);
         }
+    }
+    if created && !written.is_empty() {
+        rundir::mark_created(&args.out)?;
     }
     let mut text = format!(
         "wrote {} charts ({} x {} px) to {}: {}",

@@ -18,7 +18,8 @@
 //! reuses work only under the same fingerprint (and refuses work without one); every refusal
 //! happens before anything is changed; the manifest is removed before the first table changes
 //! and written after the last, so a failure never leaves an old manifest over new tables.
-//! Outputs other commands derive from a run (`DERIVED_FILES`) go when a new run starts.
+//! Outputs other commands derive from a run (`DERIVED_FILES`, in the run directory or in a
+//! chart directory `plot` created inside it) go when a new run starts.
 //!
 //! Never prints: progress goes to an `Observer`.
 
@@ -272,6 +273,15 @@ impl RunDir {
         for name in std::iter::once(MANIFEST).chain(DERIVED_FILES) {
             remove_if_present(&self.path.join(name))?;
         }
+        // Chart directories `plot` created inside (marked, and not run directories themselves).
+        for name in entries(&self.path)? {
+            let sub = self.path.join(&name);
+            if name != WORK && sub.join(MARKER).is_file() && !sub.join(LOCK).exists() {
+                for file in DERIVED_FILES {
+                    remove_if_present(&sub.join(file))?;
+                }
+            }
+        }
         Ok(())
     }
 
@@ -299,6 +309,12 @@ fn lock(dir: &Path) -> Result<fs::File> {
         ))),
         Err(fs::TryLockError::Error(e)) => Err(Error::io(&path, e)),
     }
+}
+
+/// Marks a directory a planner command created for its outputs (`plot --out`), so that a new
+/// run in the directory above removes the charts there as stale.
+pub fn mark_created(dir: &Path) -> Result<()> {
+    write_marker(dir)
 }
 
 fn write_marker(dir: &Path) -> Result<()> {
