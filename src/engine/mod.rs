@@ -391,11 +391,14 @@ impl Plan {
             .num_threads(threads)
             .build()
             .map_err(|e| Error::input(format!("--threads {threads}: {e}")))?;
+        // An item is reused when its tables read back (a damaged one is recomputed).
         let reused: Vec<bool> = if resume {
-            items
-                .iter()
-                .map(|&item| checkpoint.load(item).is_ok_and(|t| t.is_some()))
-                .collect()
+            pool.install(|| {
+                items
+                    .par_iter()
+                    .map(|&item| checkpoint.load(item).is_ok_and(|t| t.is_some()))
+                    .collect()
+            })
         } else {
             vec![false; items.len()]
         };
