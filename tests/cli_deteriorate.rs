@@ -2,7 +2,7 @@
 
 use trackdet::output::{Column, read_table};
 
-mod common;
+use crate::common;
 use common::trackdet;
 
 #[test]

@@ -8,7 +8,7 @@ use trackdet::solver::{Options, PassResult, Solver, SolverKind};
 use trackdet::track::Track;
 use trackdet::vehicle::Vehicle;
 
-mod common;
+use crate::common;
 use common::captured as trackdet;
 
 fn solver(kind: SolverKind, track: &str, options: Options) -> Solver {

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::Command;
 
-mod common;
+use crate::common;
 use common::{ok, small_scenario, trackdet};
 
 fn bytes(dir: &Path, file: &str) -> Vec<u8> {

@@ -8,7 +8,7 @@ use trackdet::solver::lateral_modes::lateral_modes;
 use trackdet::track::Track;
 use trackdet::vehicle::Vehicle;
 
-mod common;
+use crate::common;
 use common::captured as trackdet;
 
 fn wagon(name: &str) -> Vehicle {

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use trackdet::output::read_table;
 
-mod common;
+use crate::common;
 use common::{ok, trackdet};
 
 const LATERAL_COLUMNS: [&str; 8] = [

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use trackdet::output::{Table, read_table};
 
-mod common;
+use crate::common;
 use common::{ok, trackdet};
 
 fn fails(args: &[&str]) -> String {

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-mod common;
+use crate::common;
 use common::{captured, ok, small_scenario, trackdet, trackdet_in};
 
 fn text(path: &Path) -> String {

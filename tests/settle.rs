@@ -5,7 +5,7 @@ use std::path::Path;
 
 use trackdet::output::{Column, Table, read_table, write_table};
 
-mod common;
+use crate::common;
 use common::{captured, ok, trackdet};
 
 fn write(path: &Path, text: &str) {

@@ -1,0 +1,15 @@
+//! The one integration-test binary (as ripgrep does): every suite is a module, so polars and
+//! the library link once. Each module drives the `trackdet` binary or the library from outside.
+
+mod common;
+
+mod cli_deteriorate;
+mod cli_profiles;
+mod dynamics;
+mod engine;
+mod lateral;
+mod lateral_engine;
+mod planner;
+mod rundir;
+mod settle;
+mod slurm;
