@@ -9,7 +9,7 @@ use trackdet::solver::{Options, PassResult, Solver, SolverKind};
 use trackdet::track::Track;
 use trackdet::vehicle::Vehicle;
 
-mod common;
+use crate::common;
 use common::captured as trackdet;
 
 fn solver(kind: SolverKind, track: &str, options: Options) -> Solver {
@@ -68,7 +68,7 @@ fn lumped_flat_track_sleeper_forces_equal_their_static_reference() {
         .pass(&flat, &wagon, 25.0)
         .unwrap();
     let s = &result.sleepers;
-    // Interior sleepers (every axle passed them fully): A_ij = A_static (settlement.md §1).
+    // Interior sleepers (every axle passed them fully): A_ij = A_static (docs/settlement.md §1).
     for (i, x) in s.x_m.iter().enumerate() {
         if *x < 20.0 || *x > 45.0 {
             continue;
@@ -90,8 +90,11 @@ fn beam_flat_track_is_static_load_modulated_only_by_sleeper_passing() {
     let result = solver(SolverKind::Beam, "hunt-standard", Options::default())
         .pass(&flat, &wagon, 25.0)
         .unwrap();
+    // Sleeper passing: the rail's static compliance varies by 5.8 % peak to peak across a bay
+    // (Timoshenko rail on the discrete seats, closed form; see solver::beam MODES_PER_BAY), so
+    // the wheel force varies by a few per cent at 90 km/h.
     let spread = relative_spread(&result);
-    assert!(spread < 0.02, "{spread} {:?}", result.summary);
+    assert!(spread < 0.05, "{spread} {:?}", result.summary);
     assert!(!result.summary.contact_loss);
     // Per-axle sleeper peaks against the model's own static line: close to one.
     let s = &result.sleepers;
@@ -326,8 +329,8 @@ fn per_sleeper_peak_wheel_force_is_static_on_flat_track_and_the_summary_peak_at_
     let wagon = Vehicle::load("hunt-freight-25t").unwrap();
     let flat = Geometry::flat(40.0, 0.1, &[]);
     // Flat track: every entry of an interior sleeper is its axle's static wheel force (lumped:
-    // exactly up to the start-up; beam: modulated only by sleeper passing, < 2 %).
-    for (kind, tolerance) in [(SolverKind::Lumped, 1e-3), (SolverKind::Beam, 0.02)] {
+    // exactly up to the start-up; beam: modulated only by sleeper passing, < 5 %).
+    for (kind, tolerance) in [(SolverKind::Lumped, 1e-3), (SolverKind::Beam, 0.05)] {
         let result = solver(kind, "hunt-standard", Options::default())
             .pass(&flat, &wagon, 25.0)
             .unwrap();
@@ -367,7 +370,7 @@ fn per_sleeper_peak_wheel_force_is_static_on_flat_track_and_the_summary_peak_at_
 
 #[test]
 fn doubling_the_beam_window_changes_weld_peak_forces_by_under_half_a_percent() {
-    // numerics.md §8: the modelled length must not matter. The window is the vehicle plus a
+    // docs/numerics.md §8: the modelled length must not matter. The window is the vehicle plus a
     // margin each side; doubling its length L adds L/2 to each margin. Same Δt for both runs.
     let wagon = Vehicle::load("hunt-freight-25t").unwrap();
     let geometry = weld(40.0, 25.0, 6.0);

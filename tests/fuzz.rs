@@ -11,7 +11,7 @@ use trackdet::psd::Band;
 use trackdet::rng::stream;
 use trackdet::scenario::Scenario;
 
-mod common;
+use crate::common;
 
 /// Numbers a careless or hostile user types.
 const NUMBERS: [&str; 24] = [

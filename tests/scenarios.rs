@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::captured;
 
 /// Years of `cycles` geometry cycles of `scenario`: a calendar cycle directly, a tonnage cycle

@@ -7,7 +7,9 @@ mod limits;
 mod planner;
 mod profiles;
 mod run;
+mod settle;
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -51,6 +53,9 @@ pub enum Command {
     Psd(profiles::PsdCommand),
     /// Forecast the settlement of one profile under traffic, cycle by cycle, with tamping.
     Deteriorate(deteriorate::DeteriorateArgs),
+    /// Settlement of each sleeper under given sleeper loads (CSV/Parquet: x_m, force_kn,
+    /// passes), by one settlement law: no dynamics.
+    Settle(settle::SettleArgs),
     /// One vehicle pass over a profile: wheel/rail and sleeper/ballast forces (lumped or beam track).
     Pass(dynamics::PassArgs),
     /// Natural frequencies and names of a vehicle's modes on a lumped track.
@@ -61,17 +66,30 @@ pub enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli.command) {
-        Ok(text) => {
-            if !text.is_empty() {
-                println!("{text}");
+        Ok(text) => match print(&text) {
+            Ok(()) => ExitCode::SUCCESS,
+            // A reader that stopped reading (`| head`) wants no more: not an error.
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+            Err(e) => {
+                let _ = writeln!(std::io::stderr(), "error: writing to stdout: {e}");
+                ExitCode::from(2)
             }
-            ExitCode::SUCCESS
-        }
+        },
         Err(error) => {
-            eprintln!("error: {error}");
+            let _ = writeln!(std::io::stderr(), "error: {error}");
             ExitCode::from(2)
         }
     }
+}
+
+/// Prints a command's result on stdout, reporting a full or closed stdout instead of panicking.
+fn print(text: &str) -> std::io::Result<()> {
+    if text.is_empty() {
+        return Ok(());
+    }
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "{text}")?;
+    stdout.flush()
 }
 
 fn run(command: &Command) -> crate::Result<String> {
@@ -87,6 +105,7 @@ fn run(command: &Command) -> crate::Result<String> {
         Command::Fit(args) => profiles::run_fit(args),
         Command::Psd(command) => profiles::run_psd(command),
         Command::Deteriorate(args) => deteriorate::run_deteriorate(args),
+        Command::Settle(args) => settle::run_settle(args),
         Command::Pass(args) => dynamics::run_pass(args),
         Command::Modes(args) => dynamics::run_modes(args),
     }

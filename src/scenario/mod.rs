@@ -267,11 +267,17 @@ impl Scenario {
 
     /// Checks every value, naming the key path and its allowed range.
     pub fn validate(&self, file: &str) -> Result<()> {
-        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
+        // The name is a directory name (the default output is out/NAME): never a path.
+        let name = self.name.as_str();
+        if name.trim().is_empty() || name.contains(['/', '\\', '\0']) || matches!(name, "." | "..")
+        {
             return Err(context_error(
                 file,
                 "name",
-                "must be a non-empty name without slashes",
+                format!(
+                    "'{name}' is not allowed: give a non-empty name without slashes that is not \
+                     . or .. (it names the output directory out/NAME)"
+                ),
             ));
         }
         if self.realisations == 0 || self.realisations > 1_000_000 {
@@ -527,8 +533,7 @@ impl Scenario {
     /// Hash of the effective scenario (after overrides): SHA-256 of its canonical JSON form.
     pub fn hash(&self) -> String {
         let json = serde_json::to_string(self).expect("a scenario serialises");
-        let digest = Sha256::digest(json.as_bytes());
-        digest.iter().map(|b| format!("{b:02x}")).collect()
+        crate::output::hex(&Sha256::digest(json.as_bytes()))
     }
 
     /// The effective scenario as TOML (for the manifest).

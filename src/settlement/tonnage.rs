@@ -3,11 +3,13 @@
 //! The load enters through the **effective tonnage** T = Σ A_eff ΔN (t), with A_eff the
 //! effective axle load of the §1 rule: dynamic overload counts as extra tonnage, the same rule
 //! as every other law [M]. The state variable is T since tamping, which is additive, so
-//! continuation across load changes is exact and the within-cycle mix is the plain mean (q = 1).
+//! continuation across load changes is exact. Mixed traffic is the laws' own variable: the
+//! tonnage of every axle of every vehicle type adds up (pass-by-pass superposition, the trait's
+//! default, gives T = Σ A_i N_i whatever the order).
 
 use serde::{Deserialize, Serialize};
 
-use super::{EffectiveLoad, LoadMix, SettlementLaw, SleeperState, check_inputs, require};
+use super::{EffectiveLoad, SettlementLaw, SleeperState, check_inputs, require};
 use crate::error::Result;
 
 /// Tonnes per MGT.
@@ -35,7 +37,7 @@ fn advance_tonnage(
 ///
 /// y = γ (1 − e^(−α x)) + β x       (y in mm, x = effective tonnage since tamping in MGT)
 ///
-/// Consolidation (γ, α) plus a linear rate (β). The reference gives no values: all three are
+/// Consolidation (γ, α) plus a linear rate (β). docs/settlement.md §6 has no values: all three are
 /// required. Reading x as tonnage (not passes) is trackdet's choice [M]: with x as passes the
 /// law would not see the load at all.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -87,10 +89,6 @@ impl SettlementLaw for Sato {
         "sato"
     }
 
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(1.0)
-    }
-
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {
         check_inputs(self.name(), state, &load, cycles)?;
         Ok(advance_tonnage(state, &load, cycles, |t| {
@@ -106,7 +104,7 @@ impl SettlementLaw for Sato {
 ///
 /// Hunt's OCR does not say whether σ_e is the mean settlement or its SD; trackdet reads it as
 /// the **mean settlement** of the sleeper (the alternative, an SD, would need a random field
-/// the law does not describe). No values exist in the reference: b_0 and b are required.
+/// the law does not describe). No values exist in docs/settlement.md §6: b_0 and b are required.
 /// The log diverges at T → 0, so the settlement is clamped at 0 below the tonnage where the
 /// formula crosses zero (T_ref 10^(−b_0/b)): the law describes the long-term phase only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -165,10 +163,6 @@ impl OreD117 {
 impl SettlementLaw for OreD117 {
     fn name(&self) -> &'static str {
         "ore-d117"
-    }
-
-    fn mix(&self) -> LoadMix {
-        LoadMix::power(1.0)
     }
 
     fn advance(&self, state: &mut SleeperState, load: EffectiveLoad, cycles: f64) -> Result<f64> {

@@ -272,7 +272,7 @@ fn static_system(
 }
 
 /// ω_max of the linearised vehicle (friction locked) on the lumped track with the Hertz
-/// tangent at three times the static load (k_H × 1.44, numerics.md §9), and the largest
+/// tangent at three times the static load (k_H × 1.44, docs/numerics.md §9), and the largest
 /// damping rate γ_max of the vehicle dampers and the track damper (for the damped limit).
 fn highest_rates(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> (f64, f64) {
     let n = model.len();
