@@ -2,13 +2,14 @@
 //! `pass` / `modes` command line.
 
 use std::f64::consts::PI;
+use std::path::Path;
 
 use trackdet::profile::{DefectSpec, Geometry};
 use trackdet::solver::{Options, PassResult, Solver, SolverKind};
 use trackdet::track::Track;
 use trackdet::vehicle::Vehicle;
 
-mod common;
+use crate::common;
 use common::captured as trackdet;
 
 fn solver(kind: SolverKind, track: &str, options: Options) -> Solver {
@@ -89,8 +90,11 @@ fn beam_flat_track_is_static_load_modulated_only_by_sleeper_passing() {
     let result = solver(SolverKind::Beam, "hunt-standard", Options::default())
         .pass(&flat, &wagon, 25.0)
         .unwrap();
+    // Sleeper passing: the rail's static compliance varies by 5.8 % peak to peak across a bay
+    // (Timoshenko rail on the discrete seats, closed form; see solver::beam MODES_PER_BAY), so
+    // the wheel force varies by a few per cent at 90 km/h.
     let spread = relative_spread(&result);
-    assert!(spread < 0.02, "{spread} {:?}", result.summary);
+    assert!(spread < 0.05, "{spread} {:?}", result.summary);
     assert!(!result.summary.contact_loss);
     // Per-axle sleeper peaks against the model's own static line: close to one.
     let s = &result.sleepers;
@@ -325,8 +329,8 @@ fn per_sleeper_peak_wheel_force_is_static_on_flat_track_and_the_summary_peak_at_
     let wagon = Vehicle::load("hunt-freight-25t").unwrap();
     let flat = Geometry::flat(40.0, 0.1, &[]);
     // Flat track: every entry of an interior sleeper is its axle's static wheel force (lumped:
-    // exactly up to the start-up; beam: modulated only by sleeper passing, < 2 %).
-    for (kind, tolerance) in [(SolverKind::Lumped, 1e-3), (SolverKind::Beam, 0.02)] {
+    // exactly up to the start-up; beam: modulated only by sleeper passing, < 5 %).
+    for (kind, tolerance) in [(SolverKind::Lumped, 1e-3), (SolverKind::Beam, 0.05)] {
         let result = solver(kind, "hunt-standard", Options::default())
             .pass(&flat, &wagon, 25.0)
             .unwrap();
@@ -517,4 +521,83 @@ fn bad_input_is_an_error_not_a_panic() {
         "50",
     ]);
     assert!(!ok && stderr.contains("speed"), "{stderr}");
+}
+
+/// The stiffly damped track of issue 12, per rail seat: EI = 210 GPa x 2.24e-5 m^4, 54.7 kg/m,
+/// pads 750 MN/m with `pad_damping` N s/m, 140 kg sleepers at 0.6 m, ballast 79.2 MN/m and
+/// 18 kN s/m.
+fn damped_track(pad_damping: f64) -> Track {
+    let text = format!(
+        r#"
+name = "stiffly-damped"
+source = "issue 12"
+confidence = "L"
+[rail]
+bending_stiffness_n_m2 = 4.704e6
+mass_kg_per_m = 54.7
+density_kg_per_m3 = 7850.0
+second_moment_m4 = 2.24e-5
+shear_coefficient = 0.4
+shear_modulus_pa = 8.1e10
+[sleepers]
+spacing_m = 0.6
+mass_kg_per_rail_seat = 140.0
+[pad]
+stiffness_n_per_m = 7.5e8
+damping_n_s_per_m = {pad_damping}
+[ballast]
+stiffness_n_per_m = 7.92e7
+damping_n_s_per_m = 1.8e4
+"#
+    );
+    Track::from_toml(&text, "damped track").unwrap()
+}
+
+/// A four-axle bogie car with a 90.7 kN static wheel load (hs-locomotive-17t running gear, body
+/// 61.6 t: 74 t x 9.81 / 8 wheels).
+fn car_90_7_kn() -> Vehicle {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("data/vehicles/hs-locomotive-17t.toml"),
+    )
+    .unwrap()
+    .replace("body_mass_kg = 56800.0", "body_mass_kg = 61600.0")
+    .replace("name = \"hs-locomotive-17t\"", "name = \"car-90.7kn\"");
+    Vehicle::from_toml(&text, "car").unwrap()
+}
+
+#[test]
+fn the_automatic_beam_step_is_stable_on_a_stiffly_damped_track() {
+    let car = car_90_7_kn();
+    let speed = 200.0 / 3.6;
+    let geometry = weld(60.0, 40.0, 3.0);
+    let mut previous_dt = f64::INFINITY;
+    for pad_damping in [0.0, 3e5, 7.5e5, 2e6] {
+        let track = damped_track(pad_damping);
+        let result = Solver::new(SolverKind::Beam, track, Options::default())
+            .pass(&geometry, &car, speed)
+            .unwrap();
+        let s = &result.summary;
+        assert!(
+            (s.static_wheel_force_n[0] / 90.7e3 - 1.0).abs() < 0.01,
+            "{}",
+            s.static_wheel_force_n[0]
+        );
+        // Stable at the first try: no halving, forces bounded by a few times static.
+        assert_eq!(
+            s.step_halvings, 0,
+            "pad damping {pad_damping}: {:?}",
+            s.first_divergence
+        );
+        for (peak, w) in s.peak_wheel_force_n.iter().zip(&s.static_wheel_force_n) {
+            assert!(peak.is_finite() && *peak < 3.0 * w, "{pad_damping}: {peak}");
+        }
+        // More damping, a shorter step (the damped limit binds beyond the accuracy bound).
+        assert!(
+            s.dt_s <= previous_dt,
+            "{pad_damping}: {} > {previous_dt}",
+            s.dt_s
+        );
+        previous_dt = s.dt_s;
+        eprintln!("pad damping {pad_damping:e} N s/m: dt {:e} s", s.dt_s);
+    }
 }

@@ -2,36 +2,29 @@
 //! resume, the output schema (also read from Python when pyarrow is available) and bad
 //! scenarios.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-mod common;
-use common::{ok, trackdet};
-
-/// The default scenario cut down to a fast test: 300 m, 3 realisations, two 2-year cycles.
-fn small_scenario(dir: &Path) -> PathBuf {
-    let text = ok(&["scenario", "show"])
-        .replace("realisations = 8", "realisations = 3")
-        .replace("length_m = 1000", "length_m = 300")
-        .replace("section_m = 200", "section_m = 100")
-        .replace("horizon_years = 10", "horizon_years = 4");
-    let path = dir.join("small.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
+use crate::common;
+use common::{ok, small_scenario, trackdet};
 
 fn bytes(dir: &Path, file: &str) -> Vec<u8> {
     std::fs::read(dir.join(file)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))
 }
 
-const TABLES: [&str; 6] = [
+const TABLES: [&str; 7] = [
     "cycles.parquet",
     "events.parquet",
     "inspections.parquet",
     "costs.parquet",
     "summary.parquet",
     "spectra.parquet",
+    "warnings.parquet",
 ];
+
+fn manifest(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
+}
 
 #[test]
 fn threads_and_shards_give_bit_identical_parquet() {
@@ -80,10 +73,20 @@ fn threads_and_shards_give_bit_identical_parquet() {
             "{table}: merged shards"
         );
     }
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("one/manifest.json")).unwrap(),
-    )
-    .unwrap();
+    // The new tables are not trivially identical: the small default scenario inspects and
+    // costs every section.
+    for table in ["inspections.parquet", "costs.parquet"] {
+        let rows = trackdet::output::parquet_rows(&dir.path().join("one").join(table)).unwrap();
+        assert!(rows > 0, "{table}: no rows");
+    }
+    let manifest = manifest(&dir.path().join("one"));
+    for other in ["two", "merged"] {
+        assert_eq!(
+            manifest["warnings"],
+            self::manifest(&dir.path().join(other))["warnings"],
+            "warnings: one vs {other}"
+        );
+    }
     for key in [
         "trackdet_version",
         "scenario_hash",
@@ -91,6 +94,7 @@ fn threads_and_shards_give_bit_identical_parquet() {
         "seed",
         "schema_version",
         "wall_time_s",
+        "warnings",
     ] {
         assert!(!manifest[key].is_null(), "{key}");
     }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{ArgGroup, Args, ValueEnum};
 
+use crate::engine::rundir;
 use crate::error::{Error, Result};
 use crate::output::{self, Sheet};
 use crate::planner::{self, Comparison, Run, charts::TimeAxis};
@@ -24,14 +25,14 @@ pub struct ComparisonArgs {
     pub bands: String,
     /// Line speed (km/h) selecting the EN 13848-5 speed band; default: the highest traffic
     /// speed in the scenario.
-    #[arg(long)]
+    #[arg(long, value_parser = super::limits::speed_kmh)]
     pub speed_kmh: Option<f64>,
     /// Where the EN 13848-5 alert limit lies in its range: lower, midpoint, upper or a
     /// fraction from 0 (lower end) to 1 (upper end).
     #[arg(long, default_value = "midpoint")]
     pub alert_position: String,
     /// Bootstrap resamples of the realisations for the noise intervals (0: no intervals).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, value_parser = super::limits::resamples, default_value_t = 2000)]
     pub resamples: usize,
 }
 
@@ -89,10 +90,10 @@ pub struct PlotArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Image width (pixels, 200 to 4000).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, value_parser = super::limits::pixels, default_value_t = 1000)]
     pub width: u32,
     /// Image height (pixels, 200 to 4000).
-    #[arg(long, default_value_t = 600)]
+    #[arg(long, value_parser = super::limits::pixels, default_value_t = 600)]
     pub height: u32,
     /// x axis of the SD D1 chart: years or MGT.
     #[arg(long, value_enum, default_value = "years")]
@@ -243,6 +244,7 @@ pub fn run_plot(args: &PlotArgs) -> Result<String> {
     };
     let size = (args.width, args.height);
     let charts = planner::charts::all(&run, axis)?;
+    let created = !args.out.exists();
     let mut written = Vec::new();
     for (name, chart) in &charts {
         if args.format != ImageFormat::Svg {
@@ -255,6 +257,9 @@ pub fn run_plot(args: &PlotArgs) -> Result<String> {
             output::write_text(&path, &plot::svg(chart, size)?)?;
             written.push(path);
         }
+    }
+    if created && !written.is_empty() {
+        rundir::mark_created(&args.out)?;
     }
     let mut text = format!(
         "wrote {} charts ({} x {} px) to {}: {}",

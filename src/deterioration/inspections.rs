@@ -118,11 +118,6 @@ impl Care {
         })
     }
 
-    /// True when a maintenance policy runs.
-    pub fn has_policy(&self) -> bool {
-        self.policy.is_some()
-    }
-
     /// The next time point after `years` (at most the cycle's `end`) and whether the
     /// sections are inspected there.
     pub fn next_point(
@@ -326,53 +321,45 @@ impl Care {
         Ok(change)
     }
 
-    /// Emergency work when the traffic cannot run over the track (a pass diverged): the
-    /// section with the worst isolated defect not yet worked at `point` gets the urgent work.
-    /// Returns false when there is no policy or no section left to work.
+    /// Out-of-plan work on `section` when the traffic cannot run over it (a pass diverged
+    /// there): the urgent work the policy does next (urgent tamping, or the renewal the cap
+    /// on tampings asks for). Returns why nothing could be done (no policy, or no more work
+    /// on the section), or `None` when the section was worked.
     #[allow(clippy::too_many_arguments)]
-    pub fn emergency<R: Rng + ?Sized>(
+    pub fn out_of_plan<R: Rng + ?Sized>(
         &mut self,
         point: Point,
-        profile: &Profile,
-        vertical: &[f64],
+        section: usize,
         sleepers: &mut Sleepers,
         maintenance: &mut [SectionMaintenance],
         rng: &mut R,
         outcome: &mut super::Outcome,
         lateral: Option<&mut LateralChannel>,
-        tamped: &mut [bool],
-    ) -> Result<bool> {
+    ) -> Result<Option<String>> {
         let Some(policy) = self.policy.clone() else {
-            return Ok(false);
-        };
-        let conditions = self.conditions(profile, vertical, lateral.as_deref())?;
-        let worst = (0..conditions.len())
-            .filter(|&k| !tamped[k])
-            .max_by(|&a, &b| {
-                conditions[a]
-                    .worst_defect_mm
-                    .total_cmp(&conditions[b].worst_defect_mm)
-            });
-        let Some(section) = worst else {
-            return Ok(false);
+            return Ok(Some(
+                "the policy has no maintenance to act on it".to_string(),
+            ));
         };
         let action = policy.urgent_action(&maintenance[section]);
-        if action == Action::Nothing {
-            return Ok(false);
+        if action == Action::Nothing
+            || !self.work(
+                &policy,
+                action,
+                point,
+                section,
+                sleepers,
+                maintenance,
+                rng,
+                outcome,
+                lateral,
+            )?
+        {
+            return Ok(Some(format!(
+                "the policy does no more work on section {section}"
+            )));
         }
-        self.work(
-            &policy,
-            action,
-            point,
-            section,
-            sleepers,
-            maintenance,
-            rng,
-            outcome,
-            lateral,
-        )?;
-        tamped[section] = true;
-        Ok(true)
+        Ok(None)
     }
 
     /// Closes the restrictions still in force at the horizon (their events end there).

@@ -36,7 +36,7 @@ use crate::maintenance::{Event, Inspection, Policy, SectionMaintenance, Trigger,
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
 use crate::psd::Band;
-use crate::settlement::{EffectiveLoad, Law, SettlementLaw, SleeperState};
+use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
 use crate::solver::lateral::WheelLoads;
 use crate::solver::{Options, PassResult, Prepared, Solver};
 
@@ -150,6 +150,10 @@ pub struct Outcome {
     /// Final lateral shift of each sleeper (m, left positive); empty without the lateral
     /// channel.
     pub sleeper_lateral_shift_m: Vec<f64>,
+    /// What the run had to do to complete that the caller should report: automatic steps
+    /// halved after a divergence, sections tamped out of plan because a vehicle could not run
+    /// over them.
+    pub warnings: Vec<String>,
 }
 
 /// The route's sleepers and their state.
@@ -182,6 +186,8 @@ struct CycleForces {
     section_ballast_n: Vec<f64>,
     type_wheel_n: Vec<Vec<f64>>,
     type_ballast_n: Vec<Vec<f64>>,
+    /// Warnings of passes whose automatic step was halved.
+    step_warnings: Vec<String>,
 }
 
 /// Runs the deterioration loop over `profile`.
@@ -249,19 +255,35 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         sleeper_x_m: sleepers.x_m.clone(),
         sleeper_settlement_m: Vec::new(),
         sleeper_lateral_shift_m: Vec::new(),
+        warnings: Vec::new(),
     };
     // The initial surface carries the initial voids, if any.
     let mut vertical = base.clone();
     let mut settlement = vec![0.0; base.len()];
     surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
-    let (mut forces, mut lateral_forces) = cycle_forces(
-        profile,
-        &vertical,
-        &prepared,
-        &sleepers,
-        &ranges,
-        settings,
-        lateral.as_ref(),
+    let mut care = Care::new(settings, traffic, &vertical_solver, profile, &ranges)?;
+    let start = Point {
+        cycle: 0,
+        years: 0.0,
+        mgt: 0.0,
+        inspect: false,
+    };
+    // Out-of-plan work before the first cycle shows in cycle 1's rows.
+    let mut tamped_at_start = vec![false; ranges.len()];
+    let (mut forces, mut lateral_forces) = runnable_forces(
+        start,
+        &mut Track {
+            base: &base,
+            vertical: &mut vertical,
+            settlement: &mut settlement,
+            sleepers: &mut sleepers,
+            maintenance: &mut maintenance,
+            lateral: lateral.as_mut(),
+        },
+        (profile, &prepared, &ranges, settings),
+        &mut care,
+        maintenance_rng,
+        (&mut outcome, &mut tamped_at_start),
     )?;
     record(
         &mut outcome,
@@ -277,14 +299,17 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     outcome
         .snapshots
         .push(snapshot(0, &vertical, &settlement, lateral.as_ref()));
-    let mut care = Care::new(settings, traffic, &vertical_solver, profile, &ranges)?;
     // Hunt's one-shot procedure computes every force on the initial geometry.
     let initial = (!settings.feedback).then(|| vertical.clone());
     let years_per_cycle = settings.years_per_cycle;
     let mut step_traffic = traffic.to_vec();
     let mut cycles_done = 0.0;
     for cycle in 1..=settings.cycles {
-        let mut tamped = vec![false; ranges.len()];
+        let mut tamped = if cycle == 1 {
+            std::mem::take(&mut tamped_at_start)
+        } else {
+            vec![false; ranges.len()]
+        };
         if settings.feedback && cycle > 1 {
             let point = Point {
                 cycle,
@@ -294,7 +319,6 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
             };
             (forces, lateral_forces) = runnable_forces(
                 point,
-                (&forces, lateral_forces.as_ref()),
                 &mut Track {
                     base: &base,
                     vertical: &mut vertical,
@@ -377,7 +401,6 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                         // Tamping changes the geometry the traffic runs over, so the forces.
                         (forces, lateral_forces) = runnable_forces(
                             point,
-                            (&forces, lateral_forces.as_ref()),
                             &mut Track {
                                 base: &base,
                                 vertical: &mut vertical,
@@ -628,9 +651,11 @@ fn cycle_forces(
         section_ballast_n: vec![0.0; ranges.len()],
         type_wheel_n: Vec::new(),
         type_ballast_n: Vec::new(),
+        step_warnings: Vec::new(),
     };
     for pass in prepared {
         let result = pass.run(&geometry)?;
+        forces.step_warnings.extend(result.summary.step_warning());
         if let Some(histories) = &result.histories {
             wheel_loads.push(WheelLoads::from_histories(histories));
         }
@@ -730,8 +755,12 @@ fn settle(
     law: &Law,
     cycle: usize,
 ) -> Result<()> {
+    // One buffer for every sleeper's blocks (each axle of each vehicle type): no allocation
+    // per sleeper.
+    let blocks_per_sleeper = forces.static_axle_n.iter().map(Vec::len).sum();
+    let mut blocks = Vec::with_capacity(blocks_per_sleeper);
     for s in 0..sleepers.x_m.len() {
-        let mut mix = law.mix();
+        blocks.clear();
         for (t, item) in traffic.iter().enumerate() {
             let axles = forces.static_axle_n[t].len();
             for axle in 0..axles {
@@ -743,12 +772,11 @@ fn settle(
                     forces.peak_n[t][i],
                     statics / sleepers.seat_stiffness_n_per_m,
                 )?;
-                mix.add(load, item.vehicles_per_cycle);
+                blocks.push(LoadBlock::new(load, item.vehicles_per_cycle));
             }
         }
-        let (load, passes) = mix.finish();
         let increment = law
-            .advance(&mut sleepers.states[s], load, passes)
+            .advance_cycle(&mut sleepers.states[s], &blocks)
             .map_err(|e| {
                 Error::Numerics(format!(
                     "cycle {cycle}, sleeper at {:.2} m: {e}",
@@ -775,28 +803,24 @@ struct Track<'a> {
     lateral: Option<&'a mut LateralChannel>,
 }
 
-/// The line-speed forces on the current geometry. A geometry the traffic cannot run over (a
-/// pass that fails numerically, e.g. diverges on a deep dip) is a track state for the policy,
-/// not the end of the run: the section with the worst isolated defect gets urgent work and the
-/// passes are retried, once per section at most. When every section has been worked, the
-/// forces of the last geometry that ran (`held`) stay in force [M]; without a policy the
-/// failure is returned.
-#[allow(clippy::too_many_arguments)]
+/// The line-speed forces on the current geometry. A pass that diverges at every step (see
+/// [`Prepared::run`]) means the track there is beyond what the vehicle can run over: a track
+/// state for the policy, not the end of the run. The section under the divergence gets urgent
+/// work at once (out of plan: an `urgent-tamping` event, or the renewal the tamping cap asks
+/// for, and a warning) and the passes are rerun. Each section is treated so at most once per
+/// call; without maintenance, outside the sections, or when the policy would do nothing there
+/// (a tamping cap), the divergence stands and is returned.
 fn runnable_forces<M: Rng + ?Sized>(
     point: Point,
-    held: (&CycleForces, Option<&LateralForces>),
     track: &mut Track,
     (profile, prepared, ranges, settings): (&Profile, &[Prepared], &[(usize, usize)], &Settings),
     care: &mut Care,
     rng: &mut M,
     (outcome, tamped): (&mut Outcome, &mut [bool]),
 ) -> Result<(CycleForces, Option<LateralForces>)> {
-    let mut worked = vec![false; ranges.len()];
+    let mut treated = vec![false; ranges.len()];
     loop {
-        for (t, w) in tamped.iter_mut().zip(&worked) {
-            *t |= *w;
-        }
-        match cycle_forces(
+        let error = match cycle_forces(
             profile,
             track.vertical,
             prepared,
@@ -806,8 +830,11 @@ fn runnable_forces<M: Rng + ?Sized>(
             track.lateral.as_deref(),
         ) {
             Ok(forces) => {
+                outcome
+                    .warnings
+                    .extend(forces.0.step_warnings.iter().cloned());
                 care.forces_changed();
-                if worked.iter().any(|&w| w) {
+                if treated.iter().any(|&t| t) {
                     care.refresh(
                         profile,
                         track.vertical,
@@ -820,37 +847,55 @@ fn runnable_forces<M: Rng + ?Sized>(
                 }
                 return Ok(forces);
             }
-            Err(Error::Numerics(message)) => {
-                let acted = care.emergency(
-                    point,
-                    profile,
-                    track.vertical,
-                    track.sleepers,
-                    track.maintenance,
-                    rng,
-                    outcome,
-                    track.lateral.as_deref_mut(),
-                    &mut worked,
-                )?;
-                if !acted {
-                    if care.has_policy() {
-                        return Ok((held.0.clone(), held.1.cloned()));
-                    }
-                    return Err(Error::Numerics(message));
-                }
-                surface(
-                    profile,
-                    track.base,
-                    track.sleepers,
-                    track.vertical,
-                    track.settlement,
-                );
-                if let Some(channel) = track.lateral.as_deref_mut() {
-                    channel.update_alignment(profile, &track.sleepers.x_m);
-                }
-            }
-            Err(other) => return Err(other),
+            Err(error) => error,
+        };
+        let Error::Divergence { x_m, message } = error else {
+            return Err(error);
+        };
+        let section = track
+            .sleepers
+            .x_m
+            .iter()
+            .position(|&x| x >= x_m)
+            .and_then(|s| track.sleepers.section[s]);
+        let refusal = match section {
+            None => Some("it lies outside the maintained sections".to_string()),
+            Some(s) if treated[s] => Some(format!(
+                "maintaining section {s} out of plan did not make it runnable"
+            )),
+            Some(s) => care.out_of_plan(
+                point,
+                s,
+                track.sleepers,
+                track.maintenance,
+                rng,
+                outcome,
+                track.lateral.as_deref_mut(),
+            )?,
+        };
+        if let Some(why) = refusal {
+            return Err(Error::Divergence {
+                x_m,
+                message: format!("cycle {}: {message}; {why}", point.cycle),
+            });
         }
+        let section = section.expect("refused above when outside the sections");
+        treated[section] = true;
+        tamped[section] = true;
+        surface(
+            profile,
+            track.base,
+            track.sleepers,
+            track.vertical,
+            track.settlement,
+        );
+        if let Some(channel) = track.lateral.as_deref_mut() {
+            channel.update_alignment(profile, &track.sleepers.x_m);
+        }
+        outcome.warnings.push(format!(
+            "cycle {}: {message}; section {section} was maintained out of plan",
+            point.cycle
+        ));
     }
 }
 

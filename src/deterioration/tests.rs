@@ -684,3 +684,126 @@ fn an_urgent_tamping_lifts_the_restriction_after_the_response_time() {
         );
     }
 }
+
+#[test]
+fn track_a_vehicle_cannot_run_over_is_maintained_out_of_plan_or_refused() {
+    // 30 mm voids under a third of the sleepers: the coach at 300 km/h leaves the rail and
+    // lands at 20 times its static load at every step size. The policy tamps those sections
+    // at once (cycle 0, a warning), after which the passes run.
+    let profile = flat_profile(120.0, &[]);
+    let voids = Variability {
+        void_fraction: 0.3,
+        void_depth_m: 0.03,
+        ..Variability::default()
+    };
+    let coach = vec![Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 300.0 / 3.6,
+        vehicles_per_cycle: 1000.0,
+    }];
+    let policy: Policy = toml::from_str(
+        "trigger = { kind = \"section-sd\", limit_mm = 1.5 }\n\
+         recovery = { model = \"soleimanmeigouni\" }\nmemory_fraction = 0.0\n",
+    )
+    .unwrap();
+    let run_with = |maintenance: Option<Policy>| {
+        let settings = Settings {
+            variability: voids,
+            maintenance,
+            ..settings(1, true)
+        };
+        let mut rng = crate::rng::stream(3, &["test".into()]);
+        run(
+            &profile,
+            &solver("hunt-standard"),
+            &coach,
+            &settings,
+            &mut rng.clone(),
+            &mut rng,
+        )
+    };
+    let outcome = run_with(Some(policy)).unwrap();
+    assert!(
+        outcome
+            .warnings
+            .iter()
+            .any(|w| w.contains("cycle 0") && w.contains("out of plan")),
+        "{:?}",
+        outcome.warnings
+    );
+    assert!(
+        outcome.events.iter().any(|e| e.cycle == 0),
+        "{:?}",
+        outcome.events
+    );
+    let Err(Error::Divergence { message, .. }) = run_with(None) else {
+        panic!("without maintenance the divergence stands");
+    };
+    assert!(message.contains("no maintenance"), "{message}");
+}
+
+#[test]
+fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
+    use crate::settlement::tests::{closed_form_mix_mm, every_law};
+    // Two vehicle types of two axles each: four load levels on one sleeper. Per axle: static
+    // axle load (N), static and peak sleeper force (N); vehicles per cycle per type.
+    let t = crate::settlement::TONNE_FORCE_N;
+    let types = [
+        ([25.0 * t, 25.0 * t], [62e3, 62e3], [78e3, 70e3], 3000.0),
+        ([8.5 * t, 8.0 * t], [21e3, 20e3], [26e3, 23e3], 7000.0),
+    ];
+    let seat_stiffness = 60e6;
+    let forces = CycleForces {
+        peak_n: types.iter().map(|k| k.2.to_vec()).collect(),
+        static_n: types.iter().map(|k| k.1.to_vec()).collect(),
+        static_axle_n: types.iter().map(|k| k.0.to_vec()).collect(),
+        section_wheel_n: vec![],
+        section_ballast_n: vec![],
+        type_wheel_n: vec![],
+        type_ballast_n: vec![],
+        step_warnings: vec![],
+    };
+    let traffic: Vec<Traffic> = types
+        .iter()
+        .map(|k| Traffic {
+            vehicles_per_cycle: k.3,
+            ..wagon(0.0).remove(0)
+        })
+        .collect();
+    // The §1 rule by hand: r = peak / static scales the axle load and the static deflection.
+    let mut levels = Vec::new();
+    for (axle_n, static_n, peak_n, vehicles) in &types {
+        for axle in 0..2 {
+            let r = peak_n[axle] / static_n[axle];
+            levels.push((
+                r * axle_n[axle] / t,
+                peak_n[axle] * 1e-3,
+                r * static_n[axle] / seat_stiffness * 1e3,
+                *vehicles,
+            ));
+        }
+    }
+    for law in every_law() {
+        if matches!(law, Law::BrLateral(_)) {
+            continue;
+        }
+        let mut sleepers = Sleepers {
+            x_m: vec![0.0],
+            base_m: vec![0.0],
+            change_m: vec![0.0],
+            states: vec![SleeperState::default()],
+            beta_per_m: 1.0,
+            seat_stiffness_n_per_m: seat_stiffness,
+            section: vec![None],
+            spans: vec![],
+        };
+        settle(&mut sleepers, &traffic, &forces, &law, 0).unwrap();
+        let expected_mm = closed_form_mix_mm(&law, &levels);
+        let settled_mm = -1e3 * sleepers.change_m[0];
+        assert!(
+            (settled_mm / expected_mm - 1.0).abs() < 1e-9,
+            "{}: {settled_mm} mm vs {expected_mm} mm",
+            law.name()
+        );
+    }
+}

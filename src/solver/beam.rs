@@ -9,8 +9,12 @@
 //!   q̈_k + a_k q_k - c_k w_k = Σ_j P_j Z_k(s_j) - Σ_i R_i Z_k(s_i) and ẅ_k + b_k w_k - c_k q_k = 0,
 //!   a_k = (κGA/m)(kπ/L)², b_k = κGA/(ρI) + (E/ρ)(kπ/L)², c_k = κGA(kπ/L)/sqrt(mρI) (the printed
 //!   sign and index misprints corrected, [M]). Euler option: q̈_k + (EI/m)(kπ/L)⁴ q_k = ....
-//!   Modes are kept up to 1.3 times the pinned-pinned index (half-wavelength = sleeper spacing).
-//!   No modal damping (Xiao).
+//!   Modes are kept up to [`MODES_PER_BAY`] = 3 times the pinned-pinned index (half-wavelength =
+//!   sleeper spacing): the quasi-static rail bending between the seats, and with it the
+//!   compliance variation across a bay that excites sleeper passing, lives at wavenumbers 2π/l
+//!   (index 2N for N bays) and above, which the former 1.3 N cut off (test
+//!   `the_static_compliance_across_a_bay_matches_the_discretely_supported_beam`). No modal
+//!   damping (Xiao).
 //! * Ground sleepers pass backwards through the window at the train speed. Each rail seat:
 //!   pad R_i = K_p (z_r - z_s) + C_p (ż_r - ż_s), with the rail velocity at the moving sleeper
 //!   including the convective term -v ∂z_r/∂s; sleeper m_s z̈_s = R_i - B_i with the ballast force
@@ -59,13 +63,24 @@ use super::elements::{hertz_approach_m, hertz_force_n, hertz_tangent_n_per_m};
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    BeamTheory, Histories, Options, PassResult, Summary, divergence, sleeper_grid, step_size,
-    track_acceleration,
+    BeamTheory, Histories, Options, PassResult, Summary, damped_stability_limit, divergence,
+    largest_mass_normalised_eigenvalue, sleeper_grid, step_count, step_size, track_acceleration,
 };
 use crate::error::{Error, Result};
 use crate::profile::Geometry;
 use crate::track::{InfluenceLine, Seat, Track};
 use crate::vehicle::RailModel;
+
+/// Rail modes kept per sleeper bay of the window. The static compliance under a wheel varies
+/// across a bay through the rail's bending between the seats, whose first harmonic has the
+/// wavelength of the bay (mode index 2N for N bays); the hinged-beam Green's function on the
+/// discrete seats (closed form) gives its amplitude. With 3 N modes the first harmonic and the
+/// mean compliance are within 2 % of it (Timoshenko; Euler exact to 0.1 %): sleeper passing is
+/// resolved. The former 1.3 N kept a tenth of the first harmonic. The peak-to-peak variation of
+/// a Timoshenko rail converges slowly (the shear kink under a point force; 88 % at 3 N) and
+/// would need a residual-flexibility correction; the force at the sleeper-passing frequency
+/// is set by the first harmonic.
+const MODES_PER_BAY: f64 = 3.0;
 
 /// Modal rail of the window.
 #[derive(Debug, Clone)]
@@ -268,6 +283,17 @@ pub struct BeamPass {
     record_histories: bool,
 }
 
+/// Which coefficients [`BeamPass::track_system`] assembles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Coefficients {
+    /// Every stiffness, the rail's modal stiffness included.
+    Stiffness,
+    /// The stiffness of the explicitly integrated part (no rail modal stiffness).
+    Explicit,
+    /// The dampers of pads, ballast, subgrade and ballast shear.
+    Damping,
+}
+
 /// Layout of the linear static system (vehicle, modal, sleepers, ballast).
 struct Layout {
     vehicle: usize,
@@ -306,7 +332,7 @@ impl BeamPass {
         }
         let bays = ((model.length_m() + 2.0 * margin) / spacing).ceil() as usize;
         let length = bays as f64 * spacing;
-        let modes = (1.3 * bays as f64).ceil() as usize;
+        let modes = (MODES_PER_BAY * bays as f64).ceil() as usize;
         let rail = ModalRail::new(track, length, modes, options.beam_theory);
         let front_s = 0.5 * (length + model.length_m());
         let mut wheel_shapes = vec![0.0; model.wheels.len() * modes];
@@ -342,7 +368,7 @@ impl BeamPass {
             record_histories: options.record_histories,
             model,
         };
-        let (layout, stiffness, _) = pass.track_system(true, true);
+        let (layout, stiffness, _) = pass.track_system(true, Coefficients::Stiffness);
         let (system, force, contacts) = pass.coupled_system(&layout, &stiffness);
         let guess = pass.model.static_wheel_loads_n();
         let g = pass.model.hertz_coefficient_m_per_n_2_3;
@@ -353,11 +379,12 @@ impl BeamPass {
         pass.static_sleepers = state.as_slice()[nv + nm..nv + nm + ns].to_vec();
         pass.static_ballast = state.as_slice()[nv + nm + ns..].to_vec();
         // The explicitly integrated part: everything but the rail's own modal stiffness.
-        let (_, explicit, mass) = pass.track_system(true, false);
+        let (_, explicit, mass) = pass.track_system(true, Coefficients::Explicit);
         let (explicit, _, _) = pass.coupled_system(&layout, &explicit);
         let omega_explicit = pass.highest_frequency(&layout, &explicit, &mass, &contacts, &loads);
+        let gamma = pass.highest_damping_rate(&layout, &mass);
         pass.static_loads = loads;
-        let limit = stability_bound() / omega_explicit;
+        let limit = damped_stability_limit(omega_explicit, gamma, stability_bound());
         pass.dt_s = step_size(
             (options.stability_safety * limit).min(ACCURACY_XI / omega_explicit),
             limit,
@@ -370,6 +397,15 @@ impl BeamPass {
         pass.static_influence =
             pass.static_rail_seat_line(&layout, &stiffness, margin, &context)?;
         Ok(pass)
+    }
+
+    /// The same pass at another step (the rail propagator rebuilt for it).
+    pub fn with_dt_s(&self, dt_s: f64) -> BeamPass {
+        BeamPass {
+            dt_s,
+            propagator: Propagator::new(&self.rail, dt_s),
+            ..self.clone()
+        }
     }
 
     pub fn dt_s(&self) -> f64 {
@@ -407,14 +443,15 @@ impl BeamPass {
         (0..bays).map(|n| (n as f64 + 0.5) * spacing).collect()
     }
 
-    /// Linear stiffness and mass of the track alone (modal + sleepers + ballast) with the
-    /// sleepers at the reference phase; `with_vehicle` reserves the vehicle DOFs in front.
-    /// Without `rail_stiffness` the rail's own modal stiffness (a_k, b_k, c_k) is left out: the
-    /// part the exact propagator integrates, for the stability bound of the explicit rest.
+    /// Linear stiffness (or damping) and mass of the track alone (modal + sleepers + ballast)
+    /// with the sleepers at the reference phase; `with_vehicle` reserves the vehicle DOFs in
+    /// front. [`Coefficients::Explicit`] leaves out the rail's own modal stiffness (a_k, b_k,
+    /// c_k): the part the exact propagator integrates, for the stability bound of the explicit
+    /// rest; [`Coefficients::Damping`] assembles the dampers of the same layers.
     fn track_system(
         &self,
         with_vehicle: bool,
-        rail_stiffness: bool,
+        coefficients: Coefficients,
     ) -> (Layout, DMatrix<f64>, DVector<f64>) {
         let sleepers = self.reference_sleepers();
         let seat = &self.seat;
@@ -425,14 +462,32 @@ impl BeamPass {
             sleepers: sleepers.len(),
             ballast: if has_ballast { sleepers.len() } else { 0 },
         };
+        let (kp, kb, kf, kw) = match coefficients {
+            Coefficients::Damping => (
+                seat.pad_damping_n_s_per_m,
+                seat.ballast_damping_n_s_per_m,
+                seat.subgrade_damping_n_s_per_m,
+                seat.shear_damping_n_s_per_m,
+            ),
+            _ => (
+                seat.pad_stiffness_n_per_m,
+                seat.ballast_stiffness_n_per_m,
+                seat.subgrade_stiffness_n_per_m,
+                seat.shear_stiffness_n_per_m,
+            ),
+        };
         let n = layout.total();
         let mut k = DMatrix::zeros(n, n);
         let mut m = DVector::zeros(n);
         let modes = self.rail.modes;
         let base = layout.vehicle;
+        let scale = if coefficients == Coefficients::Stiffness {
+            1.0
+        } else {
+            0.0
+        };
         for mode in 0..modes {
             let q = base + mode;
-            let scale = if rail_stiffness { 1.0 } else { 0.0 };
             k[(q, q)] += scale * self.rail.a[mode];
             m[q] = 1.0;
             if self.rail.theory == BeamTheory::Timoshenko {
@@ -447,7 +502,6 @@ impl BeamPass {
         for (i, &s) in sleepers.iter().enumerate() {
             self.rail.shape(s, &mut shape);
             let sleeper = layout.sleeper(i);
-            let kp = seat.pad_stiffness_n_per_m;
             for a in 0..modes {
                 for b in 0..modes {
                     k[(base + a, base + b)] += kp * shape[a] * shape[b];
@@ -455,19 +509,17 @@ impl BeamPass {
                 k[(base + a, sleeper)] -= kp * shape[a];
                 k[(sleeper, base + a)] -= kp * shape[a];
             }
-            k[(sleeper, sleeper)] += kp + seat.ballast_stiffness_n_per_m;
+            k[(sleeper, sleeper)] += kp + kb;
             m[sleeper] = seat.sleeper_mass_kg;
             if has_ballast {
                 let ballast = layout.ballast_dof(i);
-                k[(sleeper, ballast)] -= seat.ballast_stiffness_n_per_m;
-                k[(ballast, sleeper)] -= seat.ballast_stiffness_n_per_m;
-                k[(ballast, ballast)] += seat.ballast_stiffness_n_per_m
-                    + seat.subgrade_stiffness_n_per_m
-                    + 2.0 * seat.shear_stiffness_n_per_m;
+                k[(sleeper, ballast)] -= kb;
+                k[(ballast, sleeper)] -= kb;
+                k[(ballast, ballast)] += kb + kf + 2.0 * kw;
                 if i + 1 < sleepers.len() {
                     let next = layout.ballast_dof(i + 1);
-                    k[(ballast, next)] -= seat.shear_stiffness_n_per_m;
-                    k[(next, ballast)] -= seat.shear_stiffness_n_per_m;
+                    k[(ballast, next)] -= kw;
+                    k[(next, ballast)] -= kw;
                 }
                 m[ballast] = seat.ballast_mass_kg;
             }
@@ -549,13 +601,30 @@ impl BeamPass {
                 }
             })
             .collect();
-        let n = layout.total();
-        let a = DMatrix::from_fn(n, n, |r, c| k[(r, c)] / (mass[r] * mass[c]).sqrt());
-        a.symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .fold(0.0, f64::max)
-            .sqrt()
+        largest_mass_normalised_eigenvalue(&k, &mass).sqrt()
+    }
+
+    /// γ_max of the dampers (vehicle, pads, ballast, subgrade, shear) on the masses of the
+    /// explicit part, for the damped stability limit.
+    fn highest_damping_rate(&self, layout: &Layout, track_mass: &DVector<f64>) -> f64 {
+        let nv = self.model.len();
+        let (_, mut c, _) = self.track_system(true, Coefficients::Damping);
+        let vehicle = self.model.damping_matrix();
+        for r in 0..nv {
+            for col in 0..nv {
+                c[(r, col)] += vehicle[r * nv + col];
+            }
+        }
+        let mass: Vec<f64> = (0..layout.total())
+            .map(|i| {
+                if i < nv {
+                    self.model.dofs[i].inertia
+                } else {
+                    track_mass[i]
+                }
+            })
+            .collect();
+        largest_mass_normalised_eigenvalue(&c, &mass)
     }
 
     /// Static rail-seat forces of this model for a unit load at phases across the bay nearest
@@ -567,7 +636,7 @@ impl BeamPass {
         margin: f64,
         context: &str,
     ) -> Result<InfluenceLine> {
-        let (layout, k, _) = self.track_system(false, true);
+        let (layout, k, _) = self.track_system(false, Coefficients::Stiffness);
         let lu = k.lu();
         let spacing = self.track.spacing_m();
         let sleepers = self.reference_sleepers();
@@ -653,7 +722,7 @@ impl BeamPass {
         let origin_index = ((nominal_front - self.front_s - offset) / spacing - 0.5).floor();
         let origin = offset + (origin_index + 0.5) * spacing; // window origin X0 at t = 0
         let start = origin + self.front_s;
-        let steps = ((end - start) / (v * dt)).ceil() as usize;
+        let steps = step_count(end - start, v, dt, &model.name)?;
         // Ground sleepers that will ever be in the window: first at s = l/2 at t = 0.
         let first_ground = origin_index as i64 + 1;
         let last_ground = ((end - self.front_s + length - offset) / spacing).ceil() as i64 + 1;
@@ -1277,6 +1346,120 @@ mod tests {
                     .map(|n| pad[n] * rail.amplitude * ((k + 1) as f64 * theta[n]).sin())
                     .sum();
                 assert!((force[k] + direct).abs() < 1e-9 * 1e4, "mode {k}");
+            }
+        }
+    }
+
+    /// Static compliance (m/N) of the hinged rail of length `length` on springs `seat` (N/m)
+    /// at `seats`, under a unit force at `s`, from the closed-form Green's function of the
+    /// hinged beam: bending a (L − b)(2Lb − b² − a²)/(6 EI L) plus, for Timoshenko, shear
+    /// a (L − b)/(κGA L) (a <= b): c(s) = g(s,s) − g(s,·)ᵀ (G + I/k)⁻¹ g(·,s).
+    fn discretely_supported_compliance(
+        length: f64,
+        ei: f64,
+        kga: Option<f64>,
+        seat: f64,
+        seats: &[f64],
+        s: f64,
+    ) -> f64 {
+        let g = |x: f64, y: f64| {
+            let (a, b) = (x.min(y), x.max(y));
+            let bending =
+                a * (length - b) * (2.0 * length * b - b * b - a * a) / (6.0 * ei * length);
+            bending + kga.map_or(0.0, |kga| a * (length - b) / (kga * length))
+        };
+        let n = seats.len();
+        let matrix = DMatrix::from_fn(n, n, |i, j| {
+            g(seats[i], seats[j]) + if i == j { 1.0 / seat } else { 0.0 }
+        });
+        let load = DVector::from_fn(n, |i, _| g(seats[i], s));
+        let reactions = matrix.lu().solve(&load).unwrap();
+        g(s, s) - load.dot(&reactions)
+    }
+
+    #[test]
+    fn the_static_compliance_across_a_bay_matches_the_discretely_supported_beam() {
+        let track = Track::load("hunt-standard").unwrap();
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let r = &track.data.rail;
+        let kga = r.shear_coefficient * r.shear_modulus_pa * r.mass_kg_per_m / r.density_kg_per_m3;
+        let seat = track.series_foundation_n_per_m2() * track.spacing_m();
+        for (theory, shear) in [
+            (BeamTheory::Timoshenko, Some(kga)),
+            (BeamTheory::Euler, None),
+        ] {
+            let options = Options {
+                beam_theory: theory,
+                ..Options::default()
+            };
+            let pass = BeamPass::new(model.clone(), &track, 30.0, 0.1, &options).unwrap();
+            let (layout, stiffness, _) = pass.track_system(false, Coefficients::Stiffness);
+            let lu = stiffness.lu();
+            let seats = pass.reference_sleepers();
+            let centre = seats[seats.len() / 2];
+            let modes = pass.rail.modes;
+            let mut shape = vec![0.0; modes];
+            // Sixteen wheel positions across the centre bay: the model's compliance Zᵀ K⁻¹ Z and
+            // the closed form; their means and first harmonics (period = the bay).
+            let phases = 16;
+            let (mut model_c, mut exact_c) = (Vec::new(), Vec::new());
+            for p in 0..phases {
+                let s = centre + track.spacing_m() * p as f64 / phases as f64;
+                pass.rail.shape(s, &mut shape);
+                let rhs = DVector::from_fn(
+                    layout.total(),
+                    |i, _| if i < modes { shape[i] } else { 0.0 },
+                );
+                let u = lu.solve(&rhs).unwrap();
+                model_c.push((0..modes).map(|k| shape[k] * u[k]).sum::<f64>());
+                exact_c.push(discretely_supported_compliance(
+                    pass.rail.length_m,
+                    r.bending_stiffness_n_m2,
+                    shear,
+                    seat,
+                    &seats,
+                    s,
+                ));
+            }
+            let harmonics = |c: &[f64]| {
+                let mean = c.iter().sum::<f64>() / phases as f64;
+                let (mut re, mut im) = (0.0, 0.0);
+                for (p, value) in c.iter().enumerate() {
+                    let angle = 2.0 * PI * p as f64 / phases as f64;
+                    re += value * angle.cos();
+                    im += value * angle.sin();
+                }
+                let first = 2.0 * re.hypot(im) / phases as f64;
+                let spread = c.iter().copied().fold(f64::MIN, f64::max)
+                    / c.iter().copied().fold(f64::MAX, f64::min)
+                    - 1.0;
+                (mean, first / mean, spread)
+            };
+            let (mean, first, spread) = harmonics(&model_c);
+            let (exact_mean, exact_first, exact_spread) = harmonics(&exact_c);
+            eprintln!(
+                "{theory:?}: mean {mean:.4e} vs {exact_mean:.4e} m/N, first harmonic {:.3} % vs \
+                 {:.3} %, peak to peak {:.3} % vs {:.3} %",
+                100.0 * first,
+                100.0 * exact_first,
+                100.0 * spread,
+                100.0 * exact_spread
+            );
+            assert!((mean / exact_mean - 1.0).abs() < 0.02, "{theory:?} mean");
+            assert!(
+                (first / exact_first - 1.0).abs() < 0.03,
+                "{theory:?} first harmonic"
+            );
+            if theory == BeamTheory::Euler {
+                assert!(
+                    (spread / exact_spread - 1.0).abs() < 0.03,
+                    "Euler peak to peak"
+                );
+            } else {
+                // The shear kink under the force converges slowly in the modes (see MODES_PER_BAY).
+                assert!(spread / exact_spread > 0.8, "Timoshenko peak to peak");
             }
         }
     }
