@@ -731,11 +731,32 @@ fn track_a_vehicle_cannot_run_over_is_maintained_out_of_plan_or_refused() {
         "{:?}",
         outcome.warnings
     );
+    // Out-of-plan work is the policy's urgent work, recorded as such.
+    let out_of_plan: Vec<_> = outcome.events.iter().filter(|e| e.cycle == 0).collect();
+    assert!(!out_of_plan.is_empty(), "{:?}", outcome.events);
     assert!(
-        outcome.events.iter().any(|e| e.cycle == 0),
-        "{:?}",
-        outcome.events
+        out_of_plan
+            .iter()
+            .all(|e| e.kind.as_str() == "urgent-tamping"),
+        "{out_of_plan:?}"
     );
+    // Each warning of out-of-plan work has its event, and the first cycle's rows show the work.
+    let warned = outcome
+        .warnings
+        .iter()
+        .filter(|w| w.contains("out of plan"))
+        .count();
+    assert_eq!(warned, out_of_plan.len(), "{:?}", outcome.warnings);
+    for e in &out_of_plan {
+        assert!(
+            outcome
+                .rows
+                .iter()
+                .any(|r| r.cycle == 1 && r.section == e.section && r.tamped),
+            "section {}",
+            e.section
+        );
+    }
     let Err(Error::Divergence { message, .. }) = run_with(None) else {
         panic!("without maintenance the divergence stands");
     };

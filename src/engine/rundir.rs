@@ -936,3 +936,50 @@ pub fn read_finished(dir: &Path) -> Result<(Manifest, Scenario)> {
         Scenario::from_toml(&manifest.scenario, &format!("{} scenario", path.display()))?;
     Ok((manifest, scenario))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::Column;
+
+    fn messages(n: usize) -> Table {
+        Table::new()
+            .with("policy", Column::Str(vec!["p".into(); n]))
+            .with("realisation", Column::I64(vec![0; n]))
+            .with(
+                "message",
+                Column::Str((0..n).map(|i| format!("m{i}")).collect()),
+            )
+    }
+
+    #[test]
+    fn warnings_count_all_and_list_the_first_in_item_order() {
+        let mut warnings = Warnings::default();
+        assert_eq!(warnings.line(), None);
+        let item = |realisation| Item {
+            policy: 0,
+            realisation,
+        };
+        warnings.add("p", item(0), &messages(0));
+        warnings.add("p", item(1), &messages(15));
+        warnings.add("p", item(2), &messages(15));
+        assert_eq!(warnings.count, 30);
+        assert_eq!(warnings.first.len(), WARNINGS_LISTED);
+        assert_eq!(warnings.first[0], "policy 'p' realisation 1: m0");
+        assert_eq!(warnings.first[15], "policy 'p' realisation 2: m0");
+        let line = warnings.line().unwrap();
+        assert!(line.starts_with("30 warning(s)"), "{line}");
+        assert!(line.ends_with("policy 'p' realisation 1: m0"), "{line}");
+    }
+
+    #[test]
+    fn a_manifest_without_warnings_reads_as_none() {
+        let manifest = serde_json::json!({
+            "trackdet_version": "0", "schema_version": 1, "scenario_name": "s",
+            "scenario_hash": "h", "scenario": "", "seed": 1, "realisations": 1,
+            "policies": [], "shard": null, "items": 0, "wall_time_s": 0.0
+        });
+        let manifest: Manifest = serde_json::from_value(manifest).unwrap();
+        assert_eq!(manifest.warnings, Warnings::default());
+    }
+}

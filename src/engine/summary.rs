@@ -441,12 +441,20 @@ mod tests {
         let plan = crate::engine::plan(Scenario::example("default").unwrap().0, "default").unwrap();
         let cycles = cycles(&plan, 5);
         let name = plan.policies[0].name.clone();
+        // The speed restriction (realisation 1) is not an intervention: it counts nowhere.
         let events = Table::new()
-            .with("policy", Column::Str(vec![name.clone(); 3]))
-            .with("realisation", Column::I64(vec![0, 0, 3]))
-            .with("section", Column::I64(vec![1, 0, 1]))
-            .with("years", Column::F64(vec![2.0, 1.0, 3.0]))
-            .with("kind", Column::Str(vec!["tamping".to_string(); 3]));
+            .with("policy", Column::Str(vec![name.clone(); 4]))
+            .with("realisation", Column::I64(vec![0, 0, 3, 1]))
+            .with("section", Column::I64(vec![1, 0, 1, 0]))
+            .with("years", Column::F64(vec![2.0, 1.0, 3.0, 0.5]))
+            .with(
+                "kind",
+                Column::Str(
+                    ["tamping", "tamping", "urgent-tamping", "speed-restriction"]
+                        .map(String::from)
+                        .to_vec(),
+                ),
+            );
         let read = |start: usize, end: usize, _: &[&str]| Ok(cycles.slice(start, end));
         let summary = |budget: usize| {
             let mut builder = SummaryBuilder::new(&plan);
@@ -454,7 +462,7 @@ mod tests {
                 .add(&cycles.slice(0, 7), &events.slice(0, 1))
                 .unwrap();
             builder
-                .add(&cycles.slice(7, usize::MAX), &events.slice(1, 3))
+                .add(&cycles.slice(7, usize::MAX), &events.slice(1, 4))
                 .unwrap();
             builder.finish_within(&read, budget).unwrap()
         };
