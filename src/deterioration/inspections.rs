@@ -449,11 +449,18 @@ impl Care {
             &metric,
             rng,
         )?;
-        let Some(event) = event else {
+        let Some(mut event) = event else {
             return Ok(false);
         };
         for (k, s) in (a..b).enumerate() {
             sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+        }
+        if policy.run_out_m > 0.0 {
+            run_out(sleepers, (a, b), policy.run_out_m);
+            for (k, s) in (a..b).enumerate() {
+                levels[k] = sleepers.base_m[s] + sleepers.change_m[s];
+            }
+            event.sd_after_mm = 1e3 * metric(&levels);
         }
         if let Some(channel) = lateral {
             channel.line(policy, (a, b), &metric, rng)?;
@@ -470,6 +477,25 @@ impl Care {
     fn length_m(&self, section: usize) -> f64 {
         let (a, b) = self.ranges[section];
         (b - a) as f64 * self.dx_m
+    }
+}
+
+/// Ramps the new levels of the worked sleepers `a..b` out to the untouched track over
+/// `length_m` at each end (`Policy::run_out_m`): the step δ between the end sleeper and its
+/// outside neighbour is taken out in full at the neighbour and not at all `length_m` away,
+/// linearly between (a gradient δ / `length_m`). Both steps are measured before either ramp.
+fn run_out(sleepers: &mut Sleepers, (a, b): (usize, usize), length_m: f64) {
+    let level = |s: usize| sleepers.base_m[s] + sleepers.change_m[s];
+    let start = (a > 0).then(|| (a - 1, level(a) - level(a - 1)));
+    let end = (b < sleepers.x_m.len()).then(|| (b, level(b - 1) - level(b)));
+    for (outside, step) in start.into_iter().chain(end) {
+        let x0 = sleepers.x_m[outside];
+        for s in a..b {
+            let weight = 1.0 - (sleepers.x_m[s] - x0).abs() / length_m;
+            if weight > 0.0 {
+                sleepers.change_m[s] -= step * weight;
+            }
+        }
     }
 }
 

@@ -740,6 +740,22 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
     Ok((peak, statics, wheel))
 }
 
+/// The section across the boundary of `section` nearer to `x_m`, if there is one.
+fn neighbour(
+    section: usize,
+    x_m: f64,
+    profile: &Profile,
+    ranges: &[(usize, usize)],
+) -> Option<usize> {
+    let (a, b) = ranges[section];
+    let x = |sample: usize| profile.x0_m + sample as f64 * profile.dx_m;
+    if x_m - x(a) < x(b) - x_m {
+        section.checked_sub(1)
+    } else {
+        Some(section + 1).filter(|&n| n < ranges.len())
+    }
+}
+
 /// The section holding position `x_m`; `None` past the last section the indices keep.
 fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> Option<usize> {
     let sample = ((x_m - profile.x0_m) / profile.dx_m).round().max(0.0) as usize;
@@ -807,9 +823,10 @@ struct Track<'a> {
 /// [`Prepared::run`]) means the track there is beyond what the vehicle can run over: a track
 /// state for the policy, not the end of the run. The section under the divergence gets urgent
 /// work at once (out of plan: an `urgent-tamping` event, or the renewal the tamping cap asks
-/// for, and a warning) and the passes are rerun. Each section is treated so at most once per
-/// call; without maintenance, outside the sections, or when the policy would do nothing there
-/// (a tamping cap), the divergence stands and is returned.
+/// for, and a warning) and the passes are rerun; if it diverges there again, the neighbour
+/// across the nearer boundary is worked too (a level step has two sides). Each section is
+/// treated so at most once per call; without maintenance, outside the sections, or when the
+/// policy would do nothing there (a tamping cap), the divergence stands and is returned.
 fn runnable_forces<M: Rng + ?Sized>(
     point: Point,
     track: &mut Track,
@@ -852,16 +869,23 @@ fn runnable_forces<M: Rng + ?Sized>(
         let Error::Divergence { x_m, message } = error else {
             return Err(error);
         };
-        let section = track
+        let under = track
             .sleepers
             .x_m
             .iter()
             .position(|&x| x >= x_m)
             .and_then(|s| track.sleepers.section[s]);
+        // A divergence can sit at a level step between two sections: when the section under
+        // it was treated, its neighbour across the nearer boundary is next.
+        let section = under.map(|s| match neighbour(s, x_m, profile, ranges) {
+            Some(n) if treated[s] && !treated[n] => n,
+            _ => s,
+        });
         let refusal = match section {
             None => Some("it lies outside the maintained sections".to_string()),
             Some(s) if treated[s] => Some(format!(
-                "maintaining section {s} out of plan did not make it runnable"
+                "maintaining section {s} (and its neighbour) out of plan did not make it \
+                 runnable"
             )),
             Some(s) => care.out_of_plan(
                 point,

@@ -96,10 +96,28 @@ pub struct Policy {
     /// with the tamping the main trigger starts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lining_limit_mm: Option<f64>,
+    /// Run-out length (m): a tamper ramps its level change out to the untouched track over this
+    /// length at each end of the work instead of leaving a step (the worked section's end
+    /// sleepers blend linearly into the neighbours' levels). Default 20 m: a 20 mm step out at
+    /// 1:1000, the run-off gradient tamping practice keeps to on main lines (typically 10-20 m)
+    /// [M]. 0 = no run-out (steps at the section ends stay).
+    #[serde(
+        default = "default_run_out_m",
+        skip_serializing_if = "is_default_run_out"
+    )]
+    pub run_out_m: f64,
 }
 
 fn default_inspection_interval_months() -> f64 {
     6.0
+}
+
+fn default_run_out_m() -> f64 {
+    20.0
+}
+
+fn is_default_run_out(run_out_m: &f64) -> bool {
+    *run_out_m == default_run_out_m()
 }
 
 /// One section's measured condition at a cycle, in mm.
@@ -294,6 +312,13 @@ impl Policy {
             "inspection_interval_months",
             self.inspection_interval_months,
             "in (0, 120]",
+        )?;
+        require(
+            self.run_out_m >= 0.0 && self.run_out_m <= 200.0,
+            context,
+            "run_out_m",
+            self.run_out_m,
+            "in [0, 200]",
         )?;
         if let Some(urgent) = &self.urgent {
             urgent.validate(&format!("{context}.urgent"))?;

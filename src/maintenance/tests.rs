@@ -70,6 +70,7 @@ fn base_policy(trigger: Trigger) -> Policy {
         max_tampings: None,
         renewal: None,
         lining_limit_mm: None,
+        run_out_m: 20.0,
     }
 }
 
