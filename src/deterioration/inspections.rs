@@ -508,3 +508,42 @@ fn work_kind(action: Action) -> Option<EventKind> {
         Action::UrgentTamp => Some(EventKind::UrgentTamping),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settlement::SleeperState;
+
+    #[test]
+    fn a_run_out_ramps_a_step_out_at_the_gradient_step_over_length() {
+        // 100 sleepers at 0.5 m; sleepers 40..80 worked 10 mm above their neighbours.
+        let n = 100;
+        let mut sleepers = Sleepers {
+            x_m: (0..n).map(|i| 0.5 * i as f64).collect(),
+            base_m: vec![0.0; n],
+            change_m: (0..n)
+                .map(|i| if (40..80).contains(&i) { 0.01 } else { 0.0 })
+                .collect(),
+            states: vec![SleeperState::default(); n],
+            beta_per_m: 1.0,
+            seat_stiffness_n_per_m: 60e6,
+            section: vec![None; n],
+            spans: vec![(40, 80)],
+        };
+        run_out(&mut sleepers, (40, 80), 10.0);
+        let level_mm = |i: usize| 1e3 * sleepers.change_m[i];
+        // d metres from the outside neighbour the level is 10 mm x d / 10 m (1:1000).
+        for i in 40..80 {
+            let d = (0.5 * (i as f64 - 39.0)).min(0.5 * (80.0 - i as f64));
+            let expected = 10.0 * (d / 10.0).min(1.0);
+            assert!(
+                (level_mm(i) - expected).abs() < 1e-9,
+                "{i}: {}",
+                level_mm(i)
+            );
+        }
+        // The neighbours are untouched.
+        assert_eq!(level_mm(39), 0.0);
+        assert_eq!(level_mm(80), 0.0);
+    }
+}

@@ -626,6 +626,10 @@ mod tests {
                 "policy[0].maintenance.delay_months = -1: must be in [0, 1200]",
             ),
             (
+                default_text().replacen(inspection, "run_out_m = 500", 1),
+                "policy[0].maintenance.run_out_m = 500: must be in [0, 200]",
+            ),
+            (
                 default_text().replacen("response_days = 7", "response_days = 400", 1),
                 "policy[0].maintenance.urgent.response_days = 400: must be in [0, 365]",
             ),
