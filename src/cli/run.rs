@@ -126,6 +126,9 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
     if args.quiet {
         return Ok(String::new());
     }
+    if let Some(line) = report.manifest.warnings.line() {
+        eprintln!("trackdet run: {line}");
+    }
     Ok(report.text(&request.plan))
 }
 

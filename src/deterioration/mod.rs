@@ -3,9 +3,11 @@
 //! every vehicle type of the traffic runs over the current geometry; each sleeper's peak
 //! ballast force per axle becomes an effective load (docs/settlement.md §1), the loads of the cycle
 //! are combined by the law's rule and the law advances the sleeper's state; sleeper levels
-//! become the loaded running surface (Geometry, below); sections whose quality crosses the
-//! maintenance policy's limit are tamped. `feedback = false` computes the forces once, on the
-//! initial geometry, for all cycles (Hunt's one-shot procedure).
+//! become the loaded running surface (Geometry, below). Maintenance acts at the policy's
+//! inspections, which fall between the force updates: the laws advance with the cycle's loads
+//! to each inspection, a fraction of the cycle's passes at a time (`inspections`).
+//! `feedback = false` computes the forces once, on the initial geometry, for all cycles (Hunt's
+//! one-shot procedure).
 //!
 //! Geometry: the route's own profile (random part, measured samples and defects) plus the level
 //! change of each sleeper (settlement down, tamping lift up) as the loaded rail sees it: the
@@ -22,6 +24,7 @@
 //! scenarios or printing.
 
 pub mod field;
+mod inspections;
 pub mod lateral;
 
 pub use lateral::{LateralRow, LateralSettings};
@@ -29,9 +32,7 @@ pub use lateral::{LateralRow, LateralSettings};
 use rand::{Rng, RngExt};
 
 use crate::error::{Error, Result};
-use crate::maintenance::{
-    Action, Event, Policy, Section, SectionCondition, SectionMaintenance, Trigger,
-};
+use crate::maintenance::{Event, Inspection, Policy, SectionMaintenance, Trigger, YEARS_SLACK};
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Geometry, Profile};
 use crate::psd::Band;
@@ -40,6 +41,7 @@ use crate::solver::lateral::WheelLoads;
 use crate::solver::{Options, PassResult, Prepared, Solver};
 
 use crate::vehicle::Vehicle;
+use inspections::{Care, Point};
 use lateral::{LateralChannel, LateralForces};
 
 /// One vehicle type of the traffic.
@@ -137,6 +139,8 @@ pub struct Snapshot {
 pub struct Outcome {
     pub rows: Vec<SectionRow>,
     pub events: Vec<Event>,
+    /// Every section at every inspection (with maintenance).
+    pub inspections: Vec<Inspection>,
     pub snapshots: Vec<Snapshot>,
     /// Peak forces per vehicle type, section and cycle.
     pub type_rows: Vec<TypeRow>,
@@ -171,6 +175,7 @@ struct Sleepers {
 }
 
 /// Forces of one cycle, per vehicle type, on the route's sleepers.
+#[derive(Clone)]
 struct CycleForces {
     /// [type][sleeper * axles + axle] peak ballast force (N).
     peak_n: Vec<Vec<f64>>,
@@ -244,6 +249,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let mut outcome = Outcome {
         rows: Vec::new(),
         events: Vec::new(),
+        inspections: Vec::new(),
         snapshots: Vec::new(),
         type_rows: Vec::new(),
         sleeper_x_m: sleepers.x_m.clone(),
@@ -255,16 +261,29 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let mut vertical = base.clone();
     let mut settlement = vec![0.0; base.len()];
     surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+    let mut care = Care::new(settings, traffic, &vertical_solver, profile, &ranges)?;
+    let start = Point {
+        cycle: 0,
+        years: 0.0,
+        mgt: 0.0,
+        inspect: false,
+    };
+    // Out-of-plan work before the first cycle shows in cycle 1's rows.
+    let mut tamped_at_start = vec![false; ranges.len()];
     let (mut forces, mut lateral_forces) = runnable_forces(
-        (profile, &base),
-        (&mut vertical, &mut settlement),
-        (&prepared, &ranges, settings),
-        &mut sleepers,
-        &mut maintenance,
-        lateral.as_mut(),
-        (0, 0.0),
+        start,
+        &mut Track {
+            base: &base,
+            vertical: &mut vertical,
+            settlement: &mut settlement,
+            sleepers: &mut sleepers,
+            maintenance: &mut maintenance,
+            lateral: lateral.as_mut(),
+        },
+        (profile, &prepared, &ranges, settings),
+        &mut care,
         maintenance_rng,
-        &mut outcome,
+        (&mut outcome, &mut tamped_at_start),
     )?;
     record(
         &mut outcome,
@@ -280,64 +299,144 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     outcome
         .snapshots
         .push(snapshot(0, &vertical, &settlement, lateral.as_ref()));
+    // Hunt's one-shot procedure computes every force on the initial geometry.
+    let initial = (!settings.feedback).then(|| vertical.clone());
+    let years_per_cycle = settings.years_per_cycle;
+    let mut step_traffic = traffic.to_vec();
+    let mut cycles_done = 0.0;
     for cycle in 1..=settings.cycles {
-        if settings.feedback && cycle > 1 {
-            (forces, lateral_forces) = runnable_forces(
-                (profile, &base),
-                (&mut vertical, &mut settlement),
-                (&prepared, &ranges, settings),
-                &mut sleepers,
-                &mut maintenance,
-                lateral.as_mut(),
-                (cycle, (cycle - 1) as f64 * settings.years_per_cycle),
-                maintenance_rng,
-                &mut outcome,
-            )?;
-        }
-        settle(&mut sleepers, traffic, &forces, &settings.law, cycle)?;
-        if let (Some(channel), Some(lateral_forces)) = (lateral.as_mut(), lateral_forces.as_ref()) {
-            channel.settle(traffic, lateral_forces, &sleepers.x_m, cycle)?;
-            channel.update_alignment(profile, &sleepers.x_m);
-        }
-        let years = cycle as f64 * settings.years_per_cycle;
-        surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
-        let tamped = if settings.maintenance.is_some() {
-            let conditions = quality::sections(
-                &vertical,
-                profile.x0_m,
-                profile.dx_m,
-                settings.section_m,
-                settings.limits,
-            )?;
-            let lateral_sd_mm = match &lateral {
-                Some(channel) => Some(channel.section_sd_mm(profile, settings.section_m)?),
-                None => None,
-            };
-            let tamped = maintain(
-                &mut sleepers,
-                &mut maintenance,
-                settings,
-                cycle,
-                years,
-                (&conditions, lateral_sd_mm.as_deref()),
-                maintenance_rng,
-                &mut outcome.events,
-                lateral.as_mut(),
-            )?;
-            if tamped.iter().any(|&t| t) {
-                surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
-                if let Some(channel) = lateral.as_mut() {
-                    channel.update_alignment(profile, &sleepers.x_m);
-                }
-            }
-            tamped
+        let mut tamped = if cycle == 1 {
+            std::mem::take(&mut tamped_at_start)
         } else {
             vec![false; ranges.len()]
         };
+        if settings.feedback && cycle > 1 {
+            let point = Point {
+                cycle,
+                years: (cycle - 1) as f64 * settings.years_per_cycle,
+                mgt: cycles_done * mgt_per_cycle,
+                inspect: false,
+            };
+            (forces, lateral_forces) = runnable_forces(
+                point,
+                &mut Track {
+                    base: &base,
+                    vertical: &mut vertical,
+                    settlement: &mut settlement,
+                    sleepers: &mut sleepers,
+                    maintenance: &mut maintenance,
+                    lateral: lateral.as_mut(),
+                },
+                (profile, &prepared, &ranges, settings),
+                &mut care,
+                maintenance_rng,
+                (&mut outcome, &mut tamped),
+            )?;
+            care.refresh(
+                profile,
+                &vertical,
+                &forces,
+                &sleepers,
+                &ranges,
+                settings,
+                &maintenance,
+            )?;
+        }
+        let end = cycle as f64 * years_per_cycle;
+        let mut years = (cycle - 1) as f64 * years_per_cycle;
+        loop {
+            // Settle to the next inspection or due work (or the cycle's end) with the cycle's
+            // loads, a fraction of its passes at a time.
+            let (next, inspect) = care.next_point(years, end, &maintenance);
+            let fraction = if years_per_cycle > 0.0 {
+                (next - years) / years_per_cycle
+            } else {
+                1.0
+            };
+            if fraction > 0.0 {
+                for (step, full) in step_traffic.iter_mut().zip(traffic) {
+                    step.vehicles_per_cycle = full.vehicles_per_cycle * fraction;
+                }
+                settle(
+                    &mut sleepers,
+                    &step_traffic,
+                    care.effective(&forces),
+                    &settings.law,
+                    cycle,
+                )?;
+                if let (Some(channel), Some(lateral_forces)) =
+                    (lateral.as_mut(), lateral_forces.as_ref())
+                {
+                    channel.settle(&step_traffic, lateral_forces, &sleepers.x_m, cycle)?;
+                    channel.update_alignment(profile, &sleepers.x_m);
+                }
+                cycles_done += fraction;
+                surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+            }
+            years = next;
+            if settings.maintenance.is_some() {
+                let point = Point {
+                    cycle,
+                    years,
+                    mgt: cycles_done * mgt_per_cycle,
+                    inspect,
+                };
+                let change = care.act(
+                    point,
+                    profile,
+                    &vertical,
+                    &mut sleepers,
+                    &mut maintenance,
+                    maintenance_rng,
+                    &mut outcome,
+                    lateral.as_mut(),
+                    &mut tamped,
+                )?;
+                if change.worked {
+                    surface(profile, &base, &sleepers, &mut vertical, &mut settlement);
+                    if let Some(channel) = lateral.as_mut() {
+                        channel.update_alignment(profile, &sleepers.x_m);
+                    }
+                    if settings.feedback {
+                        // Tamping changes the geometry the traffic runs over, so the forces.
+                        (forces, lateral_forces) = runnable_forces(
+                            point,
+                            &mut Track {
+                                base: &base,
+                                vertical: &mut vertical,
+                                settlement: &mut settlement,
+                                sleepers: &mut sleepers,
+                                maintenance: &mut maintenance,
+                                lateral: lateral.as_mut(),
+                            },
+                            (profile, &prepared, &ranges, settings),
+                            &mut care,
+                            maintenance_rng,
+                            (&mut outcome, &mut tamped),
+                        )?;
+                    }
+                }
+                if change.worked || change.restrictions {
+                    let geometry = initial.as_deref().unwrap_or(&vertical);
+                    care.refresh(
+                        profile,
+                        geometry,
+                        &forces,
+                        &sleepers,
+                        &ranges,
+                        settings,
+                        &maintenance,
+                    )?;
+                }
+            }
+            if next + YEARS_SLACK >= end {
+                break;
+            }
+        }
         let traffic_so_far = [
             cycle as f64 * axles_per_cycle,
             cycle as f64 * mgt_per_cycle,
-            years,
+            end,
         ];
         record(
             &mut outcome,
@@ -346,7 +445,10 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
             profile,
             &vertical,
             &sleepers,
-            (&forces, lateral.as_ref().zip(lateral_forces.as_ref())),
+            (
+                care.effective(&forces),
+                lateral.as_ref().zip(lateral_forces.as_ref()),
+            ),
             &tamped,
             settings,
         )?;
@@ -356,6 +458,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
                 .push(snapshot(cycle, &vertical, &settlement, lateral.as_ref()));
         }
     }
+    care.close(settings.cycles, &mut maintenance, &mut outcome.events);
     outcome.sleeper_settlement_m = sleepers.change_m.iter().map(|c| -c).collect();
     if let Some(channel) = &lateral {
         outcome.sleeper_lateral_shift_m = channel.shift_m().to_vec();
@@ -413,12 +516,18 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
         ));
     }
     if let Some(policy) = &settings.maintenance {
-        let needs_time =
-            matches!(policy.trigger, Trigger::FixedInterval { .. }) || policy.delay_years > 0.0;
+        let needs_time = matches!(policy.trigger, Trigger::FixedInterval { .. })
+            || policy.delay_years > 0.0
+            || policy.delay_months > 0.0
+            || policy
+                .urgent
+                .as_ref()
+                .is_some_and(|u| u.response_days > 0.0);
         if needs_time && settings.years_per_cycle <= 0.0 {
             return Err(Error::input(
-                "maintenance: a fixed-interval trigger or delay_years needs calendar time per cycle, \
-                 which this run does not have (use delay_cycles, or a scenario with cycle years)",
+                "maintenance: a fixed-interval trigger, delay_years, delay_months or \
+                 urgent.response_days needs calendar time per cycle, which this run does not \
+                 have (use delay_cycles, or a scenario with cycle years)",
             ));
         }
     }
@@ -521,93 +630,6 @@ fn pass_geometry(
     let x0 = profile.x0_m - pad as f64 * profile.dx_m;
     let lateral_samples = lateral.map_or_else(Vec::new, |l| l.pass_samples(profile, pad));
     Geometry::new(x0, profile.dx_m, samples, lateral_samples, &profile.defects)
-}
-
-/// The forces of a cycle's passes over the current surface. A pass that diverges at every
-/// step (see [`Prepared::run`]) means the track there is beyond what the vehicle can run over:
-/// the policy acts at once with its next intervention on the section under the divergence (out
-/// of plan, an event of this cycle, and a warning) and the passes are rerun. Each section is
-/// treated so at most once per cycle; without maintenance, outside the sections, or when the
-/// policy would do nothing there (a tamping cap), the divergence stands.
-#[allow(clippy::too_many_arguments)]
-fn runnable_forces<R: Rng + ?Sized>(
-    (profile, base): (&Profile, &[f64]),
-    (vertical, settlement): (&mut [f64], &mut [f64]),
-    (prepared, ranges, settings): (&[Prepared], &[(usize, usize)], &Settings),
-    sleepers: &mut Sleepers,
-    maintenance: &mut [SectionMaintenance],
-    mut lateral: Option<&mut LateralChannel>,
-    (cycle, years): (usize, f64),
-    rng: &mut R,
-    outcome: &mut Outcome,
-) -> Result<(CycleForces, Option<LateralForces>)> {
-    let mut treated = vec![false; ranges.len()];
-    loop {
-        let error = match cycle_forces(
-            profile,
-            vertical,
-            prepared,
-            sleepers,
-            ranges,
-            settings,
-            lateral.as_deref(),
-        ) {
-            Ok((forces, lateral_forces)) => {
-                outcome
-                    .warnings
-                    .extend(forces.step_warnings.iter().cloned());
-                return Ok((forces, lateral_forces));
-            }
-            Err(error) => error,
-        };
-        let Error::Divergence { x_m, message } = error else {
-            return Err(error);
-        };
-        let section = sleepers
-            .x_m
-            .iter()
-            .position(|&x| x >= x_m)
-            .and_then(|s| sleepers.section[s]);
-        let policy = settings.maintenance.as_ref();
-        let action = match (section, policy) {
-            (Some(section), Some(policy)) if !treated[section] => {
-                policy.next_action(&maintenance[section])
-            }
-            _ => Action::Nothing,
-        };
-        let (Some(section), Some(policy), false) = (section, policy, action == Action::Nothing)
-        else {
-            let why = match (section, policy) {
-                (None, _) => "it lies outside the maintained sections".to_string(),
-                (_, None) => "the policy has no maintenance to act on it".to_string(),
-                (Some(s), _) if treated[s] => {
-                    format!("maintaining section {s} out of plan did not make it runnable")
-                }
-                (Some(s), _) => format!("the policy does no more work on section {s}"),
-            };
-            return Err(Error::Divergence {
-                x_m,
-                message: format!("cycle {cycle}: {message}; {why}"),
-            });
-        };
-        treated[section] = true;
-        intervene(
-            sleepers,
-            &mut maintenance[section],
-            (policy, action, section),
-            (cycle, years),
-            rng,
-            &mut outcome.events,
-            lateral.as_deref_mut(),
-        )?;
-        surface(profile, base, sleepers, vertical, settlement);
-        if let Some(channel) = lateral.as_deref_mut() {
-            channel.update_alignment(profile, &sleepers.x_m);
-        }
-        outcome.warnings.push(format!(
-            "cycle {cycle}: {message}; section {section} was maintained out of plan"
-        ));
-    }
 }
 
 fn cycle_forces(
@@ -718,6 +740,22 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
     Ok((peak, statics, wheel))
 }
 
+/// The section across the boundary of `section` nearer to `x_m`, if there is one.
+fn neighbour(
+    section: usize,
+    x_m: f64,
+    profile: &Profile,
+    ranges: &[(usize, usize)],
+) -> Option<usize> {
+    let (a, b) = ranges[section];
+    let x = |sample: usize| profile.x0_m + sample as f64 * profile.dx_m;
+    if x_m - x(a) < x(b) - x_m {
+        section.checked_sub(1)
+    } else {
+        Some(section + 1).filter(|&n| n < ranges.len())
+    }
+}
+
 /// The section holding position `x_m`; `None` past the last section the indices keep.
 fn section_of(x_m: f64, profile: &Profile, ranges: &[(usize, usize)]) -> Option<usize> {
     let sample = ((x_m - profile.x0_m) / profile.dx_m).round().max(0.0) as usize;
@@ -771,91 +809,118 @@ fn sleeper_sd(levels: &[f64], spacing_m: f64) -> f64 {
     quality::standard_deviation(&quality::band_pass(levels, spacing_m, &Band::D1))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn maintain<R: Rng + ?Sized>(
-    sleepers: &mut Sleepers,
-    maintenance: &mut [SectionMaintenance],
-    settings: &Settings,
-    cycle: usize,
-    years: f64,
-    (conditions, lateral_sd_mm): (&[SectionQuality], Option<&[f64]>),
-    rng: &mut R,
-    events: &mut Vec<Event>,
-    mut lateral: Option<&mut LateralChannel>,
-) -> Result<Vec<bool>> {
-    let mut tamped = vec![false; sleepers.spans.len()];
-    let Some(policy) = &settings.maintenance else {
-        return Ok(tamped);
-    };
-    for section in 0..sleepers.spans.len() {
-        // The trigger sees the same indices the outputs report (the loaded surface, D1).
-        let condition = SectionCondition {
-            sd_mm: 1e3 * conditions[section].sd_d1_m,
-            worst_defect_mm: 1e3 * conditions[section].max_abs_d1_m,
-            lateral_sd_mm: lateral_sd_mm.map(|sd| sd[section]),
-        };
-        let action = policy.decide(&mut maintenance[section], cycle as u64, years, condition);
-        if matches!(action, Action::Nothing) {
-            continue;
-        }
-        tamped[section] = intervene(
-            sleepers,
-            &mut maintenance[section],
-            (policy, action, section),
-            (cycle, years),
-            rng,
-            events,
-            lateral.as_deref_mut(),
-        )?;
-    }
-    Ok(tamped)
+/// The evolving track of one run, borrowed for work outside the inspections.
+struct Track<'a> {
+    base: &'a [f64],
+    vertical: &'a mut Vec<f64>,
+    settlement: &'a mut Vec<f64>,
+    sleepers: &'a mut Sleepers,
+    maintenance: &'a mut Vec<SectionMaintenance>,
+    lateral: Option<&'a mut LateralChannel>,
 }
 
-/// Carries out `action` of `policy` on one section (levels, settlement states, lining) and
-/// records its event; true if something was done.
-fn intervene<R: Rng + ?Sized>(
-    sleepers: &mut Sleepers,
-    maintenance: &mut SectionMaintenance,
-    (policy, action, section): (&Policy, Action, usize),
-    (cycle, years): (usize, f64),
-    rng: &mut R,
-    events: &mut Vec<Event>,
-    lateral: Option<&mut LateralChannel>,
-) -> Result<bool> {
-    let spacing = if sleepers.x_m.len() > 1 {
-        sleepers.x_m[1] - sleepers.x_m[0]
-    } else {
-        1.0
-    };
-    let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
-    let (a, b) = sleepers.spans[section];
-    let mut levels: Vec<f64> = (a..b)
-        .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
-        .collect();
-    let event = policy.intervene(
-        action,
-        cycle as u64,
-        years,
-        Section {
-            index: section,
-            levels_m: &mut levels,
-            sleepers: &mut sleepers.states[a..b],
-            maintenance,
-        },
-        &metric,
-        rng,
-    )?;
-    let Some(event) = event else {
-        return Ok(false);
-    };
-    for (k, s) in (a..b).enumerate() {
-        sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+/// The line-speed forces on the current geometry. A pass that diverges at every step (see
+/// [`Prepared::run`]) means the track there is beyond what the vehicle can run over: a track
+/// state for the policy, not the end of the run. The section under the divergence gets urgent
+/// work at once (out of plan: an `urgent-tamping` event, or the renewal the tamping cap asks
+/// for, and a warning) and the passes are rerun; if it diverges there again, the neighbour
+/// across the nearer boundary is worked too (a level step has two sides). Each section is
+/// treated so at most once per call; without maintenance, outside the sections, or when the
+/// policy would do nothing there (a tamping cap), the divergence stands and is returned.
+fn runnable_forces<M: Rng + ?Sized>(
+    point: Point,
+    track: &mut Track,
+    (profile, prepared, ranges, settings): (&Profile, &[Prepared], &[(usize, usize)], &Settings),
+    care: &mut Care,
+    rng: &mut M,
+    (outcome, tamped): (&mut Outcome, &mut [bool]),
+) -> Result<(CycleForces, Option<LateralForces>)> {
+    let mut treated = vec![false; ranges.len()];
+    loop {
+        let error = match cycle_forces(
+            profile,
+            track.vertical,
+            prepared,
+            track.sleepers,
+            ranges,
+            settings,
+            track.lateral.as_deref(),
+        ) {
+            Ok(forces) => {
+                outcome
+                    .warnings
+                    .extend(forces.0.step_warnings.iter().cloned());
+                care.forces_changed();
+                if treated.iter().any(|&t| t) {
+                    care.refresh(
+                        profile,
+                        track.vertical,
+                        &forces.0,
+                        track.sleepers,
+                        ranges,
+                        settings,
+                        track.maintenance,
+                    )?;
+                }
+                return Ok(forces);
+            }
+            Err(error) => error,
+        };
+        let Error::Divergence { x_m, message } = error else {
+            return Err(error);
+        };
+        let under = track
+            .sleepers
+            .x_m
+            .iter()
+            .position(|&x| x >= x_m)
+            .and_then(|s| track.sleepers.section[s]);
+        // A divergence can sit at a level step between two sections: when the section under
+        // it was treated, its neighbour across the nearer boundary is next.
+        let section = under.map(|s| match neighbour(s, x_m, profile, ranges) {
+            Some(n) if treated[s] && !treated[n] => n,
+            _ => s,
+        });
+        let refusal = match section {
+            None => Some("it lies outside the maintained sections".to_string()),
+            Some(s) if treated[s] => Some(format!(
+                "maintaining section {s} (and its neighbour) out of plan did not make it \
+                 runnable"
+            )),
+            Some(s) => care.out_of_plan(
+                point,
+                s,
+                track.sleepers,
+                track.maintenance,
+                rng,
+                outcome,
+                track.lateral.as_deref_mut(),
+            )?,
+        };
+        if let Some(why) = refusal {
+            return Err(Error::Divergence {
+                x_m,
+                message: format!("cycle {}: {message}; {why}", point.cycle),
+            });
+        }
+        let section = section.expect("refused above when outside the sections");
+        treated[section] = true;
+        tamped[section] = true;
+        surface(
+            profile,
+            track.base,
+            track.sleepers,
+            track.vertical,
+            track.settlement,
+        );
+        if let Some(channel) = track.lateral.as_deref_mut() {
+            channel.update_alignment(profile, &track.sleepers.x_m);
+        }
+        outcome.warnings.push(format!(
+            "cycle {}: {message}; section {section} was maintained out of plan",
+            point.cycle
+        ));
     }
-    if let Some(channel) = lateral {
-        channel.line(policy, (a, b), &metric, rng)?;
-    }
-    events.push(event);
-    Ok(true)
 }
 
 /// The running surface: base profile plus the loaded-rail level of the sleeper level changes.

@@ -45,7 +45,7 @@ use crate::track::Track;
 use crate::vehicle::Vehicle;
 
 /// Output schema version (bump when a column changes).
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// One policy, resolved: vehicles loaded, volumes turned into vehicles per cycle.
 #[derive(Debug, Clone)]
@@ -421,19 +421,22 @@ impl Plan {
     }
 
     /// Writes the run's tables into `dir` from the items in `checkpoint`, streamed in item
-    /// order (one item in memory at a time), and returns the summary table.
+    /// order (one item in memory at a time), and returns the summary table and the run's
+    /// warnings.
     pub fn write_tables(
         &self,
         items: &[Item],
         checkpoint: &dyn Checkpoint,
         dir: &std::path::Path,
-    ) -> Result<Table> {
+    ) -> Result<(Table, rundir::Warnings)> {
         let empty = self.empty_tables();
         let path = |name: &str| dir.join(format!("{name}.parquet"));
-        let mut cycles = ParquetStream::create(&path("cycles"), &empty.cycles)?;
-        let mut events = ParquetStream::create(&path("events"), &empty.events)?;
-        let mut spectra = ParquetStream::create(&path("spectra"), &empty.spectra)?;
+        let mut streams = rundir::ITEM_TABLES
+            .iter()
+            .map(|&kind| ParquetStream::create(&path(kind), empty.get(kind).expect("a kind")))
+            .collect::<Result<Vec<_>>>()?;
         let mut summary = SummaryBuilder::new(self);
+        let mut warnings = rundir::Warnings::default();
         for &item in items {
             let tables = checkpoint.load(item)?.ok_or_else(|| {
                 Error::Format(format!(
@@ -441,20 +444,21 @@ impl Plan {
                     self.policies[item.policy].name, item.realisation
                 ))
             })?;
-            cycles.push(&tables.cycles)?;
-            events.push(&tables.events)?;
-            spectra.push(&tables.spectra)?;
+            for (stream, kind) in streams.iter_mut().zip(rundir::ITEM_TABLES) {
+                stream.push(tables.get(kind).expect("a kind"))?;
+            }
             summary.add(&tables.cycles, &tables.events)?;
+            warnings.add(&self.policies[item.policy].name, item, &tables.warnings);
         }
-        cycles.finish()?;
-        events.finish()?;
-        spectra.finish()?;
+        for stream in streams {
+            stream.finish()?;
+        }
         let cycles_path = path("cycles");
         let table = summary.finish(&|start, end, columns| {
             crate::output::read_parquet_rows(&cycles_path, Some(columns), start, end - start)
         })?;
         crate::output::write_table(&path("summary"), &table)?;
-        Ok(table)
+        Ok((table, warnings))
     }
 
     /// The cycles and events rows of one item.
@@ -474,7 +478,6 @@ impl Plan {
         ));
         let events = &outcome.events;
         let m = events.len();
-        let years_per_cycle = self.policies[item.policy].years_per_cycle;
         let e = |get: &dyn Fn(&crate::maintenance::Event) -> f64| {
             Column::F64(events.iter().map(get).collect())
         };
@@ -485,7 +488,7 @@ impl Plan {
                 "cycle",
                 Column::I64(events.iter().map(|ev| ev.cycle as i64).collect()),
             )
-            .with("years", e(&|ev| ev.cycle as f64 * years_per_cycle))
+            .with("years", e(&|ev| ev.years))
             .with(
                 "section",
                 Column::I64(events.iter().map(|ev| ev.section as i64).collect()),
@@ -502,11 +505,17 @@ impl Plan {
             .with("sd_before_mm", e(&|ev| ev.sd_before_mm))
             .with("sd_after_mm", e(&|ev| ev.sd_after_mm))
             .with("mean_lift_mm", e(&|ev| ev.mean_lift_mm))
-            .with("max_lift_mm", e(&|ev| ev.max_lift_mm));
+            .with("max_lift_mm", e(&|ev| ev.max_lift_mm))
+            .with("start_years", e(&|ev| ev.years))
+            .with("end_years", e(&|ev| ev.end_years))
+            .with("length_m", e(&|ev| ev.length_m));
         ItemTables {
             cycles,
             events: events_table,
+            inspections: inspections_table(name, item, &outcome.inspections),
+            costs: costs_table(name, item, &self.scenario.costs, outcome),
             spectra: self.spectra_table(item, outcome),
+            warnings: warnings_table(name, item, &outcome.warnings),
         }
     }
 
@@ -561,6 +570,7 @@ impl Plan {
             &Outcome {
                 rows: Vec::new(),
                 events: Vec::new(),
+                inspections: Vec::new(),
                 snapshots: Vec::new(),
                 type_rows: Vec::new(),
                 sleeper_x_m: Vec::new(),
@@ -651,10 +661,91 @@ fn push_lateral_columns(table: &mut Table, rows: &[deterioration::SectionRow]) {
     table.push("peak_lateral_ratio", f(&|l| l.peak_ratio));
 }
 
+/// The inspections of one item: a row per section and inspection with the measured indices
+/// and the decision taken (`action`: none, tamping, renewal, urgent-tamping, speed-restriction).
+fn inspections_table(policy: &str, item: Item, rows: &[crate::maintenance::Inspection]) -> Table {
+    let n = rows.len();
+    let f = |get: &dyn Fn(&crate::maintenance::Inspection) -> f64| {
+        Column::F64(rows.iter().map(get).collect())
+    };
+    Table::new()
+        .with("policy", Column::Str(vec![policy.to_string(); n]))
+        .with("realisation", Column::I64(vec![item.realisation as i64; n]))
+        .with("years", f(&|r| r.years))
+        .with("mgt", f(&|r| r.mgt))
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
+        .with("sd_d1_mm", f(&|r| r.condition.sd_mm))
+        .with("max_abs_d1_mm", f(&|r| r.condition.worst_defect_mm))
+        .with(
+            "action",
+            Column::Str(rows.iter().map(|r| r.action_str().to_string()).collect()),
+        )
+}
+
+/// The costs of one item (`maintenance::cost_rows` at the scenario's unit costs).
+fn costs_table(
+    policy: &str,
+    item: Item,
+    costs: &crate::maintenance::Costs,
+    outcome: &Outcome,
+) -> Table {
+    let rows = crate::maintenance::cost_rows(costs, &outcome.events, &outcome.inspections);
+    let n = rows.len();
+    let f = |get: &dyn Fn(&crate::maintenance::CostRow) -> f64| {
+        Column::F64(rows.iter().map(get).collect())
+    };
+    Table::new()
+        .with("policy", Column::Str(vec![policy.to_string(); n]))
+        .with("realisation", Column::I64(vec![item.realisation as i64; n]))
+        .with("years", f(&|r| r.years))
+        .with(
+            "section",
+            Column::I64(rows.iter().map(|r| r.section as i64).collect()),
+        )
+        .with(
+            "kind",
+            Column::Str(rows.iter().map(|r| r.kind.as_str().to_string()).collect()),
+        )
+        .with("cost", f(&|r| r.cost))
+        .with("discounted_cost", f(&|r| r.discounted_cost))
+}
+
 /// The output rows of one item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ItemTables {
     pub cycles: Table,
     pub events: Table,
+    pub inspections: Table,
+    pub costs: Table,
     pub spectra: Table,
+    /// What the item had to do to complete (`Outcome::warnings`): `policy`, `realisation`,
+    /// `message`.
+    pub warnings: Table,
+}
+
+impl ItemTables {
+    /// The table of a kind (a file stem: `cycles`, `events`, ...).
+    pub fn get(&self, kind: &str) -> Option<&Table> {
+        Some(match kind {
+            "cycles" => &self.cycles,
+            "events" => &self.events,
+            "inspections" => &self.inspections,
+            "costs" => &self.costs,
+            "spectra" => &self.spectra,
+            "warnings" => &self.warnings,
+            _ => return None,
+        })
+    }
+}
+
+/// The warnings of one item as a table.
+fn warnings_table(policy: &str, item: Item, warnings: &[String]) -> Table {
+    let n = warnings.len();
+    Table::new()
+        .with("policy", Column::Str(vec![policy.to_string(); n]))
+        .with("realisation", Column::I64(vec![item.realisation as i64; n]))
+        .with("message", Column::Str(warnings.to_vec()))
 }

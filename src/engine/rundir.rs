@@ -3,7 +3,8 @@
 //! files that make a run resumable (the checkpoint) and the order of writes that keeps a
 //! directory either finished or visibly unfinished.
 //!
-//! **Layout** of `OUT/`: `cycles`, `events`, `spectra`, `summary` `.parquet`; `manifest.json`
+//! **Layout** of `OUT/`: `cycles`, `events`, `inspections`, `costs`, `spectra`, `warnings`,
+//! `summary` `.parquet`; `manifest.json`
 //! (written last: its presence marks a finished run); `work/p<policy>-r<realisation>.<table>.parquet`
 //! (one finished item each, the cycles file written last) with `work/fingerprint.sha256`;
 //! `.trackdet` (the ownership marker) and `.trackdet.lock`.
@@ -47,10 +48,29 @@ pub const WORK: &str = "work";
 const FINGERPRINT: &str = "fingerprint.sha256";
 /// The table kinds of a work item, in the order they are saved (cycles last: it marks the
 /// item complete).
-const ITEM_KINDS: [&str; 3] = ["events", "spectra", "cycles"];
+const ITEM_KINDS: [&str; 6] = [
+    "events",
+    "inspections",
+    "costs",
+    "spectra",
+    "warnings",
+    "cycles",
+];
+/// The item tables of a run, in the order they are written (each `KIND.parquet`).
+pub const ITEM_TABLES: [&str; 6] = [
+    "cycles",
+    "events",
+    "inspections",
+    "costs",
+    "spectra",
+    "warnings",
+];
+/// At most this many warning messages are listed in the manifest (all are counted, and all
+/// are in `warnings.parquet`).
+pub const WARNINGS_LISTED: usize = 20;
 /// Files other commands write into a run directory by default (`compare`'s table; `plot`'s
 /// charts when pointed at it): derived from the run, stale once a new run starts there.
-pub const DERIVED_FILES: [&str; 11] = [
+pub const DERIVED_FILES: [&str; 13] = [
     "compare.parquet",
     "sd_d1_fan.png",
     "sd_d1_fan.svg",
@@ -62,12 +82,17 @@ pub const DERIVED_FILES: [&str; 11] = [
     "sd_lateral_d1_fan.svg",
     "spectrum.png",
     "spectrum.svg",
+    "cost_npv.png",
+    "cost_npv.svg",
 ];
-/// The tables of a run, in the order they are written (`RunTables::named`).
-pub const TABLE_FILES: [&str; 4] = [
+/// The tables of a run, in the order they are written (`ITEM_TABLES`, then the summary).
+pub const TABLE_FILES: [&str; 7] = [
     "cycles.parquet",
     "events.parquet",
+    "inspections.parquet",
+    "costs.parquet",
     "spectra.parquet",
+    "warnings.parquet",
     "summary.parquet",
 ];
 
@@ -107,6 +132,44 @@ pub struct Manifest {
     pub threads: Option<usize>,
     /// Seconds of the run (for a merge: the sum over the parts).
     pub wall_time_s: f64,
+    /// What the items had to do to complete (steps halved, track maintained out of plan).
+    #[serde(default)]
+    pub warnings: Warnings,
+}
+
+/// The warnings of a run: how many, and the first `WARNINGS_LISTED` in item order, each
+/// prefixed with its policy and realisation (`warnings.parquet` holds all of them).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Warnings {
+    pub count: usize,
+    pub first: Vec<String>,
+}
+
+impl Warnings {
+    /// Takes in an item's warnings table (in item order).
+    pub fn add(&mut self, policy: &str, item: Item, table: &Table) {
+        self.count += table.rows();
+        let messages = table.strs("message").unwrap_or_default();
+        for message in messages
+            .iter()
+            .take(WARNINGS_LISTED.saturating_sub(self.first.len()))
+        {
+            self.first.push(format!(
+                "policy '{policy}' realisation {}: {message}",
+                item.realisation
+            ));
+        }
+    }
+
+    /// One line for the terminal, `None` without warnings.
+    pub fn line(&self) -> Option<String> {
+        let first = self.first.first()?;
+        Some(format!(
+            "{} warning(s) (manifest.json lists the first {}, warnings.parquet all), e.g. {first}",
+            self.count,
+            self.first.len()
+        ))
+    }
 }
 
 impl Manifest {
@@ -127,6 +190,7 @@ impl Manifest {
             items,
             threads: None,
             wall_time_s,
+            warnings: Warnings::default(),
         }
     }
 
@@ -453,18 +517,23 @@ impl Checkpoint for WorkDir {
         if !self.path(item, "cycles").exists() {
             return Ok(None);
         }
+        let read = |kind: &str| output::read_table(&self.path(item, kind));
         Ok(Some(ItemTables {
-            cycles: output::read_table(&self.path(item, "cycles"))?,
-            events: output::read_table(&self.path(item, "events"))?,
-            spectra: output::read_table(&self.path(item, "spectra"))?,
+            cycles: read("cycles")?,
+            events: read("events")?,
+            inspections: read("inspections")?,
+            costs: read("costs")?,
+            spectra: read("spectra")?,
+            warnings: read("warnings")?,
         }))
     }
 
-    // Events and spectra first: the cycles file marks an item complete.
+    // In `ITEM_KINDS` order: the cycles file, last, marks an item complete.
     fn save(&self, item: Item, tables: &ItemTables) -> Result<()> {
-        output::write_table(&self.path(item, "events"), &tables.events)?;
-        output::write_table(&self.path(item, "spectra"), &tables.spectra)?;
-        output::write_table(&self.path(item, "cycles"), &tables.cycles)
+        for kind in ITEM_KINDS {
+            output::write_table(&self.path(item, kind), tables.get(kind).expect("a kind"))?;
+        }
+        Ok(())
     }
 }
 
@@ -566,8 +635,9 @@ pub fn run(request: &RunRequest, observer: &dyn Observer) -> Result<Report> {
     let items = plan.shard_items(request.shard);
     plan.execute(&items, request.threads, &work, request.resume, observer)?;
     observer.finished();
-    let summary = plan.write_tables(&items, &work, dir.path())?;
+    let (summary, warnings) = plan.write_tables(&items, &work, dir.path())?;
     let mut manifest = Manifest::new(plan, items.len(), started.elapsed().as_secs_f64());
+    manifest.warnings = warnings;
     manifest.shard = request.shard;
     manifest.threads = Some(request.threads);
     dir.finish(&manifest)?;
@@ -594,13 +664,14 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Report> {
         import_part(&plan, part, &work)?;
     }
     check_complete(&plan, &items, &work)?;
-    let summary = plan.write_tables(&items, &work, dir.path())?;
+    let (summary, warnings) = plan.write_tables(&items, &work, dir.path())?;
     // The parts' items are copies: the merged tables hold them now.
     clear_items(&work.dir)?;
     let wall = manifests.iter().map(|m| m.wall_time_s).sum();
     let mut manifest = Manifest::new(&plan, items.len(), wall);
     manifest.merged_from = Some(parts.iter().map(|p| p.display().to_string()).collect());
     manifest.part_shards = Some(manifests.iter().map(|m| m.shard).collect());
+    manifest.warnings = warnings;
     dir.finish(&manifest)?;
     Ok(Report {
         out: out.to_path_buf(),
@@ -785,8 +856,8 @@ fn item_runs(
     Ok(runs)
 }
 
-/// Saves one table of an imported item; events and spectra come before cycles, and an item's
-/// cycles complete it, filling in empty events or spectra it has no rows of.
+/// Saves one table of an imported item; the other kinds come before cycles, and an item's
+/// cycles complete it, filling in empty tables of the kinds it has no rows of.
 fn save_kind(
     plan: &Plan,
     work: &WorkDir,
@@ -806,17 +877,17 @@ fn save_kind(
     }
     if kind == "cycles" {
         let empty = plan.empty_tables();
-        for (other, template) in [("events", &empty.events), ("spectra", &empty.spectra)] {
+        for other in ITEM_KINDS.iter().filter(|k| **k != "cycles") {
             let other_path = work.path(item, other);
             if !other_path.exists() {
-                output::write_table(&other_path, template)?;
+                output::write_table(&other_path, empty.get(other).expect("a kind"))?;
             }
         }
     }
     output::write_table(&path, table)
 }
 
-/// After the import: every item complete, and no events or spectra without their cycles.
+/// After the import: every item complete, and no other table of an item without its cycles.
 fn check_complete(plan: &Plan, items: &[Item], work: &WorkDir) -> Result<()> {
     if let Some(item) = items
         .iter()
@@ -864,4 +935,51 @@ pub fn read_finished(dir: &Path) -> Result<(Manifest, Scenario)> {
     let scenario =
         Scenario::from_toml(&manifest.scenario, &format!("{} scenario", path.display()))?;
     Ok((manifest, scenario))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::Column;
+
+    fn messages(n: usize) -> Table {
+        Table::new()
+            .with("policy", Column::Str(vec!["p".into(); n]))
+            .with("realisation", Column::I64(vec![0; n]))
+            .with(
+                "message",
+                Column::Str((0..n).map(|i| format!("m{i}")).collect()),
+            )
+    }
+
+    #[test]
+    fn warnings_count_all_and_list_the_first_in_item_order() {
+        let mut warnings = Warnings::default();
+        assert_eq!(warnings.line(), None);
+        let item = |realisation| Item {
+            policy: 0,
+            realisation,
+        };
+        warnings.add("p", item(0), &messages(0));
+        warnings.add("p", item(1), &messages(15));
+        warnings.add("p", item(2), &messages(15));
+        assert_eq!(warnings.count, 30);
+        assert_eq!(warnings.first.len(), WARNINGS_LISTED);
+        assert_eq!(warnings.first[0], "policy 'p' realisation 1: m0");
+        assert_eq!(warnings.first[15], "policy 'p' realisation 2: m0");
+        let line = warnings.line().unwrap();
+        assert!(line.starts_with("30 warning(s)"), "{line}");
+        assert!(line.ends_with("policy 'p' realisation 1: m0"), "{line}");
+    }
+
+    #[test]
+    fn a_manifest_without_warnings_reads_as_none() {
+        let manifest = serde_json::json!({
+            "trackdet_version": "0", "schema_version": 1, "scenario_name": "s",
+            "scenario_hash": "h", "scenario": "", "seed": 1, "realisations": 1,
+            "policies": [], "shard": null, "items": 0, "wall_time_s": 0.0
+        });
+        let manifest: Manifest = serde_json::from_value(manifest).unwrap();
+        assert_eq!(manifest.warnings, Warnings::default());
+    }
 }
