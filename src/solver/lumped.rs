@@ -16,9 +16,9 @@ use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tange
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    Histories, Options, PassResult, Summary, damped_stability_limit, divergence,
-    largest_mass_normalised_eigenvalue, nearest_axle, pass_extent, sleeper_grid, step_count,
-    step_size, track_acceleration,
+    Histories, Options, PassResult, SleeperLoads, Summary, check_contacts, check_vehicle,
+    damped_stability_limit, largest_mass_normalised_eigenvalue, nearest_axle, pass_extent,
+    sleeper_grid, step_count, step_size, track_acceleration,
 };
 use crate::error::Result;
 use crate::profile::Geometry;
@@ -117,38 +117,17 @@ impl LumpedPass {
         &self.static_loads
     }
 
-    /// Runs the pass over `geometry`. Wheels, modes and sleepers are indexed in lockstep over
-    /// several arrays, hence the index loops.
-    #[allow(clippy::needless_range_loop)]
+    /// Runs the pass over `geometry`: per step the named stages over [`LumpedState`] - contact
+    /// and track forces, sleeper forces, vehicle and track advance - and the one divergence
+    /// guard.
     pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         let model = &self.model;
         let wheels = model.wheels.len();
         let (start, end) = pass_extent(geometry, model.length_m(), &model.name)?;
         let (v, dt) = (self.speed_m_s, self.dt_s);
         let steps = step_count(end - start, v, dt, &model.name)?;
-        let g = model.hertz_coefficient_m_per_n_2_3;
-        let track = &self.lumped;
-
-        let mut vehicle = VehicleState::at_rest(model, &self.static_vehicle);
-        let mut y = self.static_track.clone();
-        let mut y_previous = self.static_track.clone();
-        let mut dampers: Vec<ViscousState> = y
-            .iter()
-            .map(|&yj| ViscousState::at_rest(track.damping_n_s_per_m, f64::INFINITY, yj))
-            .collect();
-        let mut contact = vec![0.0; wheels];
-        let mut acceleration = vec![0.0; wheels];
-        let mut track_force = vec![0.0; wheels];
-        let mut axle_x = vec![0.0; wheels];
-
+        let mut state = self.initial_state();
         let mut sleepers = sleeper_grid(geometry, &self.track, wheels);
-        let spacing = self.track.spacing_m();
-        let offset = self.track.sleeper_offset_m();
-        let reach = self.influence.reach() as i64;
-        let span = ((model.length_m() / spacing).ceil() as i64 + 2 * reach + 4) as usize;
-        let mut dynamic_buffer = vec![0.0; span];
-        let mut static_buffer = vec![0.0; span];
-
         let mut summary = Summary::start(&self.static_loads, dt, steps);
         let mut histories = self
             .record_histories
@@ -158,76 +137,23 @@ impl LumpedPass {
         for step in 0..=steps {
             let t = step as f64 * dt;
             let x_front = start + v * t;
-            for j in 0..wheels {
-                let wheel = model.wheels[j];
-                axle_x[j] = x_front - wheel.offset_m;
-                let p = hertz_force_n(vehicle.current[wheel.dof] - y[j], g);
-                if !(p.is_finite() && p < limit) {
-                    return Err(divergence(
-                        model,
-                        v,
-                        axle_x[j],
-                        &format!("wheel {} force (N)", j + 1),
-                        p,
-                    ));
-                }
-                contact[j] = p;
-                summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
-                summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
-                summary.contact_loss |= p == 0.0;
-                acceleration[j] = track_acceleration(geometry, axle_x[j], v, dt);
-                track_force[j] = track.stiffness_n_per_m * y[j] + dampers[j].force(y[j], dt);
-            }
+            self.contact_forces(&mut state, geometry, x_front, &mut summary);
             if let Some(h) = histories.as_mut() {
-                h.t_s.push(t);
-                h.x_m.push(x_front);
-                for j in 0..wheels {
-                    h.wheel_force_n[j].push(contact[j]);
-                }
+                h.push_step(t, x_front, &state.contact);
             }
-            // Sleepers: superpose every wheel's influence, attribute to the nearest axle.
-            let low = ((axle_x[wheels - 1] - offset) / spacing).floor() as i64 - reach;
-            dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
-            static_buffer.iter_mut().for_each(|value| *value = 0.0);
-            for j in 0..wheels {
-                let (force, reference) = (track_force[j], self.static_loads[j]);
-                self.influence.for_each(axle_x[j], |index, weight| {
-                    let slot = (index - low) as usize;
-                    dynamic_buffer[slot] += weight * force;
-                    static_buffer[slot] += weight * reference;
-                });
-            }
-            for (slot, (&force, &reference)) in
-                dynamic_buffer.iter().zip(&static_buffer).enumerate()
-            {
-                let index = low + slot as i64;
-                let axle = nearest_axle(offset + index as f64 * spacing, &axle_x);
-                sleepers.record(index, axle, force, force, reference, contact[axle]);
-                summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(force);
-            }
-            vehicle.step(model, &contact, &acceleration, dt);
-            for j in 0..wheels {
-                let next = 2.0 * y[j] - y_previous[j]
-                    + dt * dt * (contact[j] - track_force[j]) / track.mass_kg;
-                y_previous[j] = y[j];
-                y[j] = next;
-            }
-            if let Some((i, value)) = vehicle
-                .current
-                .iter()
-                .zip(&self.static_vehicle)
-                .map(|(z, z0)| z - z0)
-                .enumerate()
-                .find(|(_, dz)| dz.is_nan() || dz.abs() >= 0.1)
-            {
-                return Err(divergence(
-                    model,
-                    v,
-                    x_front,
-                    &format!("vehicle DOF {i} displacement from static (m or rad)"),
-                    value,
-                ));
-            }
+            self.sleeper_forces(&mut state, &mut sleepers, &mut summary);
+            state
+                .vehicle
+                .step(model, &state.contact, &state.acceleration, dt);
+            self.advance_track(&mut state);
+            check_contacts(model, v, &state.axle_x, &state.contact, limit)?;
+            check_vehicle(
+                model,
+                v,
+                x_front,
+                &state.vehicle.current,
+                &self.static_vehicle,
+            )?;
         }
         sleepers.finish();
         Ok(PassResult {
@@ -237,6 +163,128 @@ impl LumpedPass {
             sleepers,
         })
     }
+
+    /// The static state with every buffer of the time loop allocated.
+    fn initial_state(&self) -> LumpedState {
+        let wheels = self.model.wheels.len();
+        let reach = self.influence.reach() as i64;
+        let span = ((self.model.length_m() / self.track.spacing_m()).ceil() as i64 + 2 * reach + 4)
+            as usize;
+        LumpedState {
+            vehicle: VehicleState::at_rest(&self.model, &self.static_vehicle),
+            y: self.static_track.clone(),
+            y_previous: self.static_track.clone(),
+            dampers: self
+                .static_track
+                .iter()
+                .map(|&yj| ViscousState::at_rest(self.lumped.damping_n_s_per_m, f64::INFINITY, yj))
+                .collect(),
+            contact: vec![0.0; wheels],
+            acceleration: vec![0.0; wheels],
+            track_force: vec![0.0; wheels],
+            axle_x: vec![0.0; wheels],
+            dynamic_buffer: vec![0.0; span],
+            static_buffer: vec![0.0; span],
+        }
+    }
+
+    /// Hertz contact force, track acceleration and track force F = K_t y + C_t ẏ under each
+    /// wheel, and the wheel-force peaks.
+    fn contact_forces(
+        &self,
+        state: &mut LumpedState,
+        geometry: &Geometry,
+        x_front: f64,
+        summary: &mut Summary,
+    ) {
+        let g = self.model.hertz_coefficient_m_per_n_2_3;
+        let track = &self.lumped;
+        for (j, wheel) in self.model.wheels.iter().enumerate() {
+            let x = x_front - wheel.offset_m;
+            let y = state.y[j];
+            let p = hertz_force_n(state.vehicle.current[wheel.dof] - y, g);
+            state.axle_x[j] = x;
+            state.contact[j] = p;
+            summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
+            summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
+            summary.contact_loss |= p == 0.0;
+            state.acceleration[j] = track_acceleration(geometry, x, self.speed_m_s, self.dt_s);
+            state.track_force[j] =
+                track.stiffness_n_per_m * y + state.dampers[j].force(y, self.dt_s);
+        }
+    }
+
+    /// Sleepers: every wheel's track force (and static load) superposed by the influence line,
+    /// each sleeper attributed to the nearest axle.
+    fn sleeper_forces(
+        &self,
+        state: &mut LumpedState,
+        sleepers: &mut SleeperLoads,
+        summary: &mut Summary,
+    ) {
+        let spacing = self.track.spacing_m();
+        let offset = self.track.sleeper_offset_m();
+        let reach = self.influence.reach() as i64;
+        let LumpedState {
+            axle_x,
+            contact,
+            track_force,
+            dynamic_buffer,
+            static_buffer,
+            ..
+        } = state;
+        let low = ((axle_x[axle_x.len() - 1] - offset) / spacing).floor() as i64 - reach;
+        dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
+        static_buffer.iter_mut().for_each(|value| *value = 0.0);
+        for ((&x, &force), &reference) in axle_x
+            .iter()
+            .zip(track_force.iter())
+            .zip(&self.static_loads)
+        {
+            self.influence.for_each(x, |index, weight| {
+                let slot = (index - low) as usize;
+                dynamic_buffer[slot] += weight * force;
+                static_buffer[slot] += weight * reference;
+            });
+        }
+        for (slot, (&force, &reference)) in
+            dynamic_buffer.iter().zip(static_buffer.iter()).enumerate()
+        {
+            let index = low + slot as i64;
+            let axle = nearest_axle(offset + index as f64 * spacing, axle_x);
+            sleepers.record(index, axle, force, force, reference, contact[axle]);
+            summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(force);
+        }
+    }
+
+    /// Central difference of the lumped track masses: M_t ÿ = P - F.
+    fn advance_track(&self, state: &mut LumpedState) {
+        let dt = self.dt_s;
+        let mass = self.lumped.mass_kg;
+        for j in 0..state.y.len() {
+            let next = 2.0 * state.y[j] - state.y_previous[j]
+                + dt * dt * (state.contact[j] - state.track_force[j]) / mass;
+            state.y_previous[j] = state.y[j];
+            state.y[j] = next;
+        }
+    }
+}
+
+/// The state of one lumped pass, allocated before the time loop.
+struct LumpedState {
+    vehicle: VehicleState,
+    /// Lumped track displacement under each wheel, current and previous, and its dampers.
+    y: Vec<f64>,
+    y_previous: Vec<f64>,
+    dampers: Vec<ViscousState>,
+    /// Per wheel: contact force (N), track acceleration, track force (N), position (m).
+    contact: Vec<f64>,
+    acceleration: Vec<f64>,
+    track_force: Vec<f64>,
+    axle_x: Vec<f64>,
+    /// Dynamic and static sleeper forces around the vehicle.
+    dynamic_buffer: Vec<f64>,
+    static_buffer: Vec<f64>,
 }
 
 /// Linear static system: vehicle springs plus K_t per wheel, gravity, and the contact maps.

@@ -144,6 +144,15 @@ impl Histories {
             wheel_force_n: vec![Vec::with_capacity(steps + 1); wheels],
         }
     }
+
+    /// Appends one step: time, front-axle position and every wheel's force.
+    pub(crate) fn push_step(&mut self, t_s: f64, x_m: f64, wheel_force_n: &[f64]) {
+        self.t_s.push(t_s);
+        self.x_m.push(x_m);
+        for (history, &force) in self.wheel_force_n.iter_mut().zip(wheel_force_n) {
+            history.push(force);
+        }
+    }
 }
 
 /// Per-sleeper forces per rail seat (N), sleeper-major arrays `[sleeper * axles + axle]`. A
@@ -547,6 +556,57 @@ pub(crate) fn divergence(
             model.name,
             speed * 3.6
         ),
+    }
+}
+
+/// The contact guard of the vertical solvers: every wheel/rail force finite and below `limit_n`
+/// (the first offending wheel named, at its position in `axle_x`).
+pub(crate) fn check_contacts(
+    model: &RailModel,
+    speed: f64,
+    axle_x: &[f64],
+    contact_n: &[f64],
+    limit_n: f64,
+) -> Result<()> {
+    match contact_n
+        .iter()
+        .position(|p| !(p.is_finite() && *p < limit_n))
+    {
+        Some(j) => Err(divergence(
+            model,
+            speed,
+            axle_x[j],
+            &format!("wheel {} force (N)", j + 1),
+            contact_n[j],
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The vehicle guard of the vertical solvers: every DOF within 0.1 (m or rad) of its static
+/// value `static_dofs`, not NaN.
+pub(crate) fn check_vehicle(
+    model: &RailModel,
+    speed: f64,
+    x_front_m: f64,
+    dofs: &[f64],
+    static_dofs: &[f64],
+) -> Result<()> {
+    match dofs
+        .iter()
+        .zip(static_dofs)
+        .map(|(z, z0)| z - z0)
+        .enumerate()
+        .find(|(_, dz)| dz.is_nan() || dz.abs() >= 0.1)
+    {
+        Some((i, value)) => Err(divergence(
+            model,
+            speed,
+            x_front_m,
+            &format!("vehicle DOF {i} displacement from static (m or rad)"),
+            value,
+        )),
+        None => Ok(()),
     }
 }
 

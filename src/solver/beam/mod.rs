@@ -1,0 +1,495 @@
+//! The `beam` solver: the rail as a discretely supported Timoshenko (or Euler) beam on rail
+//! pads, rigid sleeper masses and ballast (Xiao 2010 §2.2-2.4 after Zhai;
+//! `docs/track-models.md` §7), in Xiao's moving-sleeper frame (`docs/numerics.md` §8).
+//!
+//! * The rail is a hinged beam of length L (whole sleeper bays) that moves with the vehicle, the
+//!   whole vehicle centred on it with `window_margin_m` of rail beyond the outer axles. Its
+//!   vertical motion is expanded in mass-normalised hinged modes (Xiao eqs 20-27):
+//!   Z_k = sqrt(2/(mL)) sin(kπs/L), Ψ_k = sqrt(2/(ρIL)) cos(kπs/L), with
+//!   q̈_k + a_k q_k - c_k w_k = Σ_j P_j Z_k(s_j) - Σ_i R_i Z_k(s_i) and ẅ_k + b_k w_k - c_k q_k = 0,
+//!   a_k = (κGA/m)(kπ/L)², b_k = κGA/(ρI) + (E/ρ)(kπ/L)², c_k = κGA(kπ/L)/sqrt(mρI) (the printed
+//!   sign and index misprints corrected, [M]). Euler option: q̈_k + (EI/m)(kπ/L)⁴ q_k = ....
+//!   [`MODES_PER_BAY`] = 3 modes per bay resolve the compliance variation across a bay that
+//!   excites sleeper passing. No modal damping (Xiao). ([`modal`])
+//! * Ground sleepers pass backwards through the window at the train speed. Each rail seat:
+//!   pad R_i = K_p (z_r - z_s) + C_p (ż_r - ż_s), with the rail velocity at the moving sleeper
+//!   including the convective term -v ∂z_r/∂s; sleeper m_s z̈_s = R_i - B_i with the ballast force
+//!   B_i = K_b (z_s - z_b) + C_b (ż_s - ż_b); Zhai ballast mass m_b z̈_b = B_i - K_f z_b - C_f ż_b -
+//!   K_w (2z_b - z_b,i-1 - z_b,i+1) - C_w (...), neighbours outside the window held at zero; with
+//!   no ballast mass the ballast spring goes to rigid ground. The moving-sleeper frame neglects
+//!   the rail's own convective inertia (error of order (v/v_c)², [M]).
+//! * A sleeper's state lives with the ground sleeper: ahead of the window it is at rest, inside
+//!   it is integrated, behind it is frozen; per-sleeper peaks are recorded as it passes.
+//! * Integration (mixed): the rail modes, linear and uncoupled, by an exact two-step propagator
+//!   ([`modal::Propagator`], Gautschi 1961 / Hochbruck & Lubich 1999); every force on the rail
+//!   (pads, contact) explicit and held over the step; sleepers, ballast and the vehicle by
+//!   Hunt's central difference with three-point velocities. The time loop ([`step`]) is a
+//!   sequence of named stages. Δt = min(`stability_safety` × 1.61, [`ACCURACY_XI`])/ω_e, ω_e the
+//!   highest frequency of the explicit part, damped and profile limits applied; the derivation
+//!   and the convergence study behind these numbers are in `docs/numerics.md` §7.
+//! * Per-step cost is the shape table Z_k(s_n) of the moving sleepers ([`kernels`]).
+//! * Static state: Newton on vehicle + modes + sleepers with the sleepers at mid-bay phase; each
+//!   run starts the vehicle at a position (up to one bay before the geometry) where the sleepers
+//!   have that phase ([`statics`]).
+
+use std::f64::consts::PI;
+
+use self::kernels::avx2_available;
+use self::modal::{ModalRail, Propagator, stability_bound};
+use self::statics::Coefficients;
+use super::statics::equilibrium;
+use super::{Options, damped_stability_limit, step_size};
+use crate::error::{Error, Result};
+use crate::track::{InfluenceLine, Seat, Track};
+use crate::vehicle::RailModel;
+
+mod kernels;
+mod modal;
+mod statics;
+mod step;
+
+/// Rail modes kept per sleeper bay of the window. The static compliance under a wheel varies
+/// across a bay through the rail's bending between the seats, whose first harmonic has the
+/// wavelength of the bay (mode index 2N for N bays); the hinged-beam Green's function on the
+/// discrete seats (closed form) gives its amplitude. With 3 N modes the first harmonic and the
+/// mean compliance are within 2 % of it (Timoshenko; Euler exact to 0.1 %): sleeper passing is
+/// resolved. The former 1.3 N kept a tenth of the first harmonic. The peak-to-peak variation of
+/// a Timoshenko rail converges slowly (the shear kink under a point force; 88 % at 3 N) and
+/// would need a residual-flexibility correction; the force at the sleeper-passing frequency
+/// is set by the first harmonic.
+const MODES_PER_BAY: f64 = 3.0;
+
+/// Default accuracy bound on ω_e Δt, ω_e the highest frequency of the explicitly coupled part
+/// (wheel on Hertz spring on the rail's modal masses, pads, sleepers, ballast): about 14 steps
+/// per period of that (contact) mode. Chosen from the step-halving convergence of weld peaks
+/// (`docs/numerics.md` §7).
+const ACCURACY_XI: f64 = 0.45;
+
+/// A prepared beam pass for one (vehicle, track, speed).
+#[derive(Debug, Clone)]
+pub struct BeamPass {
+    model: RailModel,
+    track: Track,
+    seat: Seat,
+    rail: ModalRail,
+    speed_m_s: f64,
+    dt_s: f64,
+    /// Window position of the front axle (m).
+    front_s: f64,
+    /// Z_k at each wheel, row-major wheels x modes.
+    wheel_shapes: Vec<f64>,
+    /// Static state: vehicle, modal coordinates, sleepers (at mid-bay phase), ballast masses.
+    static_vehicle: Vec<f64>,
+    static_modal: Vec<f64>,
+    static_sleepers: Vec<f64>,
+    static_ballast: Vec<f64>,
+    static_loads: Vec<f64>,
+    static_influence: InfluenceLine,
+    /// Two-step propagator of the rail modal blocks for `dt_s`.
+    propagator: Propagator,
+    /// The AVX2/FMA shape-table kernels may be used (detected at run time). They round the
+    /// multiply-adds once instead of twice, so results differ from the portable kernels in the
+    /// last bits only; on one machine a pass is reproducible bit for bit.
+    avx2: bool,
+    /// sin and cos of nπ/N, n = 0..N (N bays): sleeper n of the window is at θ_0 + nπ/N.
+    sin_bay: Vec<f64>,
+    cos_bay: Vec<f64>,
+    record_histories: bool,
+}
+
+impl BeamPass {
+    pub fn new(
+        model: RailModel,
+        track: &Track,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+        options: &Options,
+    ) -> Result<BeamPass> {
+        let spacing = track.spacing_m();
+        let margin = options.window_margin_m;
+        if !(margin.is_finite() && margin >= 4.0 * spacing) {
+            return Err(Error::input(format!(
+                "beam window margin {margin} m must be at least 4 sleeper spacings ({} m)",
+                4.0 * spacing
+            )));
+        }
+        let bays = ((model.length_m() + 2.0 * margin) / spacing).ceil() as usize;
+        let length = bays as f64 * spacing;
+        let modes = (MODES_PER_BAY * bays as f64).ceil() as usize;
+        let rail = ModalRail::new(track, length, modes, options.beam_theory);
+        let front_s = 0.5 * (length + model.length_m());
+        let mut wheel_shapes = vec![0.0; model.wheels.len() * modes];
+        for (j, wheel) in model.wheels.iter().enumerate() {
+            rail.shape(
+                front_s - wheel.offset_m,
+                &mut wheel_shapes[j * modes..(j + 1) * modes],
+            );
+        }
+        let context = format!("vehicle '{}' on beam track '{}'", model.name, track.name());
+        let mut pass = BeamPass {
+            seat: track.seat,
+            track: track.clone(),
+            rail,
+            speed_m_s,
+            dt_s: 0.0,
+            front_s,
+            wheel_shapes,
+            static_vehicle: Vec::new(),
+            static_modal: Vec::new(),
+            static_sleepers: Vec::new(),
+            static_ballast: Vec::new(),
+            static_loads: Vec::new(),
+            static_influence: InfluenceLine::from_phases(spacing, 0.0, 0, 1, |_, _| {}),
+            propagator: Propagator::default(),
+            avx2: avx2_available(),
+            sin_bay: (0..bays)
+                .map(|n| (PI * n as f64 / bays as f64).sin())
+                .collect(),
+            cos_bay: (0..bays)
+                .map(|n| (PI * n as f64 / bays as f64).cos())
+                .collect(),
+            record_histories: options.record_histories,
+            model,
+        };
+        let (layout, stiffness, _) = pass.track_system(true, Coefficients::Stiffness);
+        let (system, force, contacts) = pass.coupled_system(&layout, &stiffness);
+        let guess = pass.model.static_wheel_loads_n();
+        let g = pass.model.hertz_coefficient_m_per_n_2_3;
+        let (state, loads) = equilibrium(&system, &force, &contacts, g, &guess, &context)?;
+        let (nv, nm, ns) = (layout.vehicle, layout.modal, layout.sleepers);
+        pass.static_vehicle = state.as_slice()[..nv].to_vec();
+        pass.static_modal = state.as_slice()[nv..nv + nm].to_vec();
+        pass.static_sleepers = state.as_slice()[nv + nm..nv + nm + ns].to_vec();
+        pass.static_ballast = state.as_slice()[nv + nm + ns..].to_vec();
+        // The explicitly integrated part: everything but the rail's own modal stiffness.
+        let (_, explicit, mass) = pass.track_system(true, Coefficients::Explicit);
+        let (explicit, _, _) = pass.coupled_system(&layout, &explicit);
+        let omega_explicit = pass.highest_frequency(&layout, &explicit, &mass, &contacts, &loads);
+        let gamma = pass.highest_damping_rate(&layout, &mass);
+        pass.static_loads = loads;
+        let limit = damped_stability_limit(omega_explicit, gamma, stability_bound());
+        pass.dt_s = step_size(
+            (options.stability_safety * limit).min(ACCURACY_XI / omega_explicit),
+            limit,
+            profile_dx_m,
+            speed_m_s,
+            options.dt_s,
+            &context,
+        )?;
+        pass.propagator = Propagator::new(&pass.rail, pass.dt_s);
+        pass.static_influence =
+            pass.static_rail_seat_line(&layout, &stiffness, margin, &context)?;
+        Ok(pass)
+    }
+
+    /// The same pass at another step (the rail propagator rebuilt for it).
+    pub fn with_dt_s(&self, dt_s: f64) -> BeamPass {
+        BeamPass {
+            dt_s,
+            propagator: Propagator::new(&self.rail, dt_s),
+            ..self.clone()
+        }
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Vehicle DOFs, modal coordinates and the sleeper and ballast masses in the window.
+    pub fn degrees_of_freedom(&self) -> usize {
+        let bays = (self.rail.length_m / self.track.spacing_m()).round() as usize;
+        let per_seat = if self.seat.ballast_mass_kg > 0.0 {
+            2
+        } else {
+            1
+        };
+        self.model.len() + self.rail.coordinates() + per_seat * bays
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::kernels::{LANES, backward, forward};
+    use super::modal::XI_EXACT;
+    use super::*;
+    use crate::solver::BeamTheory;
+    use nalgebra::{DMatrix, DVector};
+
+    fn rail(theory: BeamTheory) -> (Track, ModalRail) {
+        let track = Track::load("hunt-standard").unwrap();
+        let rail = ModalRail::new(&track, 42.0, 78, theory);
+        (track, rail)
+    }
+
+    /// ω² of the 2x2 Timoshenko block in closed form: ((a+b) ∓ sqrt((a-b)² + 4c²))/2.
+    fn timoshenko_branches(rail: &ModalRail, k: usize) -> (f64, f64) {
+        let (a, b, c) = (rail.a[k], rail.b[k], rail.c[k]);
+        let root = ((a - b).powi(2) + 4.0 * c * c).sqrt();
+        (0.5 * (a + b - root), 0.5 * (a + b + root))
+    }
+
+    /// Advances one mode block freely (F = 0) from x_0 = `x0`, x_{-1} = `x_minus` for `steps`.
+    fn run_free(
+        p: &Propagator,
+        k: usize,
+        x0: [f64; 2],
+        x_minus: [f64; 2],
+        steps: usize,
+    ) -> [f64; 2] {
+        let (mut x, mut x_old) = (x0, x_minus);
+        for _ in 0..steps {
+            let next = [
+                p.a11[k] * x[0] + p.a12[k] * x[1] - x_old[0],
+                p.a12[k] * x[0] + p.a22[k] * x[1] - x_old[1],
+            ];
+            x_old = x;
+            x = next;
+        }
+        x
+    }
+
+    #[test]
+    fn the_propagator_reproduces_the_free_timoshenko_and_euler_frequencies() {
+        let dt = 3.8e-5;
+        let (_, timoshenko) = rail(BeamTheory::Timoshenko);
+        let p = Propagator::new(&timoshenko, dt);
+        for k in [0, 20, 59, 77] {
+            // Bending branch eigenvector (q, w) ∝ (c, a - ω²) ... normalised; free solution
+            // x(t) = cos(ω t) e is sampled exactly.
+            let (w2, _) = timoshenko_branches(&timoshenko, k);
+            let omega = w2.sqrt();
+            assert!(omega * dt <= XI_EXACT, "mode {k} should be exact-mapped");
+            let (a, c) = (timoshenko.a[k], timoshenko.c[k]);
+            let norm = (c * c + (a - w2).powi(2)).sqrt();
+            let e = [c / norm, (a - w2) / norm];
+            let steps = 2000;
+            let x = run_free(
+                &p,
+                k,
+                e,
+                [e[0] * (omega * dt).cos(), e[1] * (omega * dt).cos()],
+                steps,
+            );
+            let expected = (omega * dt * steps as f64).cos();
+            for i in 0..2 {
+                assert!(
+                    (x[i] - expected * e[i]).abs() < 1e-9,
+                    "mode {k}: {x:?} vs {expected} {e:?}"
+                );
+            }
+        }
+        // Euler: ω_k = (kπ/L)² sqrt(EI/m).
+        let (track, euler) = rail(BeamTheory::Euler);
+        let p = Propagator::new(&euler, dt);
+        let r = &track.data.rail;
+        for k in [0, 40, 77] {
+            let omega = ((k + 1) as f64 * PI / 42.0).powi(2)
+                * (r.bending_stiffness_n_m2 / r.mass_kg_per_m).sqrt();
+            let steps = 1500;
+            let x = run_free(&p, k, [1.0, 0.0], [(omega * dt).cos(), 0.0], steps);
+            let expected = (omega * dt * steps as f64).cos();
+            assert!((x[0] - expected).abs() < 1e-9, "Euler mode {k}");
+        }
+    }
+
+    #[test]
+    fn stiff_modes_take_the_trapezoidal_map_and_statics_stay_exact() {
+        // At 1e-4 s the shear branch has ω Δt > 1.5: trapezoidal, tan(ξ̃/2) = ξ/2.
+        let dt = 1e-4;
+        let (_, rail) = rail(BeamTheory::Timoshenko);
+        let p = Propagator::new(&rail, dt);
+        for k in [0, 40, 77] {
+            let (bending, shear) = timoshenko_branches(&rail, k);
+            let xi = shear.sqrt() * dt;
+            assert!(xi > XI_EXACT);
+            // The eigenvalues of the 2x2 matrix 2cos(ΔtΩ) are 2cos ξ̃ of the two branches.
+            let (t, d) = (
+                p.a11[k] + p.a22[k],
+                p.a11[k] * p.a22[k] - p.a12[k] * p.a12[k],
+            );
+            let root = (0.25 * t * t - d).max(0.0).sqrt();
+            let (low, high) = (0.5 * t - root, 0.5 * t + root);
+            let trapezoidal = 2.0 * (2.0 * (0.5 * xi).atan()).cos();
+            let exact = 2.0 * (bending.sqrt() * dt).cos();
+            assert!((low - trapezoidal).abs() < 1e-12, "{low} vs {trapezoidal}");
+            assert!((high - exact).abs() < 1e-12, "{high} vs {exact}");
+            // A constant force F on q: the static x = K⁻¹ (F, 0) is a fixed point.
+            let (a, b, c) = (rail.a[k], rail.b[k], rail.c[k]);
+            let f = 1e3;
+            let det = a * b - c * c;
+            let x = [b * f / det, c * f / det];
+            let next = [
+                p.a11[k] * x[0] + p.a12[k] * x[1] - x[0] + p.b1[k] * f,
+                p.a12[k] * x[0] + p.a22[k] * x[1] - x[1] + p.b2[k] * f,
+            ];
+            for i in 0..2 {
+                assert!(
+                    (next[i] / x[i] - 1.0).abs() < 1e-9,
+                    "mode {k}: {next:?} vs {x:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn the_shape_kernels_match_direct_evaluation() {
+        let (_, rail) = rail(BeamTheory::Timoshenko);
+        let modes = rail.modes;
+        let count: usize = 37;
+        let padded = count.next_multiple_of(LANES);
+        let theta: Vec<f64> = (0..count).map(|n| 0.013 + n as f64 * 0.081).collect();
+        let mut first = vec![0.0; padded];
+        let mut two_cos = vec![0.0; padded];
+        for n in 0..count {
+            first[n] = rail.amplitude * theta[n].sin();
+            two_cos[n] = 2.0 * theta[n].cos();
+        }
+        let q: Vec<f64> = (0..modes).map(|k| 1e-4 / (k as f64 + 1.0)).collect();
+        let pad: Vec<f64> = (0..padded)
+            .map(|n| {
+                if n < count {
+                    1e4 * (n as f64).cos()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        for avx2 in [false, avx2_available()] {
+            let mut table = vec![0.0; modes * padded];
+            let mut rail_z = vec![0.0; padded];
+            forward(avx2, &first, &two_cos, &q, &mut table, padded, &mut rail_z);
+            let mut force = vec![0.0; modes];
+            backward(avx2, &table, padded, &pad, &mut force);
+            for n in 0..count {
+                let direct: f64 = (0..modes)
+                    .map(|k| q[k] * rail.amplitude * ((k + 1) as f64 * theta[n]).sin())
+                    .sum();
+                assert!(
+                    (rail_z[n] - direct).abs() < 1e-12 * rail.amplitude,
+                    "sleeper {n}"
+                );
+            }
+            for k in 0..modes {
+                let direct: f64 = (0..count)
+                    .map(|n| pad[n] * rail.amplitude * ((k + 1) as f64 * theta[n]).sin())
+                    .sum();
+                assert!((force[k] + direct).abs() < 1e-9 * 1e4, "mode {k}");
+            }
+        }
+    }
+
+    /// Static compliance (m/N) of the hinged rail of length `length` on springs `seat` (N/m)
+    /// at `seats`, under a unit force at `s`, from the closed-form Green's function of the
+    /// hinged beam: bending a (L − b)(2Lb − b² − a²)/(6 EI L) plus, for Timoshenko, shear
+    /// a (L − b)/(κGA L) (a <= b): c(s) = g(s,s) − g(s,·)ᵀ (G + I/k)⁻¹ g(·,s).
+    fn discretely_supported_compliance(
+        length: f64,
+        ei: f64,
+        kga: Option<f64>,
+        seat: f64,
+        seats: &[f64],
+        s: f64,
+    ) -> f64 {
+        let g = |x: f64, y: f64| {
+            let (a, b) = (x.min(y), x.max(y));
+            let bending =
+                a * (length - b) * (2.0 * length * b - b * b - a * a) / (6.0 * ei * length);
+            bending + kga.map_or(0.0, |kga| a * (length - b) / (kga * length))
+        };
+        let n = seats.len();
+        let matrix = DMatrix::from_fn(n, n, |i, j| {
+            g(seats[i], seats[j]) + if i == j { 1.0 / seat } else { 0.0 }
+        });
+        let load = DVector::from_fn(n, |i, _| g(seats[i], s));
+        let reactions = matrix.lu().solve(&load).unwrap();
+        g(s, s) - load.dot(&reactions)
+    }
+
+    #[test]
+    fn the_static_compliance_across_a_bay_matches_the_discretely_supported_beam() {
+        let track = Track::load("hunt-standard").unwrap();
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let r = &track.data.rail;
+        let kga = r.shear_coefficient * r.shear_modulus_pa * r.mass_kg_per_m / r.density_kg_per_m3;
+        let seat = track.series_foundation_n_per_m2() * track.spacing_m();
+        for (theory, shear) in [
+            (BeamTheory::Timoshenko, Some(kga)),
+            (BeamTheory::Euler, None),
+        ] {
+            let options = Options {
+                beam_theory: theory,
+                ..Options::default()
+            };
+            let pass = BeamPass::new(model.clone(), &track, 30.0, 0.1, &options).unwrap();
+            let (layout, stiffness, _) = pass.track_system(false, Coefficients::Stiffness);
+            let lu = stiffness.lu();
+            let seats = pass.reference_sleepers();
+            let centre = seats[seats.len() / 2];
+            let modes = pass.rail.modes;
+            let mut shape = vec![0.0; modes];
+            // Sixteen wheel positions across the centre bay: the model's compliance Zᵀ K⁻¹ Z and
+            // the closed form; their means and first harmonics (period = the bay).
+            let phases = 16;
+            let (mut model_c, mut exact_c) = (Vec::new(), Vec::new());
+            for p in 0..phases {
+                let s = centre + track.spacing_m() * p as f64 / phases as f64;
+                pass.rail.shape(s, &mut shape);
+                let rhs = DVector::from_fn(
+                    layout.total(),
+                    |i, _| if i < modes { shape[i] } else { 0.0 },
+                );
+                let u = lu.solve(&rhs).unwrap();
+                model_c.push((0..modes).map(|k| shape[k] * u[k]).sum::<f64>());
+                exact_c.push(discretely_supported_compliance(
+                    pass.rail.length_m,
+                    r.bending_stiffness_n_m2,
+                    shear,
+                    seat,
+                    &seats,
+                    s,
+                ));
+            }
+            let harmonics = |c: &[f64]| {
+                let mean = c.iter().sum::<f64>() / phases as f64;
+                let (mut re, mut im) = (0.0, 0.0);
+                for (p, value) in c.iter().enumerate() {
+                    let angle = 2.0 * PI * p as f64 / phases as f64;
+                    re += value * angle.cos();
+                    im += value * angle.sin();
+                }
+                let first = 2.0 * re.hypot(im) / phases as f64;
+                let spread = c.iter().copied().fold(f64::MIN, f64::max)
+                    / c.iter().copied().fold(f64::MAX, f64::min)
+                    - 1.0;
+                (mean, first / mean, spread)
+            };
+            let (mean, first, spread) = harmonics(&model_c);
+            let (exact_mean, exact_first, exact_spread) = harmonics(&exact_c);
+            eprintln!(
+                "{theory:?}: mean {mean:.4e} vs {exact_mean:.4e} m/N, first harmonic {:.3} % vs \
+                 {:.3} %, peak to peak {:.3} % vs {:.3} %",
+                100.0 * first,
+                100.0 * exact_first,
+                100.0 * spread,
+                100.0 * exact_spread
+            );
+            assert!((mean / exact_mean - 1.0).abs() < 0.02, "{theory:?} mean");
+            assert!(
+                (first / exact_first - 1.0).abs() < 0.03,
+                "{theory:?} first harmonic"
+            );
+            if theory == BeamTheory::Euler {
+                assert!(
+                    (spread / exact_spread - 1.0).abs() < 0.03,
+                    "Euler peak to peak"
+                );
+            } else {
+                // The shear kink under the force converges slowly in the modes (see MODES_PER_BAY).
+                assert!(spread / exact_spread > 0.8, "Timoshenko peak to peak");
+            }
+        }
+    }
+}

@@ -1,0 +1,303 @@
+//! Linear systems of the beam window with the sleepers at the reference (mid-bay) phase: the
+//! static state (Newton on vehicle + modes + sleepers), the highest frequency and damping rate
+//! of the explicit part for the step choice, and the static rail-seat influence line that is the
+//! reference of the per-axle sleeper peaks.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::BeamPass;
+use super::kernels::dot;
+use crate::error::{Error, Result};
+use crate::solver::BeamTheory;
+use crate::solver::elements::{hertz_approach_m, hertz_tangent_n_per_m};
+use crate::solver::largest_mass_normalised_eigenvalue;
+use crate::solver::statics::ContactMap;
+use crate::track::InfluenceLine;
+
+/// Which coefficients [`BeamPass::track_system`] assembles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Coefficients {
+    /// Every stiffness, the rail's modal stiffness included.
+    Stiffness,
+    /// The stiffness of the explicitly integrated part (no rail modal stiffness).
+    Explicit,
+    /// The dampers of pads, ballast, subgrade and ballast shear.
+    Damping,
+}
+
+/// Layout of the linear static system (vehicle, modal, sleepers, ballast).
+pub(super) struct Layout {
+    pub(super) vehicle: usize,
+    pub(super) modal: usize,
+    pub(super) sleepers: usize,
+    pub(super) ballast: usize,
+}
+
+impl Layout {
+    pub(super) fn total(&self) -> usize {
+        self.vehicle + self.modal + self.sleepers + self.ballast
+    }
+    pub(super) fn sleeper(&self, i: usize) -> usize {
+        self.vehicle + self.modal + i
+    }
+    pub(super) fn ballast_dof(&self, i: usize) -> usize {
+        self.vehicle + self.modal + self.sleepers + i
+    }
+}
+
+impl BeamPass {
+    /// Static rail displacement at the window sleepers of the reference phase.
+    pub(super) fn static_rail_at_sleepers(&self) -> Vec<f64> {
+        let modes = self.rail.modes;
+        let mut shape = vec![0.0; modes];
+        self.reference_sleepers()
+            .iter()
+            .map(|&s| {
+                self.rail.shape(s, &mut shape);
+                dot(&shape, &self.static_modal[..modes])
+            })
+            .collect()
+    }
+
+    /// Window sleeper positions at the reference (mid-bay) phase.
+    pub(super) fn reference_sleepers(&self) -> Vec<f64> {
+        let spacing = self.track.spacing_m();
+        let bays = (self.rail.length_m / spacing).round() as usize;
+        (0..bays).map(|n| (n as f64 + 0.5) * spacing).collect()
+    }
+
+    /// Linear stiffness (or damping) and mass of the track alone (modal + sleepers + ballast)
+    /// with the sleepers at the reference phase; `with_vehicle` reserves the vehicle DOFs in
+    /// front. [`Coefficients::Explicit`] leaves out the rail's own modal stiffness (a_k, b_k,
+    /// c_k): the part the exact propagator integrates, for the stability bound of the explicit
+    /// rest; [`Coefficients::Damping`] assembles the dampers of the same layers.
+    pub(super) fn track_system(
+        &self,
+        with_vehicle: bool,
+        coefficients: Coefficients,
+    ) -> (Layout, DMatrix<f64>, DVector<f64>) {
+        let sleepers = self.reference_sleepers();
+        let seat = &self.seat;
+        let has_ballast = seat.ballast_mass_kg > 0.0;
+        let layout = Layout {
+            vehicle: if with_vehicle { self.model.len() } else { 0 },
+            modal: self.rail.coordinates(),
+            sleepers: sleepers.len(),
+            ballast: if has_ballast { sleepers.len() } else { 0 },
+        };
+        let (kp, kb, kf, kw) = match coefficients {
+            Coefficients::Damping => (
+                seat.pad_damping_n_s_per_m,
+                seat.ballast_damping_n_s_per_m,
+                seat.subgrade_damping_n_s_per_m,
+                seat.shear_damping_n_s_per_m,
+            ),
+            _ => (
+                seat.pad_stiffness_n_per_m,
+                seat.ballast_stiffness_n_per_m,
+                seat.subgrade_stiffness_n_per_m,
+                seat.shear_stiffness_n_per_m,
+            ),
+        };
+        let n = layout.total();
+        let mut k = DMatrix::zeros(n, n);
+        let mut m = DVector::zeros(n);
+        let modes = self.rail.modes;
+        let base = layout.vehicle;
+        let scale = if coefficients == Coefficients::Stiffness {
+            1.0
+        } else {
+            0.0
+        };
+        for mode in 0..modes {
+            let q = base + mode;
+            k[(q, q)] += scale * self.rail.a[mode];
+            m[q] = 1.0;
+            if self.rail.theory == BeamTheory::Timoshenko {
+                let w = base + modes + mode;
+                k[(w, w)] += scale * self.rail.b[mode];
+                k[(q, w)] -= scale * self.rail.c[mode];
+                k[(w, q)] -= scale * self.rail.c[mode];
+                m[w] = 1.0;
+            }
+        }
+        let mut shape = vec![0.0; modes];
+        for (i, &s) in sleepers.iter().enumerate() {
+            self.rail.shape(s, &mut shape);
+            let sleeper = layout.sleeper(i);
+            for a in 0..modes {
+                for b in 0..modes {
+                    k[(base + a, base + b)] += kp * shape[a] * shape[b];
+                }
+                k[(base + a, sleeper)] -= kp * shape[a];
+                k[(sleeper, base + a)] -= kp * shape[a];
+            }
+            k[(sleeper, sleeper)] += kp + kb;
+            m[sleeper] = seat.sleeper_mass_kg;
+            if has_ballast {
+                let ballast = layout.ballast_dof(i);
+                k[(sleeper, ballast)] -= kb;
+                k[(ballast, sleeper)] -= kb;
+                k[(ballast, ballast)] += kb + kf + 2.0 * kw;
+                if i + 1 < sleepers.len() {
+                    let next = layout.ballast_dof(i + 1);
+                    k[(ballast, next)] -= kw;
+                    k[(next, ballast)] -= kw;
+                }
+                m[ballast] = seat.ballast_mass_kg;
+            }
+        }
+        (layout, k, m)
+    }
+
+    /// Adds the vehicle springs and gravity; returns the system, the force and the contacts.
+    pub(super) fn coupled_system(
+        &self,
+        layout: &Layout,
+        track: &DMatrix<f64>,
+    ) -> (DMatrix<f64>, DVector<f64>, Vec<ContactMap>) {
+        let nv = self.model.len();
+        let vehicle = self.model.stiffness_matrix(false);
+        let mut k = track.clone();
+        for r in 0..nv {
+            for c in 0..nv {
+                k[(r, c)] += vehicle[r * nv + c];
+            }
+        }
+        let force = DVector::from_fn(layout.total(), |i, _| {
+            if i < nv {
+                self.model.dofs[i].constant_force_n
+            } else {
+                0.0
+            }
+        });
+        let modes = self.rail.modes;
+        let contacts = self
+            .model
+            .wheels
+            .iter()
+            .enumerate()
+            .map(|(j, wheel)| {
+                let mut terms = vec![(wheel.dof, 1.0)];
+                for mode in 0..modes {
+                    terms.push((nv + mode, -self.wheel_shapes[j * modes + mode]));
+                }
+                ContactMap { terms }
+            })
+            .collect();
+        (k, force, contacts)
+    }
+
+    /// ω_max of the linearised system: friction locked, Hertz tangent at 3× static load.
+    pub(super) fn highest_frequency(
+        &self,
+        layout: &Layout,
+        system: &DMatrix<f64>,
+        track_mass: &DVector<f64>,
+        contacts: &[ContactMap],
+        loads: &[f64],
+    ) -> f64 {
+        let nv = self.model.len();
+        let mut k = system.clone();
+        let locked = self.model.stiffness_matrix(true);
+        let unlocked = self.model.stiffness_matrix(false);
+        for r in 0..nv {
+            for c in 0..nv {
+                k[(r, c)] += locked[r * nv + c] - unlocked[r * nv + c];
+            }
+        }
+        let g = self.model.hertz_coefficient_m_per_n_2_3;
+        for (contact, &load) in contacts.iter().zip(loads) {
+            let kh = hertz_tangent_n_per_m(hertz_approach_m(3.0 * load, g), g);
+            for &(i, ci) in &contact.terms {
+                for &(j, cj) in &contact.terms {
+                    k[(i, j)] += kh * ci * cj;
+                }
+            }
+        }
+        let mass: Vec<f64> = (0..layout.total())
+            .map(|i| {
+                if i < nv {
+                    self.model.dofs[i].inertia
+                } else {
+                    track_mass[i]
+                }
+            })
+            .collect();
+        largest_mass_normalised_eigenvalue(&k, &mass).sqrt()
+    }
+
+    /// γ_max of the dampers (vehicle, pads, ballast, subgrade, shear) on the masses of the
+    /// explicit part, for the damped stability limit.
+    pub(super) fn highest_damping_rate(&self, layout: &Layout, track_mass: &DVector<f64>) -> f64 {
+        let nv = self.model.len();
+        let (_, mut c, _) = self.track_system(true, Coefficients::Damping);
+        let vehicle = self.model.damping_matrix();
+        for r in 0..nv {
+            for col in 0..nv {
+                c[(r, col)] += vehicle[r * nv + col];
+            }
+        }
+        let mass: Vec<f64> = (0..layout.total())
+            .map(|i| {
+                if i < nv {
+                    self.model.dofs[i].inertia
+                } else {
+                    track_mass[i]
+                }
+            })
+            .collect();
+        largest_mass_normalised_eigenvalue(&c, &mass)
+    }
+
+    /// Static rail-seat forces of this model for a unit load at phases across the bay nearest
+    /// the window centre (one factorisation, one solve per phase).
+    pub(super) fn static_rail_seat_line(
+        &self,
+        _layout: &Layout,
+        _coupled: &DMatrix<f64>,
+        margin: f64,
+        context: &str,
+    ) -> Result<InfluenceLine> {
+        let (layout, k, _) = self.track_system(false, Coefficients::Stiffness);
+        let lu = k.lu();
+        let spacing = self.track.spacing_m();
+        let sleepers = self.reference_sleepers();
+        let centre = sleepers.len() / 2;
+        let reach = ((0.75 * margin / spacing).floor() as usize).min(centre - 1);
+        let modes = self.rail.modes;
+        let mut shape = vec![0.0; modes];
+        let mut failure = None;
+        let phases = 20;
+        let line = InfluenceLine::from_phases(
+            spacing,
+            self.track.sleeper_offset_m(),
+            reach,
+            phases,
+            |phase, out| {
+                self.rail.shape(sleepers[centre] + phase, &mut shape);
+                let rhs = DVector::from_fn(
+                    layout.total(),
+                    |i, _| if i < modes { shape[i] } else { 0.0 },
+                );
+                let Some(u) = lu.solve(&rhs) else {
+                    failure = Some(());
+                    return;
+                };
+                let mut at = vec![0.0; modes];
+                for (slot, value) in out.iter_mut().enumerate() {
+                    let index = centre + slot - reach;
+                    self.rail.shape(sleepers[index], &mut at);
+                    let rail: f64 = (0..modes).map(|m| at[m] * u[m]).sum();
+                    *value = self.seat.pad_stiffness_n_per_m * (rail - u[layout.sleeper(index)]);
+                }
+            },
+        );
+        if failure.is_some() {
+            return Err(Error::Numerics(format!(
+                "{context}: the static track stiffness matrix is singular"
+            )));
+        }
+        Ok(line)
+    }
+}

@@ -1,0 +1,473 @@
+//! The beam pass in time. Each step is a sequence of named stages over plain state
+//! ([`BeamState`]): contact forces at the wheels, wheel loads onto the modes, the rail at the
+//! window sleepers, seat forces (pads, sleepers, ballast), pad forces onto the modes, sleeper
+//! records, mode advance, vehicle advance and the one finiteness check. Every force is explicit:
+//! the stages read step n and the two advances write step n + 1. Nothing allocates in the loop.
+
+use std::f64::consts::PI;
+
+use super::BeamPass;
+use super::kernels::{LANES, axpy, backward, dot, forward};
+use crate::error::{Error, Result};
+use crate::profile::Geometry;
+use crate::solver::elements::hertz_force_n;
+use crate::solver::vehicle_state::VehicleState;
+use crate::solver::{
+    BeamTheory, Histories, PassResult, SleeperLoads, Summary, check_contacts, check_vehicle,
+    divergence, sleeper_grid, step_count, track_acceleration,
+};
+
+/// Where a pass runs: the window origin X0 at t = 0 (ground sleepers at the reference phase),
+/// the front axle's start, the step count and the ground sleepers that ever enter the window.
+struct Course {
+    origin: f64,
+    start: f64,
+    steps: usize,
+    /// Ground index of the first sleeper in the window, at s = l/2 at t = 0.
+    first_ground: i64,
+    ground_count: usize,
+}
+
+/// The sleepers in the window at one step: ground indices `low`, `low + 1`, ... at
+/// s_n = s_0 + n l_s in (0, L), s_0 in (0, l_s]; `base` is `low` in the ground-indexed levels.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    low: i64,
+    s0: f64,
+    count: usize,
+    /// `count` rounded up to whole kernel blocks.
+    padded: usize,
+    base: usize,
+}
+
+/// The state of one pass, allocated before the time loop.
+struct BeamState {
+    vehicle: VehicleState,
+    /// Per wheel: contact force (N), track acceleration under it, position (m).
+    contact: Vec<f64>,
+    acceleration: Vec<f64>,
+    axle_x: Vec<f64>,
+    /// Modal coordinates q (and w), current and previous, and the modal force of this step.
+    q: Vec<f64>,
+    q_previous: Vec<f64>,
+    w: Vec<f64>,
+    w_previous: Vec<f64>,
+    modal_force: Vec<f64>,
+    /// Shape table of the window sleepers, mode-major: table[k * stride + n] = Z_k(s_n), rows
+    /// padded to whole kernel blocks; Z_1 and 2 cos θ_n that seed it.
+    stride: usize,
+    table: Vec<f64>,
+    first: Vec<f64>,
+    two_cos: Vec<f64>,
+    /// Per window sleeper: rail displacement, pad and ballast force.
+    rail_z: Vec<f64>,
+    pad_force: Vec<f64>,
+    ballast_force: Vec<f64>,
+    /// Ground-indexed sleeper, ballast and rail-seat displacements, levels [current, previous,
+    /// older, next], rotated each step. Entries are written only while a sleeper is in the
+    /// window: ahead of it every level is the rest state, behind it they are never read again.
+    zs: [Vec<f64>; 4],
+    zb: [Vec<f64>; 4],
+    zr: [Vec<f64>; 4],
+    /// Static rail-seat forces of the axles around the window (the sleeper peaks' reference).
+    static_buffer: Vec<f64>,
+}
+
+impl BeamState {
+    /// Rotates the ground-indexed levels: next becomes current.
+    fn rotate_levels(&mut self) {
+        self.zs.rotate_right(1);
+        self.zb.rotate_right(1);
+        self.zr.rotate_right(1);
+    }
+}
+
+impl BeamPass {
+    /// Runs the pass over `geometry`.
+    pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
+        let model = &self.model;
+        let wheels = model.wheels.len();
+        let (v, dt) = (self.speed_m_s, self.dt_s);
+        let course = self.course(geometry)?;
+        let steps = course.steps;
+        let mut state = self.initial_state(&course);
+        let mut sleepers = sleeper_grid(geometry, &self.track, wheels);
+        let mut summary = Summary::start(&self.static_loads, dt, steps);
+        let mut histories = self
+            .record_histories
+            .then(|| Histories::with_capacity(steps, wheels));
+        let limit = 20.0 * self.static_loads.iter().copied().fold(0.0, f64::max);
+
+        for step in 0..=steps {
+            let t = step as f64 * dt;
+            let x_front = course.start + v * t;
+            self.contact_forces(&mut state, geometry, x_front, &mut summary);
+            if let Some(h) = histories.as_mut() {
+                h.push_step(t, x_front, &state.contact);
+            }
+            self.wheel_loads_on_modes(&mut state);
+            let window = self.window(course.origin + v * t, course.first_ground);
+            self.rail_at_sleepers(&mut state, &window);
+            self.seat_forces(&mut state, &window, dt, &mut summary);
+            self.pads_on_modes(&mut state, &window);
+            self.record_sleepers(&mut state, &window, &mut sleepers);
+            self.advance_modes(&mut state);
+            state.rotate_levels();
+            state
+                .vehicle
+                .step(model, &state.contact, &state.acceleration, dt);
+            self.check_finite(&state, step, x_front, limit)?;
+        }
+        sleepers.finish();
+        Ok(PassResult {
+            summary,
+            wheel_offsets_m: model.wheels.iter().map(|w| w.offset_m).collect(),
+            histories,
+            sleepers,
+        })
+    }
+
+    /// Starts where the ground sleepers sit at the reference phase (mid-bay) of the window.
+    fn course(&self, geometry: &Geometry) -> Result<Course> {
+        let model = &self.model;
+        let spacing = self.track.spacing_m();
+        let offset = self.track.sleeper_offset_m();
+        let nominal_front = geometry.start_m() + model.length_m();
+        let end = geometry.end_m();
+        if end <= nominal_front {
+            return Err(Error::input(format!(
+                "the geometry ({:.2} m) is not longer than vehicle '{}' ({:.2} m between outer axles)",
+                end - geometry.start_m(),
+                model.name,
+                model.length_m()
+            )));
+        }
+        let origin_index = ((nominal_front - self.front_s - offset) / spacing - 0.5).floor();
+        let origin = offset + (origin_index + 0.5) * spacing;
+        let start = origin + self.front_s;
+        let steps = step_count(end - start, self.speed_m_s, self.dt_s, &model.name)?;
+        let first_ground = origin_index as i64 + 1;
+        let last_ground =
+            ((end - self.front_s + self.rail.length_m - offset) / spacing).ceil() as i64 + 1;
+        Ok(Course {
+            origin,
+            start,
+            steps,
+            first_ground,
+            ground_count: (last_ground - first_ground + 1) as usize,
+        })
+    }
+
+    /// The static state with every buffer of the time loop allocated.
+    fn initial_state(&self, course: &Course) -> BeamState {
+        let levels = |values: &[f64]| -> [Vec<f64>; 4] {
+            let level: Vec<f64> = (0..course.ground_count)
+                .map(|n| values.get(n).copied().unwrap_or(0.0))
+                .collect();
+            [level.clone(), level.clone(), level.clone(), level]
+        };
+        let ballast: &[f64] = if self.seat.ballast_mass_kg > 0.0 {
+            &self.static_ballast
+        } else {
+            &[]
+        };
+        let modes = self.rail.modes;
+        let (static_q, static_w) = self.static_modal.split_at(modes);
+        let bays = self.sin_bay.len();
+        let stride = bays.next_multiple_of(LANES);
+        let wheels = self.model.wheels.len();
+        let reach = self.static_influence.reach();
+        BeamState {
+            vehicle: VehicleState::at_rest(&self.model, &self.static_vehicle),
+            contact: vec![0.0; wheels],
+            acceleration: vec![0.0; wheels],
+            axle_x: vec![0.0; wheels],
+            q: static_q.to_vec(),
+            q_previous: static_q.to_vec(),
+            w: static_w.to_vec(),
+            w_previous: static_w.to_vec(),
+            modal_force: vec![0.0; modes],
+            stride,
+            table: vec![0.0; modes * stride],
+            first: vec![0.0; stride],
+            two_cos: vec![0.0; stride],
+            rail_z: vec![0.0; stride],
+            pad_force: vec![0.0; stride],
+            ballast_force: vec![0.0; stride],
+            zs: levels(&self.static_sleepers),
+            zb: levels(ballast),
+            zr: levels(&self.static_rail_at_sleepers()),
+            static_buffer: vec![0.0; bays + 2 * reach + 4],
+        }
+    }
+
+    /// Hertz contact forces from the rail displacement under each wheel, the track
+    /// acceleration there, and the wheel-force peaks.
+    fn contact_forces(
+        &self,
+        state: &mut BeamState,
+        geometry: &Geometry,
+        x_front: f64,
+        summary: &mut Summary,
+    ) {
+        let modes = self.rail.modes;
+        let g = self.model.hertz_coefficient_m_per_n_2_3;
+        let v = self.speed_m_s;
+        for (j, wheel) in self.model.wheels.iter().enumerate() {
+            let x = x_front - wheel.offset_m;
+            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
+            let p = hertz_force_n(state.vehicle.current[wheel.dof] - dot(shape, &state.q), g);
+            state.axle_x[j] = x;
+            state.contact[j] = p;
+            summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
+            summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
+            summary.contact_loss |= p == 0.0;
+            state.acceleration[j] = track_acceleration(geometry, x, v, self.dt_s);
+        }
+    }
+
+    /// F_k = Σ_j P_j Z_k(s_j).
+    fn wheel_loads_on_modes(&self, state: &mut BeamState) {
+        let modes = self.rail.modes;
+        state.modal_force.iter_mut().for_each(|f| *f = 0.0);
+        for (j, &p) in state.contact.iter().enumerate() {
+            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
+            axpy(p, shape, &mut state.modal_force);
+        }
+    }
+
+    /// The ground sleepers in the window whose origin is at `window_origin`.
+    fn window(&self, window_origin: f64, first_ground: i64) -> Window {
+        let spacing = self.track.spacing_m();
+        let offset = self.track.sleeper_offset_m();
+        let low = ((window_origin - offset) / spacing).floor() as i64 + 1;
+        let s0 = offset + low as f64 * spacing - window_origin;
+        let count = (((self.rail.length_m - s0) / spacing).ceil().max(0.0) as usize)
+            .min(self.sin_bay.len());
+        Window {
+            low,
+            s0,
+            count,
+            padded: count.next_multiple_of(LANES),
+            base: (low - first_ground) as usize,
+        }
+    }
+
+    /// Z_k(s_n) for every mode by the Chebyshev recurrence, fused with the rail displacement
+    /// z_r(s_n) = Σ_k q_k Z_k(s_n). Z_1 and 2 cos θ_n come by angle addition from one sin_cos
+    /// and the table of nπ/N; lanes n >= count are zero.
+    fn rail_at_sleepers(&self, state: &mut BeamState, window: &Window) {
+        let (sin0, cos0) = (PI / self.rail.length_m * window.s0).sin_cos();
+        for n in 0..window.padded {
+            if n < window.count {
+                let sin_n = sin0 * self.cos_bay[n] + cos0 * self.sin_bay[n];
+                let cos_n = cos0 * self.cos_bay[n] - sin0 * self.sin_bay[n];
+                state.first[n] = self.rail.amplitude * sin_n;
+                state.two_cos[n] = 2.0 * cos_n;
+            } else {
+                state.first[n] = 0.0;
+                state.two_cos[n] = 0.0;
+                state.pad_force[n] = 0.0;
+            }
+        }
+        forward(
+            self.avx2,
+            &state.first[..window.padded],
+            &state.two_cos[..window.padded],
+            &state.q,
+            &mut state.table,
+            state.stride,
+            &mut state.rail_z[..window.padded],
+        );
+    }
+
+    /// Pads, sleepers and ballast of the window sleepers: forces from step n (three-point
+    /// backward velocities), displacements at n + 1 by central difference. The rail velocity at
+    /// a moving sleeper is the backward difference of z_r following it, ∂z_r/∂t - v ∂z_r/∂s.
+    fn seat_forces(&self, state: &mut BeamState, window: &Window, dt: f64, summary: &mut Summary) {
+        let seat = &self.seat;
+        let has_ballast = seat.ballast_mass_kg > 0.0;
+        let (kp, cp) = (seat.pad_stiffness_n_per_m, seat.pad_damping_n_s_per_m);
+        let (kb, cb) = (
+            seat.ballast_stiffness_n_per_m,
+            seat.ballast_damping_n_s_per_m,
+        );
+        let sleeper_step = dt * dt / seat.sleeper_mass_kg;
+        let ballast_step = if has_ballast {
+            dt * dt / seat.ballast_mass_kg
+        } else {
+            0.0
+        };
+        let inverse_2dt = 1.0 / (2.0 * dt);
+        let count = window.count;
+        let range = window.base..window.base + count;
+        let [zs_now, zs_previous, zs_older, zs_next] = &mut state.zs;
+        let (zs_now, zs_previous, zs_older, zs_next) = (
+            &zs_now[range.clone()],
+            &zs_previous[range.clone()],
+            &zs_older[range.clone()],
+            &mut zs_next[range.clone()],
+        );
+        let [zb_now, zb_previous, zb_older, zb_next] = &mut state.zb;
+        let (zb_now, zb_previous, zb_older, zb_next) = (
+            &zb_now[range.clone()],
+            &zb_previous[range.clone()],
+            &zb_older[range.clone()],
+            &mut zb_next[range.clone()],
+        );
+        let [zr_now, zr_previous, zr_older, _] = &mut state.zr;
+        let (zr_now, zr_previous, zr_older) = (
+            &mut zr_now[range.clone()],
+            &zr_previous[range.clone()],
+            &zr_older[range],
+        );
+        let ballast_velocity = |n: usize| -> f64 {
+            (3.0 * zb_now[n] - 4.0 * zb_previous[n] + zb_older[n]) * inverse_2dt
+        };
+        for n in 0..count {
+            let rail_now = state.rail_z[n];
+            zr_now[n] = rail_now;
+            let rail_dz = (3.0 * rail_now - 4.0 * zr_previous[n] + zr_older[n]) * inverse_2dt;
+            let sleeper_z = zs_now[n];
+            let sleeper_dz = (3.0 * sleeper_z - 4.0 * zs_previous[n] + zs_older[n]) * inverse_2dt;
+            let pad = kp * (rail_now - sleeper_z) + cp * (rail_dz - sleeper_dz);
+            let (ballast_z, ballast_dz) = if has_ballast {
+                (zb_now[n], ballast_velocity(n))
+            } else {
+                (0.0, 0.0)
+            };
+            let ballast = kb * (sleeper_z - ballast_z) + cb * (sleeper_dz - ballast_dz);
+            state.pad_force[n] = pad;
+            state.ballast_force[n] = ballast;
+            zs_next[n] = 2.0 * sleeper_z - zs_previous[n] + sleeper_step * (pad - ballast);
+            if has_ballast {
+                // Neighbours outside the window are held at zero.
+                let (left, left_dz) = if n > 0 {
+                    (zb_now[n - 1], ballast_velocity(n - 1))
+                } else {
+                    (0.0, 0.0)
+                };
+                let (right, right_dz) = if n + 1 < count {
+                    (zb_now[n + 1], ballast_velocity(n + 1))
+                } else {
+                    (0.0, 0.0)
+                };
+                let shear = seat.shear_stiffness_n_per_m * (2.0 * ballast_z - left - right)
+                    + seat.shear_damping_n_s_per_m * (2.0 * ballast_dz - left_dz - right_dz);
+                let ground = seat.subgrade_stiffness_n_per_m * ballast_z
+                    + seat.subgrade_damping_n_s_per_m * ballast_dz;
+                zb_next[n] =
+                    2.0 * ballast_z - zb_previous[n] + ballast_step * (ballast - ground - shear);
+            }
+            summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(ballast);
+        }
+    }
+
+    /// F_k -= Σ_n R_n Z_k(s_n).
+    fn pads_on_modes(&self, state: &mut BeamState, window: &Window) {
+        backward(
+            self.avx2,
+            &state.table,
+            state.stride,
+            &state.pad_force[..window.padded],
+            &mut state.modal_force,
+        );
+    }
+
+    /// Per-axle peaks of the window sleepers against their static reference: the influence
+    /// line of each axle's static load, each sleeper assigned to its nearest axle.
+    fn record_sleepers(&self, state: &mut BeamState, window: &Window, sleepers: &mut SleeperLoads) {
+        let spacing = self.track.spacing_m();
+        let offset = self.track.sleeper_offset_m();
+        let reach = self.static_influence.reach() as i64;
+        let buffer_low = window.low - reach - 1;
+        let slots = state.static_buffer.len();
+        let buffer = &mut state.static_buffer;
+        buffer.iter_mut().for_each(|value| *value = 0.0);
+        for (&x, &reference) in state.axle_x.iter().zip(&self.static_loads) {
+            self.static_influence.for_each(x, |index, weight| {
+                let slot = index - buffer_low;
+                if slot >= 0 && (slot as usize) < slots {
+                    buffer[slot as usize] += weight * reference;
+                }
+            });
+        }
+        let axle_x = &state.axle_x;
+        let mut axle = 0;
+        for n in (0..window.count).rev() {
+            // From the front of the window backwards the nearest axle index only grows.
+            let index = window.low + n as i64;
+            let x = offset + index as f64 * spacing;
+            while axle + 1 < axle_x.len() && x < 0.5 * (axle_x[axle] + axle_x[axle + 1]) {
+                axle += 1;
+            }
+            let slot = (index - buffer_low) as usize;
+            let reference = buffer.get(slot).copied().unwrap_or(0.0);
+            sleepers.record(
+                index,
+                axle,
+                state.pad_force[n],
+                state.ballast_force[n],
+                reference,
+                state.contact[axle],
+            );
+        }
+    }
+
+    /// Advances the rail modes with the exact two-step propagator.
+    fn advance_modes(&self, state: &mut BeamState) {
+        let p = &self.propagator;
+        let BeamState {
+            q,
+            q_previous,
+            w,
+            w_previous,
+            modal_force,
+            ..
+        } = state;
+        if self.rail.theory == BeamTheory::Timoshenko {
+            for k in 0..self.rail.modes {
+                let (qk, wk, f) = (q[k], w[k], modal_force[k]);
+                let q_next = p.a11[k] * qk + p.a12[k] * wk - q_previous[k] + p.b1[k] * f;
+                let w_next = p.a12[k] * qk + p.a22[k] * wk - w_previous[k] + p.b2[k] * f;
+                q_previous[k] = qk;
+                w_previous[k] = wk;
+                q[k] = q_next;
+                w[k] = w_next;
+            }
+        } else {
+            for k in 0..self.rail.modes {
+                let qk = q[k];
+                q[k] = p.a11[k] * qk - q_previous[k] + p.b1[k] * modal_force[k];
+                q_previous[k] = qk;
+            }
+        }
+    }
+
+    /// The divergence guard: every contact force of this step finite and below `limit`; every
+    /// 256 steps, the advanced vehicle within 0.1 of its static state and the modes finite.
+    fn check_finite(&self, state: &BeamState, step: usize, x_front: f64, limit: f64) -> Result<()> {
+        let (model, v) = (&self.model, self.speed_m_s);
+        check_contacts(model, v, &state.axle_x, &state.contact, limit)?;
+        if !step.is_multiple_of(256) {
+            return Ok(());
+        }
+        check_vehicle(
+            model,
+            v,
+            x_front,
+            &state.vehicle.current,
+            &self.static_vehicle,
+        )?;
+        if let Some((k, value)) = state.q.iter().enumerate().find(|(_, z)| !z.is_finite()) {
+            return Err(divergence(
+                model,
+                v,
+                x_front,
+                &format!("rail modal coordinate {k}"),
+                *value,
+            ));
+        }
+        Ok(())
+    }
+}
