@@ -462,18 +462,7 @@ impl LateralPass {
             )));
         }
         let steps = ((end_m - start_m) / (v * self.dt_s)).ceil() as usize;
-        let axle_x = |front: f64, axle: usize| front - wheelbase * axle as f64;
-        // Start on the alignment, following its direction, at rest relative to the rails.
-        let (mut q, mut u) = ([0.0; DOFS], [0.0; DOFS]);
-        for axle in 0..AXLES {
-            let sample = geometry.lateral(axle_x(start_m, axle));
-            q[2 * axle] = sample.value_m + self.initial_offset_m;
-            q[2 * axle + 1] = sample.slope;
-            u[2 * axle] = v * sample.slope;
-        }
-        q[BODY_LATERAL] = 0.5 * (q[0] + q[2]);
-        q[BODY_YAW] = (q[0] - q[2]) / wheelbase.max(1e-9);
-        u[BODY_LATERAL] = 0.5 * (u[0] + u[2]);
+        let (mut q, mut u) = self.initial_state(geometry, start_m);
         let mut sleepers = self.sleeper_table(start_m - wheelbase, end_m);
         let mut result = LateralResult {
             peak_lateral_force_n: vec![0.0; AXLES],
@@ -494,37 +483,88 @@ impl LateralPass {
         let mut forces = [WheelsetForces::default(); AXLES];
         for step in 0..=steps {
             let front = (start_m + v * self.dt_s * step as f64).min(end_m);
-            let mut alignment = [0.0; AXLES];
-            let mut wheel = [0.0; AXLES];
-            for axle in 0..AXLES {
-                alignment[axle] = geometry.lateral(axle_x(front, axle)).value_m;
-                wheel[axle] = loads.at(axle, front);
-            }
+            let (alignment, wheel) = self.inputs(geometry, loads, front);
             let a = self.accelerations(&q, &u, &alignment, &wheel, &mut forces);
             self.check_finite(&a, &q, &forces, front)?;
             self.record_step(&forces, &q, &u, &wheel, front, &mut sleepers, &mut result);
             if let Some(h) = histories.as_mut() {
-                h.t_s.push(step as f64 * self.dt_s);
-                h.x_m.push(front);
-                for (axle, f) in forces.iter().enumerate() {
-                    let s = TRACK + axle;
-                    h.lateral_force_n[axle].push(-f.lateral_n);
-                    h.left_force_n[axle].push(f.left_n);
-                    h.right_force_n[axle].push(f.right_n);
-                    h.offset_m[axle].push(f.offset_m);
-                    h.track_force_n[axle].push(
-                        self.track.stiffness_n_per_m * q[s] + self.track.damping_n_s_per_m * u[s],
-                    );
-                }
+                self.record_history(h, step as f64 * self.dt_s, front, &forces, &q, &u);
             }
-            for k in 0..DOFS {
-                u[k] += a[k] * self.dt_s;
-                q[k] += u[k] * self.dt_s;
-            }
+            self.advance(&mut q, &mut u, &a);
         }
         result.histories = histories;
         result.sleepers = sleepers;
         Ok(result)
+    }
+
+    /// The axle position `axle` behind the front axle at `front_m`.
+    fn axle_x(&self, front_m: f64, axle: usize) -> f64 {
+        front_m - 2.0 * self.semi_wheelbase_m * axle as f64
+    }
+
+    /// Starts on the alignment at `start_m`, following its direction, at rest relative to the
+    /// rails: (q, u).
+    fn initial_state(&self, geometry: &Geometry, start_m: f64) -> ([f64; DOFS], [f64; DOFS]) {
+        let wheelbase = 2.0 * self.semi_wheelbase_m;
+        let v = self.speed_m_s;
+        let (mut q, mut u) = ([0.0; DOFS], [0.0; DOFS]);
+        for axle in 0..AXLES {
+            let sample = geometry.lateral(self.axle_x(start_m, axle));
+            q[2 * axle] = sample.value_m + self.initial_offset_m;
+            q[2 * axle + 1] = sample.slope;
+            u[2 * axle] = v * sample.slope;
+        }
+        q[BODY_LATERAL] = 0.5 * (q[0] + q[2]);
+        q[BODY_YAW] = (q[0] - q[2]) / wheelbase.max(1e-9);
+        u[BODY_LATERAL] = 0.5 * (u[0] + u[2]);
+        (q, u)
+    }
+
+    /// The alignment (m) and the vertical wheel load (N) under each wheelset.
+    fn inputs(
+        &self,
+        geometry: &Geometry,
+        loads: &WheelLoads,
+        front_m: f64,
+    ) -> ([f64; AXLES], [f64; AXLES]) {
+        let mut alignment = [0.0; AXLES];
+        let mut wheel = [0.0; AXLES];
+        for axle in 0..AXLES {
+            alignment[axle] = geometry.lateral(self.axle_x(front_m, axle)).value_m;
+            wheel[axle] = loads.at(axle, front_m);
+        }
+        (alignment, wheel)
+    }
+
+    /// Appends one step to the histories.
+    fn record_history(
+        &self,
+        h: &mut LateralHistories,
+        t_s: f64,
+        front_m: f64,
+        forces: &[WheelsetForces; AXLES],
+        q: &[f64; DOFS],
+        u: &[f64; DOFS],
+    ) {
+        h.t_s.push(t_s);
+        h.x_m.push(front_m);
+        for (axle, f) in forces.iter().enumerate() {
+            let s = TRACK + axle;
+            h.lateral_force_n[axle].push(-f.lateral_n);
+            h.left_force_n[axle].push(f.left_n);
+            h.right_force_n[axle].push(f.right_n);
+            h.offset_m[axle].push(f.offset_m);
+            h.track_force_n[axle]
+                .push(self.track.stiffness_n_per_m * q[s] + self.track.damping_n_s_per_m * u[s]);
+        }
+    }
+
+    /// Semi-implicit Euler (`docs/numerics.md` §2): velocities first, then displacements with the new ones.
+    fn advance(&self, q: &mut [f64; DOFS], u: &mut [f64; DOFS], a: &[f64; DOFS]) {
+        for k in 0..DOFS {
+            u[k] += a[k] * self.dt_s;
+            q[k] += u[k] * self.dt_s;
+        }
     }
 
     /// Stops on non-finite values or a wheelset that left the rails (offset beyond 0.1 m,
