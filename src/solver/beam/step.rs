@@ -258,16 +258,19 @@ impl BeamPass {
     /// and the table of nπ/N; lanes n >= count are zero.
     fn rail_at_sleepers(&self, state: &mut BeamState, window: &Window) {
         let (sin0, cos0) = (PI / self.rail.length_m * window.s0).sin_cos();
+        let first = &mut state.first[..window.padded];
+        let two_cos = &mut state.two_cos[..window.padded];
+        let pad_force = &mut state.pad_force[..window.padded];
         for n in 0..window.padded {
             if n < window.count {
                 let sin_n = sin0 * self.cos_bay[n] + cos0 * self.sin_bay[n];
                 let cos_n = cos0 * self.cos_bay[n] - sin0 * self.sin_bay[n];
-                state.first[n] = self.rail.amplitude * sin_n;
-                state.two_cos[n] = 2.0 * cos_n;
+                first[n] = self.rail.amplitude * sin_n;
+                two_cos[n] = 2.0 * cos_n;
             } else {
-                state.first[n] = 0.0;
-                state.two_cos[n] = 0.0;
-                state.pad_force[n] = 0.0;
+                first[n] = 0.0;
+                two_cos[n] = 0.0;
+                pad_force[n] = 0.0;
             }
         }
         forward(
@@ -321,11 +324,14 @@ impl BeamPass {
             &zr_previous[range.clone()],
             &zr_older[range],
         );
+        let rail_z = &state.rail_z[..count];
+        let pad_force = &mut state.pad_force[..count];
+        let ballast_force = &mut state.ballast_force[..count];
         let ballast_velocity = |n: usize| -> f64 {
             (3.0 * zb_now[n] - 4.0 * zb_previous[n] + zb_older[n]) * inverse_2dt
         };
         for n in 0..count {
-            let rail_now = state.rail_z[n];
+            let rail_now = rail_z[n];
             zr_now[n] = rail_now;
             let rail_dz = (3.0 * rail_now - 4.0 * zr_previous[n] + zr_older[n]) * inverse_2dt;
             let sleeper_z = zs_now[n];
@@ -337,8 +343,8 @@ impl BeamPass {
                 (0.0, 0.0)
             };
             let ballast = kb * (sleeper_z - ballast_z) + cb * (sleeper_dz - ballast_dz);
-            state.pad_force[n] = pad;
-            state.ballast_force[n] = ballast;
+            pad_force[n] = pad;
+            ballast_force[n] = ballast;
             zs_next[n] = 2.0 * sleeper_z - zs_previous[n] + sleeper_step * (pad - ballast);
             if has_ballast {
                 // Neighbours outside the window are held at zero.
@@ -425,6 +431,13 @@ impl BeamPass {
             modal_force,
             ..
         } = state;
+        let (q, q_previous, w, w_previous) = (
+            &mut q[..],
+            &mut q_previous[..],
+            &mut w[..],
+            &mut w_previous[..],
+        );
+        let modal_force = &modal_force[..];
         if self.rail.theory == BeamTheory::Timoshenko {
             for k in 0..self.rail.modes {
                 let (qk, wk, f) = (q[k], w[k], modal_force[k]);
