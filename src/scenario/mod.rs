@@ -563,6 +563,17 @@ mod tests {
         }
     }
 
+    /// Each scenario text is refused with a message naming the file and containing its needle.
+    fn assert_refused(cases: &[(String, &str)]) {
+        for (text, needle) in cases {
+            let message = Scenario::from_toml(text, "s.toml").unwrap_err().to_string();
+            assert!(
+                message.contains(needle) && message.contains("s.toml"),
+                "{needle}: {message}"
+            );
+        }
+    }
+
     fn default_text() -> &'static str {
         EXAMPLES[0].1
     }
@@ -599,15 +610,7 @@ mod tests {
                 "route.ballast.lateral_cov",
             ),
         ];
-        for (text, needle) in cases {
-            let message = Scenario::from_toml(&text, "s.toml")
-                .unwrap_err()
-                .to_string();
-            assert!(
-                message.contains(needle) && message.contains("s.toml"),
-                "{needle}: {message}"
-            );
-        }
+        assert_refused(&cases);
     }
 
     #[test]
@@ -662,15 +665,7 @@ mod tests {
                 "inspection_cost",
             ),
         ];
-        for (text, needle) in cases {
-            let message = Scenario::from_toml(&text, "s.toml")
-                .unwrap_err()
-                .to_string();
-            assert!(
-                message.contains(needle) && message.contains("s.toml"),
-                "{needle}: {message}"
-            );
-        }
+        assert_refused(&cases);
     }
 
     #[test]
