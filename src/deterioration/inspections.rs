@@ -9,6 +9,10 @@
 //! the settlement follows those forces until the urgent tamping lifts the restriction. Where
 //! the alignment channel runs, its lateral passes over the zones run at the restricted speed
 //! too, so the lateral forces and the alignment's growth follow the restriction as well.
+//!
+//! A section the traffic cannot run over at line speed even after out-of-plan work gets an
+//! emergency speed restriction ([`Care::emergency`]) at the policy's restricted speed (its
+//! urgent `restricted_speed_kmh`, else [`EMERGENCY_SPEED_KMH`]), with the same restricted passes.
 
 use rand::Rng;
 
@@ -16,8 +20,8 @@ use super::lateral::{LateralChannel, LateralForces, lateral_passes};
 use super::{CycleForces, Settings, Sleepers, Traffic, cycle_forces, sleeper_sd};
 use crate::error::{Error, Result};
 use crate::maintenance::{
-    Action, Event, EventKind, Inspection, Policy, Section, SectionCondition, SectionMaintenance,
-    UrgentAction, YEARS_SLACK,
+    Action, EMERGENCY_SPEED_KMH, Event, EventKind, Inspection, Policy, Section, SectionCondition,
+    SectionMaintenance, UrgentAction, YEARS_SLACK,
 };
 use crate::profile::Profile;
 use crate::profile::quality;
@@ -52,12 +56,58 @@ pub(super) struct Care {
     next: u64,
     /// The worst isolated defect beyond which the urgent rule acts (mm).
     urgent_limit_mm: Option<f64>,
+    /// The passes at the restricted speed: built at the start for an urgent speed restriction,
+    /// at the first emergency restriction otherwise.
     restricted: Option<Restricted>,
+    /// What the restricted passes are built from: the traffic, its solver and the speed.
+    slow: Slow,
+    /// Forces follow the geometry (otherwise an emergency restriction stays to the horizon:
+    /// the forces of the geometry it was imposed on do not change).
+    feedback: bool,
     years_per_cycle: f64,
     section_m: f64,
     /// Sample ranges of the sections on the route's grid, and its spacing (m).
     ranges: Vec<(usize, usize)>,
     dx_m: f64,
+}
+
+/// What the restricted passes are built from.
+struct Slow {
+    traffic: Vec<Traffic>,
+    solver: Solver,
+    dx_m: f64,
+    /// Every vehicle's speed over a restricted section (km/h; vehicles already slower keep
+    /// theirs).
+    speed_kmh: f64,
+    lateral: bool,
+}
+
+impl Slow {
+    fn passes(&self) -> Result<Restricted> {
+        let prepared = self
+            .traffic
+            .iter()
+            .map(|t| {
+                let speed = t.speed_m_s.min(self.speed_kmh / 3.6);
+                self.solver.prepare(&t.vehicle, speed, self.dx_m)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let lateral_passes = match self.lateral {
+            true => Some(lateral_passes(
+                &self.traffic,
+                &self.solver,
+                self.speed_kmh / 3.6,
+            )?),
+            false => None,
+        };
+        Ok(Restricted {
+            prepared,
+            lateral_passes,
+            forces: None,
+            merged: None,
+            merged_lateral: None,
+        })
+    }
 }
 
 /// The passes at the restricted speed and the forces they give.
@@ -90,25 +140,17 @@ impl Care {
             .map(|u| u.limit_mm(line_speed_kmh))
             .transpose()
             .map_err(|e| Error::input(format!("maintenance.{e}")))?;
+        let slow = Slow {
+            traffic: traffic.to_vec(),
+            solver: solver.clone(),
+            dx_m: profile.dx_m,
+            speed_kmh: urgent
+                .and_then(|u| u.restricted_speed_kmh)
+                .unwrap_or(EMERGENCY_SPEED_KMH),
+            lateral: settings.lateral.is_some(),
+        };
         let restricted = match urgent {
-            Some(u) if u.action == UrgentAction::SpeedRestriction => {
-                let speed_m_s = u.restricted_speed_kmh.unwrap_or(line_speed_kmh) / 3.6;
-                let prepared = traffic
-                    .iter()
-                    .map(|t| solver.prepare(&t.vehicle, t.speed_m_s.min(speed_m_s), profile.dx_m))
-                    .collect::<Result<Vec<_>>>()?;
-                let lateral_passes = match settings.lateral {
-                    Some(_) => Some(lateral_passes(traffic, solver, speed_m_s)?),
-                    None => None,
-                };
-                Some(Restricted {
-                    prepared,
-                    lateral_passes,
-                    forces: None,
-                    merged: None,
-                    merged_lateral: None,
-                })
-            }
+            Some(u) if u.action == UrgentAction::SpeedRestriction => Some(slow.passes()?),
             _ => None,
         };
         let interval_years = policy
@@ -121,6 +163,8 @@ impl Care {
             next: 1,
             urgent_limit_mm,
             restricted,
+            slow,
+            feedback: settings.feedback,
             years_per_cycle: settings.years_per_cycle,
             section_m: settings.section_m,
             ranges: ranges.to_vec(),
@@ -218,6 +262,7 @@ impl Care {
                 ranges,
                 settings,
                 slow_lateral,
+                &[],
             )?);
         }
         let (slow, slow_lateral) = restricted.forces.as_ref().expect("computed above");
@@ -357,8 +402,9 @@ impl Care {
 
     /// Out-of-plan work on `section` when the traffic cannot run over it (a pass diverged
     /// there): the urgent work the policy does next (urgent tamping, or the renewal the cap
-    /// on tampings asks for). Returns why nothing could be done (no policy, or no more work
-    /// on the section), or `None` when the section was worked.
+    /// on tampings asks for), or with `renew` the policy's renewal (tamping did not help).
+    /// Returns why nothing could be done (no policy, or no more work on the section), or
+    /// `None` when the section was worked.
     #[allow(clippy::too_many_arguments)]
     pub fn out_of_plan<R: Rng + ?Sized>(
         &mut self,
@@ -369,13 +415,18 @@ impl Care {
         rng: &mut R,
         outcome: &mut super::Outcome,
         lateral: Option<&mut LateralChannel>,
+        renew: bool,
     ) -> Result<Option<String>> {
         let Some(policy) = self.policy.clone() else {
             return Ok(Some(
                 "the policy has no maintenance to act on it".to_string(),
             ));
         };
-        let action = policy.urgent_action(&maintenance[section]);
+        let action = match renew {
+            true if policy.renews() => Action::Renew,
+            true => Action::Nothing,
+            false => policy.urgent_action(&maintenance[section]),
+        };
         if action == Action::Nothing
             || !self.work(
                 &policy,
@@ -394,6 +445,35 @@ impl Care {
             )));
         }
         Ok(None)
+    }
+
+    /// Whether a maintenance policy acts on the track.
+    pub fn has_policy(&self) -> bool {
+        self.policy.is_some()
+    }
+
+    /// Whether the policy renews ballast (the escalation when tamping does not help).
+    pub fn renews(&self) -> bool {
+        self.policy.as_ref().is_some_and(Policy::renews)
+    }
+
+    /// An emergency speed restriction on `section` from `years` (the passes at the restricted
+    /// speed built if needed); returns the restricted speed (km/h), or `None` without a
+    /// maintenance policy (nobody to impose it).
+    pub fn emergency(
+        &mut self,
+        years: f64,
+        section: usize,
+        maintenance: &mut [SectionMaintenance],
+    ) -> Result<Option<f64>> {
+        let Some(policy) = &self.policy else {
+            return Ok(None);
+        };
+        if self.restricted.is_none() {
+            self.restricted = Some(self.slow.passes()?);
+        }
+        policy.emergency_restriction(&mut maintenance[section], years);
+        Ok(Some(self.slow.speed_kmh))
     }
 
     /// Closes the restrictions still in force at the horizon (their events end there).
@@ -500,7 +580,13 @@ impl Care {
             channel.line(policy, (a, b), &metric, rng)?;
         }
         outcome.events.push(event);
-        if let Some(lifted) = maintenance[section].lift_restriction(cycle, years, section, length_m)
+        // Without feedback the forces stay those of the geometry the emergency restriction
+        // was imposed on: the restriction stays.
+        let m = &mut maintenance[section];
+        let keep = m.emergency && !self.feedback;
+        if let Some(lifted) = (!keep)
+            .then(|| m.lift_restriction(cycle, years, section, length_m))
+            .flatten()
         {
             outcome.events.push(lifted);
         }

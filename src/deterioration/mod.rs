@@ -32,9 +32,11 @@ pub use lateral::{LateralRow, LateralSettings};
 use rand::{Rng, RngExt};
 
 use crate::error::{Error, Result};
-use crate::maintenance::{Event, Inspection, Policy, SectionMaintenance, Trigger, YEARS_SLACK};
+use crate::maintenance::{
+    Event, EventKind, Inspection, Policy, SectionMaintenance, Trigger, YEARS_SLACK,
+};
 use crate::profile::quality::{self, Limits, SectionQuality};
-use crate::profile::{Geometry, Profile};
+use crate::profile::{Channel, Defect, Geometry, Profile};
 use crate::psd::Band;
 use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
 use crate::solver::lateral::{LateralPass, WheelLoads};
@@ -154,8 +156,9 @@ pub struct Outcome {
     /// channel.
     pub sleeper_lateral_shift_m: Vec<f64>,
     /// What the run had to do to complete that the caller should report: automatic steps
-    /// halved after a divergence, sections tamped out of plan because a vehicle could not run
-    /// over them.
+    /// halved after a divergence, sections tamped or renewed out of plan because a vehicle
+    /// could not run over them, and emergency speed restrictions where that work did not make
+    /// them runnable (their `speed-restriction` events are in `events`).
     pub warnings: Vec<String>,
 }
 
@@ -545,8 +548,9 @@ impl Cycles<'_> {
         Ok(())
     }
 
-    /// Stage: the rows of `cycle` (cycle 0: the line-speed forces of the initial geometry;
-    /// later, the forces in effect under any restrictions) and, when kept, its profile.
+    /// Stage: the rows of `cycle` (cycle 0: the line-speed forces of the initial geometry,
+    /// unless a section is under an emergency restriction from the start; later, the forces in
+    /// effect under any restrictions) and, when kept, its profile.
     fn record_cycle(
         &mut self,
         cycle: usize,
@@ -557,7 +561,9 @@ impl Cycles<'_> {
             profile, settings, ..
         } = self.route;
         let track = &self.track;
-        let (forces, lateral_forces) = if cycle == 0 {
+        // Under an emergency restriction from the start the line speed has no forces there.
+        let line_speed = cycle == 0 && !track.maintenance.iter().any(|m| m.emergency);
+        let (forces, lateral_forces) = if line_speed {
             (&self.loads.line, self.loads.lateral.as_ref())
         } else {
             (
@@ -749,31 +755,72 @@ fn route_sleepers<R: Rng + ?Sized>(
 }
 
 /// The current geometry extended by level run-ins, with the profile's defects kept analytic.
+/// The vertical level over each `masked` sample range is replaced by the straight line between
+/// its ends (see [`mask`]).
 fn pass_geometry(
     profile: &Profile,
     vertical: &[f64],
     run_in_m: f64,
     lateral: Option<&LateralChannel>,
+    masked: &[(usize, usize)],
 ) -> Geometry {
     let pad = (run_in_m / profile.dx_m).ceil() as usize;
     let base = profile.vertical_with_defects();
     // The defects are analytic in the geometry, so the sampled part is the current profile
     // without their sampled values; run-ins hold the end levels.
     let mut samples = Vec::with_capacity(vertical.len() + 2 * pad);
-    let sampled: Vec<f64> = vertical
+    let mut sampled: Vec<f64> = vertical
         .iter()
         .zip(&base)
         .zip(&profile.vertical_m)
         .map(|((v, b), random)| v - b + random)
         .collect();
+    let mut defects = std::borrow::Cow::Borrowed(&profile.defects);
+    for &range in masked {
+        mask(profile, range, &mut sampled, defects.to_mut());
+    }
     samples.extend(std::iter::repeat_n(sampled[0], pad));
     samples.extend_from_slice(&sampled);
     samples.extend(std::iter::repeat_n(sampled[sampled.len() - 1], pad));
     let x0 = profile.x0_m - pad as f64 * profile.dx_m;
     let lateral_samples = lateral.map_or_else(Vec::new, |l| l.pass_samples(profile, pad));
-    Geometry::new(x0, profile.dx_m, samples, lateral_samples, &profile.defects)
+    Geometry::new(x0, profile.dx_m, samples, lateral_samples, &defects)
 }
 
+/// Levels a section under an emergency speed restriction for the line-speed passes: the
+/// sampled level over samples `a..b` becomes the straight line between its neighbours, and the
+/// vertical defects lying inside it are taken out (a step's persistent offset is kept by
+/// raising the samples after it). The line-speed traffic does not run there (its forces over
+/// the section and its run-in come from the passes at the restricted speed, on the real
+/// geometry), and a vehicle's response to the section has decayed within the run-in, so the
+/// line-speed forces outside are those of the real track.
+fn mask(profile: &Profile, (a, b): (usize, usize), sampled: &mut [f64], defects: &mut Vec<Defect>) {
+    let x = |sample: usize| profile.x0_m + sample as f64 * profile.dx_m;
+    let inside = |d: &Defect| {
+        let (start, end) = d.support();
+        d.channel() == Channel::Vertical && start >= x(a) && end <= x(b)
+    };
+    let offset: f64 = defects
+        .iter()
+        .filter(|d| inside(d))
+        .map(Defect::persistent_offset)
+        .sum();
+    defects.retain(|d| !inside(d));
+    let b = b.min(sampled.len());
+    for value in &mut sampled[b..] {
+        *value += offset;
+    }
+    let (left, right) = (a.saturating_sub(1), b.min(sampled.len() - 1));
+    let (y0, y1) = (sampled[left], sampled[right]);
+    let span = (right - left).max(1) as f64;
+    for (j, value) in sampled.iter_mut().enumerate().take(b).skip(a) {
+        *value = y0 + (y1 - y0) * (j - left) as f64 / span;
+    }
+}
+
+/// The forces of one pass of each prepared vehicle over the current geometry, `masked` sample
+/// ranges levelled (sections under an emergency speed restriction, for the line-speed passes).
+#[allow(clippy::too_many_arguments)]
 fn cycle_forces(
     profile: &Profile,
     vertical: &[f64],
@@ -782,8 +829,15 @@ fn cycle_forces(
     ranges: &[(usize, usize)],
     settings: &Settings,
     lateral: Option<(&LateralChannel, &[LateralPass])>,
+    masked: &[(usize, usize)],
 ) -> Result<(CycleForces, Option<LateralForces>)> {
-    let geometry = pass_geometry(profile, vertical, settings.run_in_m, lateral.map(|l| l.0));
+    let geometry = pass_geometry(
+        profile,
+        vertical,
+        settings.run_in_m,
+        lateral.map(|l| l.0),
+        masked,
+    );
     let mut wheel_loads = Vec::new();
     let mut forces = CycleForces {
         peak_n: Vec::new(),
@@ -999,12 +1053,15 @@ impl Track {
     }
     /// The line-speed forces on the current geometry. A pass that diverges at every step (see
     /// [`Prepared::run`]) means the track there is beyond what the vehicle can run over: a track
-    /// state for the policy, not the end of the run. The section under the divergence gets urgent
-    /// work at once (out of plan: an `urgent-tamping` event, or the renewal the tamping cap asks
-    /// for, and a warning) and the passes are rerun; if it diverges there again, the neighbour
-    /// across the nearer boundary is worked too (a level step has two sides). Each section is
-    /// treated so at most once per call; without maintenance, outside the sections, or when the
-    /// policy would do nothing there (a tamping cap), the divergence stands and is returned.
+    /// state for the policy, not the end of the run. The policy acts as an infrastructure
+    /// manager would, one step at a time with the passes rerun after each ([`Remedy`]): urgent
+    /// work on the section under the divergence (out of plan: an `urgent-tamping` event, or the
+    /// renewal the tamping cap asks for), then on the neighbour across the nearer boundary (a
+    /// level step has two sides), then the policy's renewal of the section if it has one, then
+    /// an emergency speed restriction on the section and then on the neighbour (the traffic
+    /// runs there at the restricted speed, [`mask`]). Each step is a warning. Without
+    /// maintenance or outside the sections, or when even the restrictions do not make the
+    /// track runnable, the divergence stands and is returned.
     fn runnable_forces<M: Rng + ?Sized>(
         &mut self,
         point: Point,
@@ -1022,7 +1079,13 @@ impl Track {
         } = route;
         let track = self;
         let mut treated = vec![false; ranges.len()];
+        let mut renewed = vec![false; ranges.len()];
+        let mut changed = false;
         loop {
+            let masked: Vec<(usize, usize)> = (0..ranges.len())
+                .filter(|&k| track.maintenance[k].emergency)
+                .map(|k| ranges[k])
+                .collect();
             let error = match cycle_forces(
                 profile,
                 &track.vertical,
@@ -1031,11 +1094,12 @@ impl Track {
                 ranges,
                 settings,
                 track.lateral.as_ref().map(|c| (c, c.passes())),
+                &masked,
             ) {
                 Ok((line, lateral)) => {
                     outcome.warnings.extend(line.step_warnings.iter().cloned());
                     care.forces_changed();
-                    if treated.iter().any(|&t| t) {
+                    if changed {
                         care.refresh(
                             profile,
                             &track.vertical,
@@ -1060,27 +1124,88 @@ impl Track {
                 .iter()
                 .position(|&x| x >= x_m)
                 .and_then(|s| track.sleepers.section[s]);
-            // A divergence can sit at a level step between two sections: when the section under
-            // it was treated, its neighbour across the nearer boundary is next.
-            let section = under.map(|s| match neighbour(s, x_m, profile, ranges) {
-                Some(n) if treated[s] && !treated[n] => n,
-                _ => s,
-            });
-            let refusal = match section {
-                None => Some("it lies outside the maintained sections".to_string()),
-                Some(s) if treated[s] => Some(format!(
-                    "maintaining section {s} (and its neighbour) out of plan did not make it \
-                 runnable"
-                )),
-                Some(s) => care.out_of_plan(
+            let Some(under) = under else {
+                return Err(Error::Divergence {
+                    x_m,
+                    message: format!(
+                        "cycle {}: {message}; it lies outside the maintained sections",
+                        point.cycle
+                    ),
+                });
+            };
+            let near = neighbour(under, x_m, profile, ranges);
+            // The next remedy the policy can carry out (a refused one is passed over).
+            let refusal = loop {
+                let emergency = |k: usize| track.maintenance[k].emergency;
+                let remedy = if !treated[under] {
+                    Remedy::Work(under)
+                } else if let Some(n) = near.filter(|&n| !treated[n]) {
+                    Remedy::Work(n)
+                } else if care.renews() && !renewed[under] {
+                    Remedy::Renew(under)
+                } else if !emergency(under) {
+                    Remedy::Restrict(under)
+                } else if let Some(n) = near.filter(|&n| !emergency(n)) {
+                    Remedy::Restrict(n)
+                } else {
+                    break Some(format!(
+                        "neither out-of-plan work on section {under} (and its neighbour) nor an \
+                         emergency speed restriction over them made it runnable"
+                    ));
+                };
+                let (k, renew) = match remedy {
+                    Remedy::Work(k) => (k, false),
+                    Remedy::Renew(k) => (k, true),
+                    Remedy::Restrict(k) => {
+                        let Some(speed) = care.emergency(point.years, k, &mut track.maintenance)?
+                        else {
+                            break Some("the policy has no maintenance to act on it".into());
+                        };
+                        outcome.warnings.push(format!(
+                            "cycle {}: {message}; out-of-plan work did not make section {k} \
+                             runnable: emergency speed restriction to {speed} km/h over it from \
+                             {:.3} years",
+                            point.cycle, point.years
+                        ));
+                        break None;
+                    }
+                };
+                treated[k] = true;
+                renewed[k] |= renew;
+                let refusal = care.out_of_plan(
                     point,
-                    s,
+                    k,
                     &mut track.sleepers,
                     &mut track.maintenance,
                     rng,
                     outcome,
                     track.lateral.as_mut(),
-                )?,
+                    renew,
+                )?;
+                match refusal {
+                    // Without a policy nobody acts on the track.
+                    Some(why) if !care.has_policy() => break Some(why),
+                    // No more work on the section: the next remedy.
+                    Some(_) => continue,
+                    None => {}
+                }
+                let renewal = outcome
+                    .events
+                    .last()
+                    .is_some_and(|e| e.kind == EventKind::Renewal);
+                renewed[k] |= renewal;
+                tamped[k] = true;
+                track.resurface(route);
+                let done = if renew {
+                    "renewed out of plan (tamping did not make it runnable)"
+                } else {
+                    "maintained out of plan"
+                };
+                outcome.warnings.push(format!(
+                    "cycle {}: {message}; section {k} was {done}",
+                    point.cycle
+                ));
+                break None;
             };
             if let Some(why) = refusal {
                 return Err(Error::Divergence {
@@ -1088,16 +1213,20 @@ impl Track {
                     message: format!("cycle {}: {message}; {why}", point.cycle),
                 });
             }
-            let section = section.expect("refused above when outside the sections");
-            treated[section] = true;
-            tamped[section] = true;
-            track.resurface(route);
-            outcome.warnings.push(format!(
-                "cycle {}: {message}; section {section} was maintained out of plan",
-                point.cycle
-            ));
+            changed = true;
         }
     }
+}
+
+/// The next step on track a vehicle cannot run over ([`Track::runnable_forces`]).
+#[derive(Debug, Clone, Copy)]
+enum Remedy {
+    /// Out-of-plan urgent work on the section.
+    Work(usize),
+    /// Out-of-plan renewal of the section.
+    Renew(usize),
+    /// An emergency speed restriction over the section.
+    Restrict(usize),
 }
 
 /// The running surface: base profile plus the loaded-rail level of the sleeper level changes.

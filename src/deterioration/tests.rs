@@ -863,6 +863,119 @@ fn track_a_vehicle_cannot_run_over_is_maintained_out_of_plan_or_refused() {
     assert!(message.contains("no maintenance"), "{message}");
 }
 
+/// A 20 mrad dipped weld at 100.5 m (section 2 of five 40 m sections) under the coach at
+/// 300 km/h: the rail's own shape, which no tamping or renewal removes, beyond what the coach
+/// can run over at that speed (it runs over it at 60 km/h). `extra` adds policy keys.
+fn unrunnable_weld_run(extra: &str) -> Outcome {
+    let profile = flat_profile(
+        200.0,
+        &["dipped-weld:angle_mrad=20,length_m=1.0,at_m=100.5"],
+    );
+    let coach = vec![Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 300.0 / 3.6,
+        vehicles_per_cycle: 1000.0,
+    }];
+    let mut s = settings(2, true);
+    s.section_m = 40.0;
+    s.years_per_cycle = 0.5;
+    s.maintenance = Some(policy(&format!(
+        "trigger = {{ kind = \"section-sd\", limit_mm = 1.5 }}\n\
+         recovery = {{ model = \"soleimanmeigouni\" }}\nmemory_fraction = 0.0\n{extra}"
+    )));
+    let mut rng = crate::rng::stream(3, &["test".into()]);
+    run(
+        &profile,
+        &solver("hunt-standard"),
+        &coach,
+        &s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap()
+}
+
+#[test]
+fn track_that_work_cannot_make_runnable_gets_an_emergency_speed_restriction() {
+    let outcome = unrunnable_weld_run("");
+    // Before the first cycle: urgent tamping of the weld's section and of its neighbour, then
+    // an emergency restriction at the default speed, each a warning.
+    let kinds: Vec<(&str, usize, f64)> = outcome
+        .events
+        .iter()
+        .map(|e| (e.kind.as_str(), e.section, e.years))
+        .collect();
+    assert_eq!(
+        kinds[..2],
+        [("urgent-tamping", 2, 0.0), ("urgent-tamping", 3, 0.0)],
+        "{kinds:?}"
+    );
+    let restriction = outcome
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::SpeedRestriction)
+        .unwrap_or_else(|| panic!("{kinds:?}"));
+    assert_eq!((restriction.section, restriction.years), (2, 0.0));
+    assert!(restriction.end_years > 0.0, "{restriction:?}");
+    let warned = |text: &str| outcome.warnings.iter().filter(|w| w.contains(text)).count();
+    assert!(
+        warned("emergency speed restriction to 30 km/h over it from 0.000 years") >= 1,
+        "{:?}",
+        outcome.warnings
+    );
+    assert!(
+        warned("was maintained out of plan") >= 2,
+        "{:?}",
+        outcome.warnings
+    );
+    // Every cycle ran, every pass with it: the weld's section carries the forces of the
+    // restricted passes, far below the 20 x static wheel force at which the line speed stops.
+    let static_n = 8.5e3 * 9.81 / 2.0;
+    for cycle in 0..=2 {
+        let row = outcome
+            .rows
+            .iter()
+            .find(|r| r.cycle == cycle && r.section == 2)
+            .unwrap();
+        assert!(
+            row.peak_wheel_force_n > 1.5 * static_n && row.peak_wheel_force_n < 10.0 * static_n,
+            "cycle {cycle}: {} N",
+            row.peak_wheel_force_n
+        );
+    }
+    assert_eq!(outcome.rows.len(), 3 * 5);
+}
+
+#[test]
+fn a_policy_that_renews_renews_before_it_restricts() {
+    let outcome = unrunnable_weld_run("renewal = { kind = \"renew\", sd_after_mm = 0.5 }");
+    let first: Vec<(&str, usize)> = outcome
+        .events
+        .iter()
+        .filter(|e| e.years == 0.0)
+        .map(|e| (e.kind.as_str(), e.section))
+        .collect();
+    assert_eq!(
+        first[..3],
+        [("urgent-tamping", 2), ("urgent-tamping", 3), ("renewal", 2)],
+        "{first:?}"
+    );
+    assert!(
+        outcome
+            .warnings
+            .iter()
+            .any(|w| w.contains("section 2 was renewed out of plan")),
+        "{:?}",
+        outcome.warnings
+    );
+    assert!(
+        outcome
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::SpeedRestriction && e.section == 2 && e.years == 0.0)
+    );
+}
+
 #[test]
 fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
     use crate::settlement::tests::{closed_form_mix_mm, every_law};

@@ -22,7 +22,7 @@ mod urgent;
 pub use costs::{CostKind, CostRow, Costs, cost_rows};
 pub use recovery::{AudleyAndrews, Recovery, Soleimanmeigouni};
 pub use restore::{RESIDUAL_CORRELATION, Restoration, SdMetric, restore_section};
-pub use urgent::{EN13848_5_LEVEL_IAL_MM, Urgent, UrgentAction, UrgentLimit};
+pub use urgent::{EMERGENCY_SPEED_KMH, EN13848_5_LEVEL_IAL_MM, Urgent, UrgentAction, UrgentLimit};
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -153,6 +153,9 @@ pub struct SectionMaintenance {
     pub urgent_due_years: Option<f64>,
     /// Start of the speed restriction in force on the section (years), if any.
     pub restricted_since_years: Option<f64>,
+    /// The restriction in force is an emergency one: the traffic could not run over the
+    /// section at line speed even after out-of-plan work ([`Policy::emergency_restriction`]).
+    pub emergency: bool,
 }
 
 /// What [`Policy::decide`] asks the loop to do now.
@@ -261,6 +264,7 @@ impl SectionMaintenance {
         length_m: f64,
     ) -> Option<Event> {
         let start = self.restricted_since_years.take()?;
+        self.emergency = false;
         Some(Event {
             cycle,
             years: start,
@@ -419,6 +423,22 @@ impl Policy {
             }
             UrgentAction::UrgentTamping => Some(EventKind::UrgentTamping),
         }
+    }
+
+    /// An emergency speed restriction on the section from `years` (or the restriction in
+    /// force made one): the traffic cannot run over it at line speed even after out-of-plan
+    /// work, so it runs at the restricted speed until work lifts the restriction. An infrastructure
+    /// manager's emergency speed restriction; no urgent tamping is ordered (the out-of-plan work
+    /// was done), the planned trigger or the horizon ends it.
+    pub fn emergency_restriction(&self, section: &mut SectionMaintenance, years: f64) {
+        section.restricted_since_years.get_or_insert(years);
+        section.emergency = true;
+    }
+
+    /// Whether the policy renews ballast (`renewal = { kind = "renew" }`), the escalation when
+    /// tamping does not make a section runnable.
+    pub fn renews(&self) -> bool {
+        matches!(self.renewal, Some(Renewal::Renew { .. }))
     }
 
     /// The work an urgent order becomes on this section (urgent tamping, or the renewal or

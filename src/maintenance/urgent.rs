@@ -20,6 +20,13 @@ pub const EN13848_5_LEVEL_IAL_MM: [(f64, f64); 5] = [
     (300.0, 16.0),
 ];
 
+/// Speed of an emergency speed restriction (km/h) on a section the traffic cannot run over at
+/// line speed even after out-of-plan work, for policies without an urgent `restricted_speed_kmh`
+/// (which is used instead). Emergency restrictions for track-geometry faults are posted at
+/// 20-40 km/h on European main lines (20 mph, 32 km/h, in the UK); no source in docs/ gives a
+/// value, so 30 km/h is trackdet's choice [L].
+pub const EMERGENCY_SPEED_KMH: f64 = 30.0;
+
 /// A preset urgent limit, by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UrgentLimit {
