@@ -112,7 +112,14 @@ fn run(command: &Command) -> crate::Result<String> {
         }
         Command::Psd(command) => profiles::run_psd(command),
         Command::Deteriorate(args) => deteriorate::run_deteriorate(args).map_err(|e| {
-            let keys = ["length_m", "dx_m", "band_m", "section_m", "lateral_cov"];
+            let keys = [
+                "length_m",
+                "dx_m",
+                "band_m",
+                "section_m",
+                "lateral_cov",
+                "traffic",
+            ];
             flags(e, &keys)
         }),
         Command::Settle(args) => settle::run_settle(args),

@@ -155,13 +155,7 @@ impl LateralChannel {
         rng: &mut R,
     ) -> Result<LateralChannel> {
         settings.law.validate("lateral law")?;
-        if !(settings.cov.is_finite() && (0.0..=2.0).contains(&settings.cov)) {
-            return Err(Error::input(format!(
-                "lateral variability cov (lateral_cov) = {}: \
-                 allowed 0 to 2",
-                settings.cov
-            )));
-        }
+        super::ranges::LATERAL_COV_RANGE.check(settings.cov)?;
         let passes = lateral_passes(traffic, solver, f64::INFINITY)?;
         let base_m = profile
             .lateral_with_defects()

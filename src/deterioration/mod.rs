@@ -26,6 +26,7 @@
 pub mod field;
 mod inspections;
 pub mod lateral;
+pub mod ranges;
 
 pub use lateral::{LateralRow, LateralSettings};
 
@@ -611,7 +612,7 @@ impl Cycles<'_> {
 fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
     if traffic.is_empty() {
         return Err(Error::input(
-            "the traffic is empty: give at least one --traffic VEHICLE@SPEED_KMH:COUNT",
+            "traffic: no vehicle type given; at least one is needed",
         ));
     }
     for t in traffic {
@@ -626,36 +627,15 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
     if let Some(policy) = &settings.maintenance {
         policy.validate("maintenance")?;
     }
-    if !(settings.settlement_scale.is_finite() && settings.settlement_scale > 0.0) {
-        return Err(Error::input(format!(
-            "settlement scale = {}: allowed a positive number",
-            settings.settlement_scale
-        )));
-    }
     let v = settings.variability;
-    if !(v.cov.is_finite() && (0.0..=2.0).contains(&v.cov)) {
-        return Err(Error::input(format!(
-            "ballast variability cov = {}: allowed 0 to 2",
-            v.cov
-        )));
-    }
-    if !(v.correlation_m.is_finite() && v.correlation_m >= 0.0) {
-        return Err(Error::input(format!(
-            "ballast correlation_m = {}: allowed 0 or more metres",
-            v.correlation_m
-        )));
-    }
-    if !(v.void_fraction.is_finite() && (0.0..=1.0).contains(&v.void_fraction)) {
-        return Err(Error::input(format!(
-            "void fraction = {}: allowed 0 to 1",
-            v.void_fraction
-        )));
-    }
-    if !(v.void_depth_m.is_finite() && (0.0..=0.05).contains(&v.void_depth_m)) {
-        return Err(Error::input(format!(
-            "void depth = {} mm: allowed 0 to 50 mm",
-            1e3 * v.void_depth_m
-        )));
+    for (range, value) in [
+        (ranges::SETTLEMENT_SCALE_RANGE, settings.settlement_scale),
+        (ranges::COV_RANGE, v.cov),
+        (ranges::CORRELATION_RANGE, v.correlation_m),
+        (ranges::VOID_FRACTION_RANGE, v.void_fraction),
+        (ranges::VOID_DEPTH_RANGE, 1e3 * v.void_depth_m),
+    ] {
+        range.check(value)?;
     }
     if matches!(settings.law, Law::BrLateral(_)) {
         return Err(Error::input(

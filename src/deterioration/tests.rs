@@ -121,7 +121,7 @@ fn the_settlement_scale_multiplies_every_sleepers_settlement() {
     )
     .unwrap_err()
     .to_string();
-    assert!(message.contains("settlement scale"), "{message}");
+    assert!(message.contains("settlement_scale"), "{message}");
 }
 
 #[test]

@@ -142,45 +142,11 @@ pub const DEFAULT_CORRELATION_M: f64 = 3.0;
 /// Default depth of an initial void (mm): `route.ballast.void_depth_mm` and `--void-depth-mm`.
 pub const DEFAULT_VOID_DEPTH_MM: f64 = 2.0;
 
-/// The allowed range of a ballast value: one table for the scenario keys and the flags that
-/// set the same values (`deteriorate --ballast-cov` ...).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct KeyRange {
-    /// The key under `route.ballast`.
-    pub key: &'static str,
-    pub min: f64,
-    pub max: f64,
-    /// Unit for messages (with a leading space), empty for a pure number.
-    pub unit: &'static str,
-}
-
-/// `route.ballast.variability_cov` (and `lateral_cov`): a coefficient of variation, 0 to 2.
-pub const COV_RANGE: KeyRange = KeyRange {
-    key: "variability_cov",
-    min: 0.0,
-    max: 2.0,
-    unit: "",
-};
-/// `route.ballast.correlation_m`: 0 to 10 km.
-pub const CORRELATION_RANGE: KeyRange = KeyRange {
-    key: "correlation_m",
-    min: 0.0,
-    max: 1e4,
-    unit: " m",
-};
-/// `route.ballast.void_fraction`: a share of the sleepers, 0 to 1.
-pub const VOID_FRACTION_RANGE: KeyRange = KeyRange {
-    key: "void_fraction",
-    min: 0.0,
-    max: 1.0,
-    unit: "",
-};
-/// `route.ballast.void_depth_mm`: 0 to 50 mm.
-pub const VOID_DEPTH_RANGE: KeyRange = KeyRange {
-    key: "void_depth_mm",
-    min: 0.0,
-    max: 50.0,
-    unit: " mm",
+/// The allowed range of each ballast value: one table, in `deterioration` (which checks its
+/// settings with it), for the scenario keys and the flags that set the same values.
+pub use crate::deterioration::ranges::{
+    CORRELATION_RANGE, COV_RANGE, KeyRange, LATERAL_COV_RANGE, SETTLEMENT_SCALE_RANGE,
+    VOID_DEPTH_RANGE, VOID_FRACTION_RANGE,
 };
 
 fn default_section_m() -> f64 {
@@ -297,14 +263,6 @@ pub struct Ballast {
     pub lateral_cov: Option<f64>,
 }
 
-/// `route.ballast.settlement_scale`: a multiplier on the law, 0.01 to 100.
-pub const SETTLEMENT_SCALE_RANGE: KeyRange = KeyRange {
-    key: "settlement_scale",
-    min: 0.01,
-    max: 100.0,
-    unit: "",
-};
-
 fn default_settlement_scale() -> f64 {
     1.0
 }
@@ -325,14 +283,10 @@ fn default_void_depth() -> f64 {
 impl Ballast {
     /// Checks each value against its `KeyRange`, naming `file` and the key path.
     pub fn validate(&self, file: &str) -> Result<()> {
-        let lateral = KeyRange {
-            key: "lateral_cov",
-            ..COV_RANGE
-        };
         let values = [
             (SETTLEMENT_SCALE_RANGE, Some(self.settlement_scale)),
             (COV_RANGE, Some(self.variability_cov)),
-            (lateral, self.lateral_cov),
+            (LATERAL_COV_RANGE, self.lateral_cov),
             (CORRELATION_RANGE, Some(self.correlation_m)),
             (VOID_FRACTION_RANGE, Some(self.void_fraction)),
             (VOID_DEPTH_RANGE, Some(self.void_depth_mm)),

@@ -445,7 +445,7 @@ pub(crate) fn pass_extent(geometry: &Geometry, length_m: f64, name: &str) -> Res
     if end <= start {
         return Err(Error::input(format!(
             "the geometry ({:.2} m) is not longer than vehicle '{name}' ({length_m:.2} m between \
-             outer axles); use a longer --length-m or profile",
+             outer axles); use a longer track (length_m) or profile",
             geometry.end_m() - geometry.start_m()
         )));
     }
