@@ -21,16 +21,16 @@ pub struct ComparisonArgs {
     /// Quality bands on the section SD of longitudinal level D1 (mm): `en13848-5` (alert
     /// limit of EN 13848-5 for the line speed), `uk-style` (good/satisfactory/poor/very-poor:
     /// needs your thresholds; prints a template) or a band file FILE.toml.
-    #[arg(long, default_value = "en13848-5")]
-    pub bands: String,
+    #[arg(long, value_parser = super::values::bands, default_value = "en13848-5")]
+    pub bands: planner::BandChoice,
     /// Line speed (km/h) selecting the EN 13848-5 speed band; default: the highest traffic
     /// speed in the scenario.
     #[arg(long, value_parser = super::limits::speed_kmh)]
     pub speed_kmh: Option<f64>,
     /// Where the EN 13848-5 alert limit lies in its range: lower, midpoint, upper or a
     /// fraction from 0 (lower end) to 1 (upper end).
-    #[arg(long, default_value = "midpoint")]
-    pub alert_position: String,
+    #[arg(long, value_parser = super::values::alert_position, default_value = "midpoint")]
+    pub alert_position: f64,
     /// Bootstrap resamples of the realisations for the noise intervals (0: no intervals).
     #[arg(long, value_parser = super::limits::resamples, default_value_t = 2000)]
     pub resamples: usize,
@@ -104,7 +104,7 @@ pub struct PlotArgs {
 }
 
 fn comparison(run: &Run, args: &ComparisonArgs) -> Result<Comparison> {
-    let bands = planner::resolve_bands(&args.bands, args.speed_kmh, &args.alert_position, run)?;
+    let bands = planner::resolve_bands(&args.bands, args.speed_kmh, args.alert_position, run)?;
     planner::compare(
         run,
         &planner::Options {

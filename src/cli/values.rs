@@ -8,6 +8,7 @@ use clap::ValueEnum;
 use clap::builder::PossibleValue;
 
 use crate::engine::Shard;
+use crate::planner::BandChoice;
 use crate::profile::welch::Window;
 use crate::profile::{Amplitudes, Channel, DefectSpec};
 use crate::psd::Band;
@@ -23,6 +24,35 @@ pub const DEFAULT_BAND_M: &str = "1:70";
 /// `--band-m MIN:MAX` (m).
 pub fn band(text: &str) -> Result<Band, String> {
     Band::parse(text).map_err(|e| e.to_string())
+}
+
+/// `--bands`: `en13848-5`, `uk-style` or a band file ending in `.toml`.
+pub fn bands(text: &str) -> Result<BandChoice, String> {
+    match text {
+        "en13848-5" => Ok(BandChoice::En13848_5),
+        "uk-style" => Ok(BandChoice::UkStyle),
+        file if file.ends_with(".toml") => Ok(BandChoice::File(file.into())),
+        _ => Err(
+            "allowed en13848-5, uk-style (with a band file) or a band file ending in .toml".into(),
+        ),
+    }
+}
+
+/// `--alert-position`: where the EN 13848-5 alert limit lies in its range, `lower` (0),
+/// `midpoint` (0.5), `upper` (1) or a fraction 0 to 1.
+pub fn alert_position(text: &str) -> Result<f64, String> {
+    let allowed = "allowed lower, midpoint, upper or a fraction 0 to 1";
+    let position = match text.trim() {
+        "lower" => 0.0,
+        "midpoint" => 0.5,
+        "upper" => 1.0,
+        other => other.parse().map_err(|_| allowed.to_string())?,
+    };
+    if (0.0..=1.0).contains(&position) {
+        Ok(position)
+    } else {
+        Err(allowed.into())
+    }
 }
 
 /// `--shard K/N` (0 <= K < N) or `auto` (from the Slurm array variables when the run starts).
@@ -219,6 +249,29 @@ mod tests {
         let t = traffic("hunt-freight-25t@96:2000").unwrap();
         assert_eq!((t.speed_kmh, t.count), (96.0, 2000.0));
         assert!(defect("dipped-weld:at_m").is_err());
+        assert_eq!(bands("en13848-5").unwrap(), BandChoice::En13848_5);
+        assert_eq!(bands("uk-style").unwrap(), BandChoice::UkStyle);
+        assert_eq!(
+            bands("mine.toml").unwrap(),
+            BandChoice::File("mine.toml".into())
+        );
+        assert!(bands("mine.csv").unwrap_err().contains(".toml"));
+        for (text, position) in [
+            ("lower", 0.0),
+            ("midpoint", 0.5),
+            ("upper", 1.0),
+            ("0.25", 0.25),
+        ] {
+            assert_eq!(alert_position(text).unwrap(), position, "{text}");
+        }
+        for bad in ["middle", "1.5", "-0.1", "NaN"] {
+            assert!(
+                alert_position(bad)
+                    .unwrap_err()
+                    .contains("lower, midpoint, upper"),
+                "{bad}"
+            );
+        }
     }
 
     #[test]

@@ -22,15 +22,19 @@ pub struct Costs {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub discount_rate: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Tamping, per km of section worked.
     pub tamping_per_km: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Urgent tamping (an urgent order or out-of-plan work), per km of section worked.
     pub urgent_tamping_per_km: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Ballast renewal, per km of section renewed.
     pub renewal_per_km: Option<f64>,
     /// Each intervention's possession of the line (tamping, urgent tamping, renewal).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub per_possession: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// A speed restriction, per km of restricted section and day in force.
     pub speed_restriction_per_km_day: Option<f64>,
     /// Each inspection (recording-car) run, per km of route.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -40,11 +44,17 @@ pub struct Costs {
 /// The kind of a cost row, as written to `costs.parquet`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CostKind {
+    /// Planned tamping.
     Tamping,
+    /// Urgent tamping.
     UrgentTamping,
+    /// Ballast renewal.
     Renewal,
+    /// The possession of the line for an intervention.
     Possession,
+    /// A speed restriction.
     SpeedRestriction,
+    /// An inspection (recording-car) run.
     Inspection,
 }
 
@@ -75,9 +85,13 @@ impl CostKind {
 /// One cost, at `years` (the start, for a speed restriction).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CostRow {
+    /// Time of the cost (years since the start).
     pub years: f64,
+    /// Section index along the route.
     pub section: usize,
+    /// What the cost is for.
     pub kind: CostKind,
+    /// The undiscounted cost (in the scenario currency).
     pub cost: f64,
     /// The cost discounted to year 0 (a restriction's daily cost continuously over its days).
     pub discounted_cost: f64,

@@ -13,6 +13,7 @@
 //!
 //! May depend on `settlement` (sleeper state); must not depend on `solver`, `profile`,
 //! `engine` or any I/O. No printing.
+#![warn(missing_docs)]
 
 mod costs;
 mod recovery;
@@ -35,11 +36,20 @@ use crate::settlement::{SleeperState, require};
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Trigger {
     /// The section SD metric (D1 band, EN 13848) above `limit_mm`.
-    SectionSd { limit_mm: f64 },
+    SectionSd {
+        /// SD D1 limit (mm).
+        limit_mm: f64,
+    },
     /// The worst isolated defect (mean-to-peak, D1) in the section above `limit_mm`.
-    IsolatedDefect { limit_mm: f64 },
+    IsolatedDefect {
+        /// Limit on the worst |D1| (mm).
+        limit_mm: f64,
+    },
     /// Planned cyclic tamping every `interval_years` since the last intervention.
-    FixedInterval { interval_years: f64 },
+    FixedInterval {
+        /// Years between interventions.
+        interval_years: f64,
+    },
 }
 
 /// What happens once the cap on tampings is reached, tagged by `kind = "..."`.
@@ -48,7 +58,10 @@ pub enum Trigger {
 pub enum Renewal {
     /// Renew the ballast: new-track state (L = 0, deterioration factor 1, tampings 0) and the
     /// section restored to `sd_after_mm` with no memory of the old shape.
-    Renew { sd_after_mm: f64 },
+    Renew {
+        /// Section SD D1 after the renewal (mm).
+        sd_after_mm: f64,
+    },
     /// No more tamping: the section keeps deteriorating (for studies of deferred renewal).
     StopTamping,
 }
@@ -57,6 +70,7 @@ pub enum Renewal {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Policy {
+    /// What starts planned work on a section.
     pub trigger: Trigger,
     /// Response delay from trigger to work, in loop cycles (0 = the same cycle).
     #[serde(default)]
@@ -134,7 +148,9 @@ pub struct SectionCondition {
 /// An intervention waiting for its response delay.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Due {
+    /// Earliest loop cycle of the work.
     pub cycle: u64,
+    /// Earliest time of the work (years).
     pub years: f64,
 }
 
@@ -161,8 +177,11 @@ pub struct SectionMaintenance {
 /// What [`Policy::decide`] asks the loop to do now.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Action {
+    /// No work.
     Nothing,
+    /// Tamping (planned).
     Tamp,
+    /// Ballast renewal.
     Renew,
     /// Tamping on an urgent order (an isolated defect beyond the urgent limit).
     UrgentTamp,
@@ -172,7 +191,9 @@ pub enum Action {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EventKind {
+    /// Planned tamping on the trigger.
     Tamping,
+    /// Ballast renewal at the cap.
     Renewal,
     /// Tamping ordered on an isolated defect beyond the urgent limit.
     UrgentTamping,
@@ -195,29 +216,38 @@ impl EventKind {
 /// One intervention or speed restriction, as written to `events.parquet`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Event {
+    /// Loop cycle of the event.
     pub cycle: u64,
     /// Start and end, years (equal for work done at once; a speed restriction lasts).
     pub years: f64,
+    /// End (years): the start for work, the lift for a restriction.
     pub end_years: f64,
     /// Length of track concerned (the section), m.
     pub length_m: f64,
+    /// Section index along the route.
     pub section: usize,
+    /// What was done.
     pub kind: EventKind,
     /// Section SD metric before and after, mm (after = achieved, not the drawn target).
     pub sd_before_mm: f64,
+    /// Section SD after, mm (NaN for a speed restriction).
     pub sd_after_mm: f64,
     /// Mean and largest lift over the section's sleepers, mm (0 for a renewal).
     pub mean_lift_mm: f64,
+    /// Largest lift over the section, mm.
     pub max_lift_mm: f64,
 }
 
 /// One section at one inspection, as written to `inspections.parquet`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inspection {
+    /// Loop cycle of the inspection.
     pub cycle: u64,
+    /// Time of the inspection (years).
     pub years: f64,
     /// Million gross tonnes so far.
     pub mgt: f64,
+    /// Section index along the route.
     pub section: usize,
     /// Section length, m.
     pub length_m: f64,
@@ -244,6 +274,7 @@ pub struct Section<'a> {
     pub levels_m: &'a mut [f64],
     /// The sleepers' settlement states, one per level.
     pub sleepers: &'a mut [SleeperState],
+    /// The section's maintenance history, updated by the work.
     pub maintenance: &'a mut SectionMaintenance,
 }
 

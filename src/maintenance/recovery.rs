@@ -11,7 +11,9 @@ use crate::settlement::require;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "model", rename_all = "kebab-case")]
 pub enum Recovery {
+    /// Audley & Andrews: SD after linear in SD before.
     AudleyAndrews(AudleyAndrews),
+    /// Soleimanmeigouni et al.: SD after from SD before with scatter.
     Soleimanmeigouni(Soleimanmeigouni),
 }
 

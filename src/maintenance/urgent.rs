@@ -53,10 +53,12 @@ pub enum UrgentAction {
 #[serde(deny_unknown_fields)]
 pub struct Urgent {
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// A preset limit (`en13848-5`), instead of `limit_mm`.
     pub limit: Option<UrgentLimit>,
     /// Limit on the worst isolated defect |D1| (mm), instead of a preset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit_mm: Option<f64>,
+    /// What the order does while the work waits.
     pub action: UrgentAction,
     /// Speed of every vehicle over a restricted section (km/h; vehicles already slower keep
     /// theirs); required for `speed-restriction`.

@@ -10,8 +10,11 @@ use crate::error::{Error, Result};
 /// The three columns of a load file, row by row as stored.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadColumns {
+    /// Position along the track (m).
     pub x_m: Vec<f64>,
+    /// Force (kN).
     pub force_kn: Vec<f64>,
+    /// Passes at that force.
     pub passes: Vec<f64>,
 }
 

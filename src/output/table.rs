@@ -18,9 +18,13 @@ use crate::error::{Error, Result};
 /// One typed column.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Column {
+    /// Floating-point values (NaN for a missing cell).
     F64(Vec<f64>),
+    /// Integers.
     I64(Vec<i64>),
+    /// Booleans.
     Bool(Vec<bool>),
+    /// Text.
     Str(Vec<String>),
 }
 
@@ -518,8 +522,11 @@ fn write_xlsx(file: &mut fs::File, table: &Table, path: &Path) -> Result<()> {
 /// `format` gives the Excel number format of a numeric column from its name (None: the
 /// default for its type).
 pub struct Sheet<'a> {
+    /// Sheet name.
     pub name: &'a str,
+    /// The table on the sheet.
     pub table: &'a Table,
+    /// Excel number format of a numeric column, by column name.
     pub format: fn(&str) -> Option<&'static str>,
 }
 
@@ -628,43 +635,48 @@ pub fn read_table(path: &Path) -> Result<Table> {
     }
 }
 
+/// A numeric CSV file by the `csv` crate (RFC 4180 quoting, so the quoted cells `write_table`
+/// writes read back): `#` comment lines and blank lines skipped, cells trimmed.
 fn read_numeric_csv(path: &Path) -> Result<Table> {
-    let text = fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, line)| !line.trim().is_empty() && !line.trim_start().starts_with('#'));
-    let (_, header) = lines
+    let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(std::io::BufReader::new(file));
+    let unreadable = |e: csv::Error| Error::input(format!("{}: {e}", path.display()));
+    // Whitespace-only lines read as one empty cell: skipped like blank lines.
+    let mut records = reader
+        .records()
+        .filter(|r| !r.as_ref().is_ok_and(|r| r.iter().all(str::is_empty)));
+    let header = records
         .next()
+        .transpose()
+        .map_err(unreadable)?
         .ok_or_else(|| Error::input(format!("{}: the file is empty", path.display())))?;
-    let names: Vec<String> = header
-        .split(',')
-        .map(|n| n.trim().trim_matches('"').to_string())
-        .collect();
+    let names: Vec<String> = header.iter().map(str::to_string).collect();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-    for (index, line) in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        if cells.len() != names.len() {
+    for record in records {
+        let record = record.map_err(unreadable)?;
+        let line = record.position().map_or(0, csv::Position::line);
+        if record.len() != names.len() {
             return Err(Error::input(format!(
-                "{}: line {} has {} fields, the header has {}",
+                "{}: line {line} has {} fields, the header has {}",
                 path.display(),
-                index + 1,
-                cells.len(),
+                record.len(),
                 names.len()
             )));
         }
-        for (c, cell) in cells.iter().enumerate() {
-            let cell = cell.trim();
+        for (c, cell) in record.iter().enumerate() {
             let value = if cell.is_empty() {
                 f64::NAN
             } else {
                 cell.parse::<f64>().map_err(|_| {
                     Error::input(format!(
-                        "{}: line {}, column {}: '{}' is not a number",
+                        "{}: line {line}, column {}: '{cell}' is not a number",
                         path.display(),
-                        index + 1,
                         names[c],
-                        cell
                     ))
                 })?
             };
@@ -772,6 +784,36 @@ mod tests {
         let message = read_table(&path).unwrap_err().to_string();
         assert!(
             message.contains("line 3") && message.contains("vertical_mm"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn csv_reads_back_the_quoted_cells_it_writes() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("q.csv");
+        let table = Table::new()
+            .with("x_m", Column::F64(vec![0.0, 0.5]))
+            .with("depth, mm \"D1\"", Column::F64(vec![1.25, f64::NAN]));
+        write_table(&path, &table).unwrap();
+        let text = fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with("x_m,\"depth, mm \"\"D1\"\"\"\n"), "{text}");
+        let read = read_table(&path).unwrap();
+        assert_eq!(read.names(), table.names());
+        assert_eq!(read.f64s("x_m").unwrap(), [0.0, 0.5]);
+        let depth = read.f64s("depth, mm \"D1\"").unwrap();
+        assert!(depth[0] == 1.25 && depth[1].is_nan(), "{depth:?}");
+        // Quoted numbers, comments and blank lines, and the line of a bad cell.
+        fs::write(
+            &path,
+            "# a profile\nx_m,\"a,b\"\n\n\"0.1\", 2\n  \n0.2,\"3,5\"\n",
+        )
+        .unwrap();
+        let message = read_table(&path).unwrap_err().to_string();
+        assert!(
+            message.contains("line 6")
+                && message.contains("column a,b")
+                && message.contains("'3,5'"),
             "{message}"
         );
     }

@@ -41,7 +41,9 @@ pub const UK_STYLE_NAMES: [&str; 4] = ["good", "satisfactory", "poor", "very-poo
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Band {
+    /// Band name, e.g. `good`.
     pub name: String,
+    /// Upper end of the band on the section SD D1 (mm); none for the last.
     pub upper_mm: Option<f64>,
 }
 
@@ -52,6 +54,7 @@ pub struct Bands {
     pub name: String,
     /// Where the limits come from (shown in outputs).
     pub source: String,
+    /// The bands, best first.
     pub bands: Vec<Band>,
 }
 

@@ -10,7 +10,9 @@ use crate::plot::{Chart, Corner, Level, Series};
 /// The x axis of time charts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TimeAxis {
+    /// Time since the start (years).
     Years,
+    /// Traffic carried (million gross tonnes).
     Mgt,
 }
 

@@ -29,6 +29,7 @@ use crate::rng::{self, Label};
 pub struct Options {
     /// The policy the others are divided by; default the first of the scenario.
     pub baseline: Option<String>,
+    /// The quality bands the shares are counted in.
     pub bands: Bands,
     /// Bootstrap resamples for the noise intervals.
     pub resamples: usize,
@@ -55,29 +56,41 @@ pub struct Outcome {
     /// Net present value of every cost over the horizon (`costs.parquet`, discounted), in
     /// total and per cost kind ([`CostKind::ALL`] order); 0 without unit costs.
     pub cost_npv: f64,
+    /// The NPV per cost kind.
     pub cost_npv_by_kind: Vec<f64>,
 }
 
 /// One policy's row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolicyRow {
+    /// Policy name.
     pub policy: String,
+    /// Each figure's value (mean or percentile, as its name says).
     pub values: Vec<f64>,
+    /// Each value over the baseline's.
     pub ratios: Vec<f64>,
+    /// Lower end of the bootstrap interval of the difference from the baseline.
     pub difference_low: Vec<f64>,
+    /// Upper end of that interval.
     pub difference_high: Vec<f64>,
+    /// Whether the interval contains 0 (the difference is within the Monte-Carlo noise).
     pub within_noise: Vec<bool>,
 }
 
 /// The comparison table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Comparison {
+    /// The policy the others are compared with.
     pub baseline: String,
+    /// Realisations per policy.
     pub realisations: usize,
+    /// Bootstrap resamples of the intervals (0: none).
     pub resamples: usize,
+    /// The quality bands of the shares.
     pub bands: Bands,
     /// Figure names (column names, unit last).
     pub figures: Vec<String>,
+    /// One row per policy, the baseline first.
     pub rows: Vec<PolicyRow>,
 }
 

@@ -6,6 +6,7 @@
 //! Reads and writes files only through `output` (never polars); renders nothing itself (that
 //! is `plot`); uses `engine::percentile` so every percentile matches `summary.parquet`. Does
 //! not depend on the physics (solver, settlement, deterioration) or on `cli`; never prints.
+#![warn(missing_docs)]
 
 pub mod bands;
 pub mod charts;
@@ -20,43 +21,41 @@ pub use run::Run;
 use crate::error::{Error, Result};
 use crate::output::{self, Column, Table};
 
-/// Resolves `--bands`: `en13848-5` (speed band from `speed_kmh`, default the run's line speed;
-/// alert limit at `position` within the range), `uk-style` (refused: it needs the user's
-/// thresholds, see `bands::UK_STYLE_TEMPLATE`), or a band file (`.toml`).
+/// Where the quality bands come from (`compare --bands`, parsed by the CLI).
+#[derive(Debug, Clone, PartialEq)]
+pub enum BandChoice {
+    /// The EN 13848-5 alert limit of the line-speed band.
+    En13848_5,
+    /// Good/satisfactory/poor/very-poor bands: refused, it needs the user's thresholds (see
+    /// `bands::UK_STYLE_TEMPLATE`).
+    UkStyle,
+    /// A band file (`.toml`).
+    File(std::path::PathBuf),
+}
+
+/// The bands of `choice`: for EN 13848-5 the speed band of `speed_kmh` (default the run's line
+/// speed) with the alert limit at `alert_position` within its range (0 lower end, 1 upper).
 pub fn resolve_bands(
-    spec: &str,
+    choice: &BandChoice,
     speed_kmh: Option<f64>,
-    position: &str,
+    alert_position: f64,
     run: &Run,
 ) -> Result<Bands> {
-    match spec {
-        "en13848-5" => {
-            let position = match position {
-                "lower" => 0.0,
-                "midpoint" => 0.5,
-                "upper" => 1.0,
-                other => other.parse().map_err(|_| {
-                    Error::input(format!(
-                        "alert_position {other}: give lower, midpoint, upper or a fraction 0 to 1"
-                    ))
-                })?,
-            };
-            Bands::en13848_5(speed_kmh.unwrap_or_else(|| run.line_speed_kmh()), position)
-        }
-        "uk-style" => Err(Error::input(format!(
+    match choice {
+        BandChoice::En13848_5 => Bands::en13848_5(
+            speed_kmh.unwrap_or_else(|| run.line_speed_kmh()),
+            alert_position,
+        ),
+        BandChoice::UkStyle => Err(Error::input(format!(
             "bands uk-style: the good/satisfactory/poor/very-poor thresholds of Network Rail's \
              standards are not in trackdet's sources, so none are shipped. Save this template \
              as a .toml file, fill in your thresholds (SD D1, mm) and their source, and give \
              bands FILE.toml:\n\n{}",
             bands::UK_STYLE_TEMPLATE
         ))),
-        file if file.ends_with(".toml") => {
-            let path = std::path::Path::new(file);
-            Bands::from_toml(&output::read_text(path)?, file)
+        BandChoice::File(path) => {
+            Bands::from_toml(&output::read_text(path)?, &path.display().to_string())
         }
-        other => Err(Error::input(format!(
-            "bands {other}: allowed en13848-5, uk-style (with a band file) or a band file ending in .toml"
-        ))),
     }
 }
 

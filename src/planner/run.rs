@@ -12,15 +12,21 @@ use crate::scenario::Scenario;
 /// A finished run.
 #[derive(Debug, Clone)]
 pub struct Run {
+    /// The run directory.
     pub dir: PathBuf,
+    /// The scenario the run was made from (from its manifest).
     pub scenario: Scenario,
+    /// `cycles.parquet`.
     pub cycles: Table,
+    /// `events.parquet`.
     pub events: Table,
+    /// `summary.parquet`.
     pub summary: Table,
     /// Absent in runs written before spectra were added (schema 1).
     pub spectra: Option<Table>,
     /// Absent in runs written before inspections and costs were added (schema 2).
     pub inspections: Option<Table>,
+    /// `costs.parquet` (absent as `inspections`).
     pub costs: Option<Table>,
 }
 
