@@ -6,6 +6,7 @@
 //! | interface | [`cli`] | clap commands; the only module that prints |
 //! | orchestration | [`engine`] | realisations x policies on rayon, seeding, shards, summaries; `engine::rundir`: the run directory (manifest, lock, ownership, checkpoint, merge) |
 //! | | [`planner`] | policy comparison with Monte-Carlo noise, quality bands, export and chart tables |
+//! | | [`calibration`] | `trackdet calibrate`: ABC-SMC fit of settlement parameters to a recorded history, the engine as forward model |
 //! | | [`scenario`] | TOML schema, validation with precise messages, examples, hashing |
 //! | | [`deterioration`] | the cycle loop: forces, settlement, running surface, tamping |
 //! | domain | [`maintenance`] | tamping policies (triggers, delay, cap, renewal), recovery models, events |
@@ -18,6 +19,7 @@
 //! | | [`plot`] | PNG/SVG line charts with fans (plotters, embedded font) |
 //! | support | [`rng`], [`error`] | seeded random streams; the error type |
 
+pub mod calibration;
 pub mod cli;
 pub mod deterioration;
 pub mod engine;

@@ -126,6 +126,11 @@ pub fn realisations(text: &str) -> Result<u64, String> {
     count(text, 1, 1_000_000)
 }
 
+/// Forward-run budget of a calibration: 10 to 10 000 000 engine runs.
+pub fn budget_runs(text: &str) -> Result<u64, String> {
+    count(text, 10, 10_000_000)
+}
+
 /// Chart size: 200 to 4000 pixels.
 pub fn pixels(text: &str) -> Result<u32, String> {
     count(text, 200, 4000).map(|n| n as u32)

@@ -1,6 +1,7 @@
 //! The command line. Turns arguments into calls of the library, prints results and maps errors
 //! to exit codes (0 success, 2 bad input or failed run). The only module that prints.
 
+mod calibrate;
 mod deteriorate;
 mod dynamics;
 mod limits;
@@ -31,6 +32,9 @@ pub enum Command {
     /// Forecast deterioration under each traffic policy of a scenario over many realisations
     /// (no SCENARIO: the embedded default).
     Run(run::RunArgs),
+    /// Fit a scenario's settlement parameters to a route's recorded section SDs (ABC-SMC with
+    /// the engine as the forward model); writes the fitted scenario with a [calibration] table.
+    Calibrate(calibrate::CalibrateArgs),
     /// Merge the part directories of a sharded run into the files an unsharded run writes.
     Merge(run::MergeArgs),
     /// Compare the policies of a finished run with a baseline: one row per policy, ratios,
@@ -97,6 +101,7 @@ fn run(command: &Command) -> crate::Result<String> {
     let planner = &["alert_position", "speed_kmh", "bands", "baseline"];
     match command {
         Command::Run(args) => run::run_forecast(args).map_err(|e| flags(e, &["threads", "resume"])),
+        Command::Calibrate(args) => calibrate::run_calibrate(args),
         Command::Merge(args) => run::run_merge(args),
         Command::Compare(args) => planner::run_compare(args).map_err(|e| flags(e, planner)),
         Command::Export(args) => planner::run_export(args).map_err(|e| flags(e, planner)),

@@ -76,7 +76,9 @@ pub enum ScenarioCommand {
     Check { file: PathBuf },
 }
 
-fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String)> {
+/// The scenario at `path` (a file, else a shipped name; none: the default) and its name for
+/// messages.
+pub(super) fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String)> {
     match path {
         Some(path) if !path.exists() && is_shipped(path) => {
             let name = path.display().to_string();
@@ -139,11 +141,14 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
 }
 
 /// Progress on stderr: a bar on a terminal; otherwise (batch jobs, cluster logs) a line every
-/// tenth of the items or every 30 s; nothing with --quiet. Counts items, which are
-/// (policy, realisation) pairs.
-struct Progress {
+/// tenth of the items or every 30 s; nothing with --quiet. Counts items: (policy, realisation)
+/// pairs for `run`, forward runs for `calibrate`.
+pub(super) struct Progress {
     bar: Option<indicatif::ProgressBar>,
     lines: Option<Mutex<Lines>>,
+    /// The command and what it counts, for the lines.
+    command: &'static str,
+    unit: &'static str,
 }
 
 struct Lines {
@@ -157,11 +162,16 @@ const LINE_INTERVAL_S: f64 = 30.0;
 
 impl Progress {
     fn new(quiet: bool) -> Progress {
+        Progress::counting(quiet, "trackdet run", "items (policy x realisation)")
+    }
+
+    /// Progress of `command` counting `unit`s.
+    pub(super) fn counting(quiet: bool, command: &'static str, unit: &'static str) -> Progress {
         let terminal = std::io::stderr().is_terminal();
         let bar = (!quiet && terminal).then(|| {
-            let style = indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {pos}/{len} items (policy x realisation), ETA {eta}",
-            )
+            let style = indicatif::ProgressStyle::with_template(&format!(
+                "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit}, ETA {{eta}}"
+            ))
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
             indicatif::ProgressBar::new(0).with_style(style)
         });
@@ -173,7 +183,12 @@ impl Progress {
                 tenth: 0,
             })
         });
-        Progress { bar, lines }
+        Progress {
+            bar,
+            lines,
+            command,
+            unit,
+        }
     }
 }
 
@@ -190,7 +205,9 @@ impl Observer for Progress {
             };
             let _ = writeln!(
                 std::io::stderr(),
-                "trackdet run: {total} items (policy x realisation){reused}"
+                "{}: {total} {}{reused}",
+                self.command,
+                self.unit
             );
         }
     }
@@ -221,7 +238,9 @@ impl Observer for Progress {
         };
         let _ = writeln!(
             std::io::stderr(),
-            "trackdet run: {done}/{total} items (policy x realisation) done ({:.0} %), {elapsed:.0} s{eta}",
+            "{}: {done}/{total} {} done ({:.0} %), {elapsed:.0} s{eta}",
+            self.command,
+            self.unit,
             100.0 * done as f64 / total.max(1) as f64
         );
     }

@@ -38,9 +38,12 @@ pub struct Calibration {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub events_sha256: Option<String>,
     /// The forecast at the fitted values against the record: RMS and mean of (forecast mean -
-    /// recorded) section SD over the recorded points, mm.
-    pub rmse_mm: f64,
-    pub bias_mm: f64,
+    /// recorded) section SD over the recorded points, mm; absent when that forecast could not
+    /// complete (a track the traffic could not run over).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rmse_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_mm: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settlement_scale: Option<Posterior>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -67,8 +70,8 @@ impl Calibration {
     /// Checks the record is consistent (finite numbers, p05 <= p95), naming `calibration.<key>`.
     pub fn validate(&self, file: &str) -> Result<()> {
         for (key, value) in [
-            ("rmse_mm", self.rmse_mm),
-            ("bias_mm", self.bias_mm),
+            ("rmse_mm", self.rmse_mm.unwrap_or(0.0)),
+            ("bias_mm", self.bias_mm.unwrap_or(0.0)),
             ("quantile", self.quantile),
         ] {
             if !value.is_finite() {
