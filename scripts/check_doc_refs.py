@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-TOPICS = "README|track-models|vehicle-models|settlement|irregularities|numerics"
+TOPICS = "README|track-models|vehicle-models|settlement|irregularities|numerics|calibration"
 HEADING = re.compile(r"^#{2,4}\s+(\d+(?:\.\d+)*)\.?\s")
 # A file name, an optional closing backtick, then optional sections: "§7", "§8-9", "§5.1, §8".
 REF = re.compile(

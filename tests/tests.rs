@@ -4,6 +4,7 @@
 mod common;
 
 mod beam_integrators;
+mod calibrate;
 mod cli_deteriorate;
 mod cli_profiles;
 mod dynamics;

@@ -258,5 +258,54 @@ pub fn all(run: &Run, axis: TimeAxis) -> Result<Vec<(&'static str, Chart)>> {
     if let Some(costs) = tables::cost_npv(run)? {
         charts.push(("cost_npv", cost_npv(run, &costs)));
     }
+    if let Some(chart) = calibration(run)? {
+        charts.push(("calibration", chart));
+    }
     Ok(charts)
+}
+
+/// A run of a calibrated scenario (`trackdet calibrate`): the recorded route-mean section SD
+/// (the history named in `[calibration]`, read again and checked against the sections)
+/// against the calibrated policy's SD D1 fan, in years (the record's time axis). `None` for
+/// other runs.
+pub fn calibration(run: &Run) -> Result<Option<Chart>> {
+    let Some(record) = &run.scenario.calibration else {
+        return Ok(None);
+    };
+    let sections = crate::calibration::sections(&run.scenario)?;
+    let history = crate::calibration::history::read(
+        std::path::Path::new(&record.history),
+        &sections,
+        0.5 * run.scenario.route.dx_m,
+        run.scenario.horizon_years,
+    )?;
+    // Route mean of the recorded section SDs per recording run.
+    let mut runs: Vec<(f64, f64, f64)> = Vec::new();
+    let mut records = history.records.clone();
+    records.sort_by(|a, b| a.years.total_cmp(&b.years));
+    for r in &records {
+        match runs.last_mut() {
+            Some((years, sum, n)) if (*years - r.years).abs() < 1e-6 => {
+                *sum += r.sd_d1_mm;
+                *n += 1.0;
+            }
+            _ => runs.push((r.years, r.sd_d1_mm, 1.0)),
+        }
+    }
+    let mut chart = sd_fan(run, &super::tables::route_sd(run)?, TimeAxis::Years);
+    chart.series.retain(|s| s.label.starts_with(&record.policy));
+    chart.title = format!(
+        "{}: recorded SD D1 against the calibrated forecast ({})",
+        run.scenario.name, record.policy
+    );
+    chart.series.push(Series {
+        label: format!(
+            "recorded ({}), route mean of the section SDs",
+            record.history
+        ),
+        x: runs.iter().map(|r| r.0).collect(),
+        y: runs.iter().map(|r| r.1 / r.2).collect(),
+        band: None,
+    });
+    Ok(Some(chart))
 }
