@@ -6,6 +6,7 @@
 //! | interface | [`cli`] | clap commands; the only module that prints |
 //! | orchestration | [`engine`] | realisations x policies on rayon, seeding, shards, summaries; `engine::rundir`: the run directory (manifest, lock, ownership, checkpoint, merge) |
 //! | | [`planner`] | policy comparison with Monte-Carlo noise, quality bands, export and chart tables |
+//! | | [`calibration`] | `trackdet calibrate`: ABC-SMC fit of settlement parameters to a recorded history, the engine as forward model |
 //! | | [`scenario`] | TOML schema, validation with precise messages, examples, hashing |
 //! | | [`deterioration`] | the cycle loop: forces, settlement, running surface, tamping |
 //! | domain | [`maintenance`] | tamping policies (triggers, delay, cap, renewal), recovery models, events |
@@ -53,6 +54,7 @@
 //! # Ok::<(), trackdet::Error>(())
 //! ```
 
+pub mod calibration;
 pub mod cli;
 pub mod deterioration;
 pub mod engine;
