@@ -150,6 +150,67 @@ fn random_profiles_with_welds_for_the_default_traffic_within_one_percent() {
 }
 
 #[test]
+fn defects_after_long_smooth_stretches_within_one_percent() {
+    // The fast path runs coarse steps over the smooth track and must be back at its fine
+    // step before each defect: a cusp joint 100 m and a dipped weld 50 m further on (milder
+    // for the coach, whose wheels leave the rail there already).
+    let mut failures = Vec::new();
+    for (track, vehicle, speed_kmh, cusp_mm, weld_mrad) in [
+        ("hunt-standard", "hunt-freight-25t", 96.0, 1.0, 10.0),
+        ("hunt-no-pads", "hunt-freight-25t-worn", 120.0, 1.0, 10.0),
+        ("hunt-standard", "passenger-coach-8.5t", 200.0, 0.3, 4.0),
+    ] {
+        let mut shapes = defects(
+            &format!("cusp:depth_mm={cusp_mm},length_m=0.6,at_m=120"),
+            220.0,
+        );
+        shapes.extend(defects(
+            &format!("dipped-weld:angle_mrad={weld_mrad},length_m=1,at_m=170"),
+            220.0,
+        ));
+        let geometry = Geometry::flat(220.0, 0.1, &shapes);
+        let label = format!("{track} {vehicle} {speed_kmh} km/h");
+        let d = check(&label, track, vehicle, speed_kmh, &geometry);
+        if d.iter().any(|e| *e > TOLERANCE) {
+            failures.push(format!("{label}: {d:?}"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn the_fast_path_takes_coarse_steps_on_smooth_track_and_is_deterministic() {
+    // Over smooth track every step after the start transient is a coarse one: far fewer
+    // steps than the fine step's uniform grid; with a defect, more, but still fewer.
+    let smooth = Geometry::flat(400.0, 0.1, &[]);
+    let welded = Geometry::flat(
+        400.0,
+        0.1,
+        &defects(
+            "periodic-welds:every_m=18.3,angle_mrad_mean=2,angle_mrad_sd=1,length_m=1",
+            400.0,
+        ),
+    );
+    let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
+    let uniform = |result: &PassResult| -> f64 {
+        let travel = 400.0 - vehicle.rail_model().length_m();
+        travel / (96.0 / 3.6 * result.summary.dt_s)
+    };
+    let a = pass("hunt-standard", "hunt-freight-25t", 96.0, &smooth, fast());
+    let b = pass("hunt-standard", "hunt-freight-25t", 96.0, &welded, fast());
+    let (ra, rb) = (
+        a.summary.steps as f64 / uniform(&a),
+        b.summary.steps as f64 / uniform(&b),
+    );
+    eprintln!("steps over the fine grid's: smooth {ra:.3}, welded {rb:.3}");
+    assert!(ra < 0.5 && rb < 0.9 && ra < rb, "{ra} {rb}");
+    assert_eq!(
+        b,
+        pass("hunt-standard", "hunt-freight-25t", 96.0, &welded, fast())
+    );
+}
+
+#[test]
 fn the_reference_integrator_is_todays_step_rule_and_the_fast_step_is_longer() {
     let geometry = Geometry::flat(40.0, 0.1, &[]);
     let reference = Options {

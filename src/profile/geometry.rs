@@ -426,6 +426,29 @@ impl Geometry {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// Where the vertical forcing of the defects changes abruptly, as position intervals
+    /// (start, end), unsorted: each kink (an impulse) and each end of a defect's support (a
+    /// jump in curvature) as a point, and the whole support of a defect whose shape changes
+    /// over less than `resolved_feature_m` (`Defect::feature_length_m`). Outside them the
+    /// defects' forcing is smooth on the scale `resolved_feature_m`; a variable-step solver
+    /// takes its fine step in and after these intervals.
+    pub fn vertical_events(&self, resolved_feature_m: f64) -> Vec<(f64, f64)> {
+        let index = &self.vertical_defects;
+        let mut events: Vec<(f64, f64)> = index.kinks.iter().map(|k| (k.x_m, k.x_m)).collect();
+        for defect in index.local.iter().chain(&index.persistent) {
+            let (start, end) = defect.support();
+            if defect.feature_length_m() < resolved_feature_m && end.is_finite() {
+                events.push((start, end));
+            } else {
+                events.push((start, start));
+                if end.is_finite() {
+                    events.push((end, end));
+                }
+            }
+        }
+        events
+    }
+
     /// Lateral kinks with `from_m < x <= to_m`.
     pub fn lateral_kinks_in(&self, from_m: f64, to_m: f64) -> &[Kink] {
         self.lateral_defects.kinks_in(from_m, to_m)

@@ -64,6 +64,31 @@ impl ViscousState {
         self.previous_force = [force, p1];
         force
     }
+
+    /// [`ViscousState::force`] after uneven steps: `last_s` = t_T - t_{T-1}, `before_s` =
+    /// t_{T-1} - t_{T-2}. The velocity is the three-point backward difference on that grid,
+    /// ẏ_T = a0 y_T + a1 y_{T-1} + a2 y_{T-2} with a0 = (2h1 + h2)/(h1(h1 + h2)),
+    /// a1 = -(h1 + h2)/(h1 h2), a2 = h1/(h2(h1 + h2)) (h1 = `last_s`, h2 = `before_s`), so
+    /// P_T = c [a0 X_T + a1 (X_{T-1} - P_{T-1}/k) + a2 (X_{T-2} - P_{T-2}/k)] / (1 + c a0/k).
+    /// Equal steps take [`ViscousState::force`] itself (the same bits).
+    #[inline]
+    pub fn force_uneven(&mut self, x_m: f64, last_s: f64, before_s: f64) -> f64 {
+        if last_s == before_s {
+            return self.force(x_m, last_s);
+        }
+        let [x1, x2] = self.previous_x;
+        let [p1, p2] = self.previous_force;
+        let (h1, h2) = (last_s, before_s);
+        let a0 = (2.0 * h1 + h2) / (h1 * (h1 + h2));
+        let a1 = -(h1 + h2) / (h1 * h2);
+        let a2 = h1 / (h2 * (h1 + h2));
+        let c = self.damping;
+        let e = self.compliance;
+        let force = c * (a0 * x_m + a1 * (x1 - p1 * e) + a2 * (x2 - p2 * e)) / (1.0 + c * a0 * e);
+        self.previous_x = [x_m, x1];
+        self.previous_force = [force, p1];
+        force
+    }
 }
 
 /// Elastic-plastic friction damper (Hunt Fig 3.3): a Coulomb slider of limit F in series with a
@@ -168,6 +193,32 @@ mod tests {
         let zero = 0.005 - limit / k;
         assert!(element.force(zero).abs() < 1e-9);
         assert!((element.force(zero - 0.0005) + 500.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_uneven_damper_is_exact_for_a_quadratic_deflection_and_equals_the_even_one() {
+        // The three-point rule is exact for quadratics: on a plain damper P = c ẋ exactly.
+        let c = 2e5;
+        let x = |t: f64| 1e-3 + 0.02 * t + 3.0 * t * t;
+        let times = [0.0, 1e-4, 2.5e-4, 7.5e-4, 8.0e-4];
+        let mut damper = ViscousState::at_rest(c, f64::INFINITY, x(times[0]));
+        damper.force_uneven(x(times[1]), times[1] - times[0], times[1] - times[0]);
+        // The history now holds the two last deflections; from here every step is uneven.
+        for k in 2..times.len() {
+            let (h1, h2) = (times[k] - times[k - 1], times[k - 1] - times[k - 2]);
+            let force = damper.force_uneven(x(times[k]), h1, h2);
+            let exact = c * (0.02 + 6.0 * times[k]);
+            assert!((force / exact - 1.0).abs() < 1e-9, "{force} vs {exact}");
+        }
+        // Equal steps: the same bits as the even rule, with a series spring.
+        let (mut a, mut b) = (
+            ViscousState::at_rest(c, 1e7, 0.0),
+            ViscousState::at_rest(c, 1e7, 0.0),
+        );
+        for step in 1..20 {
+            let x = 1e-4 * (step as f64).sin();
+            assert_eq!(a.force(x, 5e-5), b.force_uneven(x, 5e-5, 5e-5));
+        }
     }
 
     #[test]

@@ -16,14 +16,15 @@ use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tange
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    Histories, Integrator, Options, PassResult, SleeperLoads, Summary, check_contacts,
+    Histories, Integrator, Options, PassResult, SleeperLoads, StepSizes, Summary, check_contacts,
     check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue, pass_extent,
-    sleeper_grid, step_count, step_size, track_acceleration_moving,
+    profile_step_bound, sleeper_grid, step_count, step_size, track_acceleration_between,
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
 use crate::track::{InfluenceLine, LumpedTrack, Track};
 use crate::vehicle::RailModel;
+use crate::vehicle::modes::{FrictionState, damped_modes};
 
 /// Steps per period of ω_max of the fast integrator: the same central-difference scheme at the
 /// coarsest step whose peak wheel, peak ballast and per-sleeper ballast forces stay within 1 %
@@ -37,6 +38,18 @@ pub const FAST_STEPS_PER_PERIOD: f64 = 17.0;
 /// than the contact period, so the step must follow the shape there (`docs/numerics.md` §11).
 pub const FAST_STEPS_PER_FEATURE: f64 = 16.0;
 
+/// Fraction of the damped stability limit (`damped_stability_limit`, with ω_max at three
+/// times the static Hertz tangent) that the fast integrator's coarse step may reach. The
+/// contact mode is not resolved at that step (ωΔt up to 1.6), only kept bounded: the coarse
+/// step is taken only where that mode carries nothing (`docs/numerics.md` §11).
+pub const COARSE_STABILITY_FRACTION: f64 = 0.8;
+
+/// Decades by which the contact modes must have rung down after an abrupt change of the
+/// forcing (a kink, a defect's end, a short defect) before the fast integrator leaves its fine
+/// step: the time is this many decades of the slowest-decaying contact mode's envelope
+/// exp(-ζωt) (`docs/numerics.md` §11).
+pub const RING_DOWN_DECADES: f64 = 3.0;
+
 /// A prepared lumped pass for one (vehicle, track, speed).
 #[derive(Debug, Clone)]
 pub struct LumpedPass {
@@ -49,8 +62,13 @@ pub struct LumpedPass {
     /// Fast integrator (step by accuracy, defects resolved) or the reference.
     integrator: Integrator,
     /// The step was chosen from the model (no user `dt_s`): the fast integrator may shorten it
-    /// to resolve a geometry's defects.
+    /// to resolve a geometry's defects and lengthen it where the forcing is smooth.
     automatic_step: bool,
+    /// Longest coarse step of the fast integrator (s): [`COARSE_STABILITY_FRACTION`] of the
+    /// damped stability limit; the profile's bound is applied per geometry.
+    coarse_limit_s: f64,
+    /// Time for the contact modes to ring down by [`RING_DOWN_DECADES`] (s).
+    ring_down_s: f64,
     static_vehicle: Vec<f64>,
     static_track: Vec<f64>,
     static_loads: Vec<f64>,
@@ -88,9 +106,11 @@ impl LumpedPass {
             Integrator::Reference => options.steps_per_period,
             Integrator::Fast => FAST_STEPS_PER_PERIOD,
         };
+        let stability_limit_s = damped_stability_limit(omega_max, gamma_max, 2.0);
+        let ring_down_s = ring_down_s(&model, &lumped);
         let dt_s = step_size(
             2.0 * std::f64::consts::PI / (steps_per_period * omega_max),
-            damped_stability_limit(omega_max, gamma_max, 2.0),
+            stability_limit_s,
             profile_dx_m,
             speed_m_s,
             options.dt_s,
@@ -114,14 +134,17 @@ impl LumpedPass {
             dt_s,
             integrator: options.integrator,
             automatic_step: options.dt_s.is_none(),
+            coarse_limit_s: COARSE_STABILITY_FRACTION * stability_limit_s,
+            ring_down_s,
             record_histories: options.record_histories,
         })
     }
 
-    /// The same pass at another step.
+    /// The same pass at another step (the coarse step of the fast integrator in proportion).
     pub fn with_dt_s(&self, dt_s: f64) -> LumpedPass {
         LumpedPass {
             dt_s,
+            coarse_limit_s: self.coarse_limit_s * dt_s / self.dt_s,
             ..self.clone()
         }
     }
@@ -142,13 +165,15 @@ impl LumpedPass {
 
     /// Runs the pass over `geometry`: per step the named stages over [`LumpedState`] - contact
     /// and track forces, sleeper forces, vehicle and track advance - and the one divergence
-    /// guard.
+    /// guard. Instants lie on the grid of the fine step `dt`; the fast integrator takes a
+    /// coarse step of `ratio` fine steps where its [`StepPlan`] allows.
     pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         let model = &self.model;
         let wheels = model.wheels.len();
         let (start, end) = pass_extent(geometry, model.length_m(), &model.name)?;
         let (v, dt) = (self.speed_m_s, self.step_over(geometry));
         let steps = step_count(end - start, v, dt, &model.name)?;
+        let plan = self.step_plan(geometry, start, dt);
         let mut state = self.initial_state();
         let mut sleepers = sleeper_grid(geometry, &self.track, wheels);
         let mut summary = Summary::start(&self.static_loads, dt, steps);
@@ -157,18 +182,27 @@ impl LumpedPass {
             .then(|| Histories::with_capacity(steps, wheels));
         let limit = 20.0 * self.static_loads.iter().copied().fold(0.0, f64::max);
 
-        for step in 0..=steps {
+        let mut sizes = StepSizes::uniform(dt);
+        let mut window = 0;
+        let mut taken = 0;
+        let mut step = 0;
+        while step <= steps {
             let t = step as f64 * dt;
             let x_front = start + v * t;
-            self.contact_forces(&mut state, geometry, x_front, dt, &mut summary);
+            let ratio = plan.ratio_at(&mut window, x_front, step, steps, &state.contact);
+            let here = StepSizes {
+                next_s: ratio as f64 * dt,
+                ..sizes
+            };
+            self.contact_forces(&mut state, geometry, x_front, here, &mut summary);
             if let Some(h) = histories.as_mut() {
                 h.push_step(t, x_front, &state.contact);
             }
             self.sleeper_forces(&mut state, &mut sleepers, &mut summary);
             state
                 .vehicle
-                .step(model, &state.contact, &state.acceleration, dt);
-            self.advance_track(&mut state, dt);
+                .step_between(model, &state.contact, &state.acceleration, here);
+            self.advance_track(&mut state, here);
             check_contacts(model, v, &state.axle_x, &state.contact, limit)?;
             check_vehicle(
                 model,
@@ -177,7 +211,11 @@ impl LumpedPass {
                 &state.vehicle.current,
                 &self.static_vehicle,
             )?;
+            sizes = here.then(here.next_s);
+            step += ratio;
+            taken += 1;
         }
+        summary.steps = taken - 1;
         sleepers.finish();
         Ok(PassResult {
             summary,
@@ -198,6 +236,51 @@ impl LumpedPass {
                     .min(feature / (self.speed_m_s * FAST_STEPS_PER_FEATURE))
             }
             _ => self.dt_s,
+        }
+    }
+
+    /// Where the fast integrator may take coarse steps over `geometry` (front axle from
+    /// `start_m`, fine step `dt`): a coarse step of `ratio` fine steps, as long as
+    /// [`COARSE_STABILITY_FRACTION`] of the stability limit and the profile's bound allow, and
+    /// the windows of front-axle positions where any wheel is at or within the ring-down time
+    /// after an abrupt change of the forcing (`Geometry::vertical_events`; a short defect's
+    /// whole support), or in the start transient. The reference integrator, a user step or a
+    /// coarse step under two fine ones give the uniform grid.
+    fn step_plan(&self, geometry: &Geometry, start_m: f64, dt: f64) -> StepPlan {
+        let v = self.speed_m_s;
+        let coarse = self
+            .coarse_limit_s
+            .min(profile_step_bound(geometry.dx_m(), v));
+        let ratio = (coarse / dt).floor();
+        if self.integrator != Integrator::Fast
+            || !self.automatic_step
+            || !(ratio >= 2.0 && self.ring_down_s.is_finite())
+        {
+            return StepPlan::uniform();
+        }
+        let ratio = ratio as usize;
+        let reach = v * dt * ratio as f64;
+        let after = v * self.ring_down_s;
+        // A defect crossed in fewer coarse steps than a feature needs is fine all along.
+        let resolved = FAST_STEPS_PER_FEATURE * reach;
+        let mut windows = vec![(start_m, start_m + after)];
+        for (from, to) in geometry.vertical_events(resolved) {
+            for wheel in &self.model.wheels {
+                windows.push((from + wheel.offset_m - reach, to + wheel.offset_m + after));
+            }
+        }
+        windows.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(windows.len());
+        for (from, to) in windows {
+            match merged.last_mut() {
+                Some(last) if from <= last.1 => last.1 = last.1.max(to),
+                _ => merged.push((from, to)),
+            }
+        }
+        StepPlan {
+            ratio,
+            reach_m: reach,
+            windows: merged,
         }
     }
 
@@ -233,7 +316,7 @@ impl LumpedPass {
         state: &mut LumpedState,
         geometry: &Geometry,
         x_front: f64,
-        dt: f64,
+        steps: StepSizes,
         summary: &mut Summary,
     ) {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
@@ -247,9 +330,15 @@ impl LumpedPass {
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
             summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
             summary.contact_loss |= p == 0.0;
-            state.acceleration[j] =
-                track_acceleration_moving(geometry, &mut state.cursors[j], x, self.speed_m_s, dt);
-            state.track_force[j] = track.stiffness_n_per_m * y + state.dampers[j].force(y, dt);
+            state.acceleration[j] = track_acceleration_between(
+                geometry,
+                &mut state.cursors[j],
+                x,
+                self.speed_m_s,
+                steps,
+            );
+            state.track_force[j] = track.stiffness_n_per_m * y
+                + state.dampers[j].force_uneven(y, steps.last_s, steps.before_s);
         }
     }
 
@@ -304,13 +393,66 @@ impl LumpedPass {
     }
 
     /// Central difference of the lumped track masses: M_t ÿ = P - F.
-    fn advance_track(&self, state: &mut LumpedState, dt: f64) {
+    fn advance_track(&self, state: &mut LumpedState, steps: StepSizes) {
         let mass = self.lumped.mass_kg;
         for j in 0..state.y.len() {
-            let next = 2.0 * state.y[j] - state.y_previous[j]
-                + dt * dt * (state.contact[j] - state.track_force[j]) / mass;
+            let next = steps.central_difference(
+                state.y[j],
+                state.y_previous[j],
+                state.contact[j] - state.track_force[j],
+                mass,
+            );
             state.y_previous[j] = state.y[j];
             state.y[j] = next;
+        }
+    }
+}
+
+/// Where a pass may take coarse steps: front-axle windows (sorted, disjoint) that need the
+/// fine step, and the coarse step in fine steps (1: a uniform grid).
+struct StepPlan {
+    ratio: usize,
+    /// Distance the front axle travels in one coarse step (m).
+    reach_m: f64,
+    windows: Vec<(f64, f64)>,
+}
+
+impl StepPlan {
+    fn uniform() -> StepPlan {
+        StepPlan {
+            ratio: 1,
+            reach_m: 0.0,
+            windows: Vec::new(),
+        }
+    }
+
+    /// Fine steps in the step from instant `step` (front axle at `x_front_m`): the coarse
+    /// step when it ends before the next window, stays within the pass, and every wheel was
+    /// in contact at the last instant (`contact_n`); `window` is the first window not yet
+    /// passed.
+    #[inline]
+    fn ratio_at(
+        &self,
+        window: &mut usize,
+        x_front_m: f64,
+        step: usize,
+        steps: usize,
+        contact_n: &[f64],
+    ) -> usize {
+        if self.ratio == 1 || step + self.ratio > steps {
+            return 1;
+        }
+        while *window < self.windows.len() && self.windows[*window].1 < x_front_m {
+            *window += 1;
+        }
+        let clear = self
+            .windows
+            .get(*window)
+            .is_none_or(|w| w.0 > x_front_m + self.reach_m);
+        if clear && contact_n.iter().all(|&p| p > 0.0) {
+            self.ratio
+        } else {
+            1
         }
     }
 }
@@ -343,6 +485,25 @@ fn nearest_axle_from(mut axle: usize, x_m: f64, axle_x: &[f64]) -> usize {
         axle -= 1;
     }
     axle
+}
+
+/// Time for the contact modes of `model` on `track` to ring down by [`RING_DOWN_DECADES`]:
+/// 3 ln 10/σ, σ = ζω the slowest decay among the damped modes (vehicle and lumped track
+/// linearised at the static loads, friction locked; `vehicle::modes::damped_modes`) above
+/// half the highest frequency. Infinite (no coarse steps) when that mode is undamped.
+fn ring_down_s(model: &RailModel, track: &LumpedTrack) -> f64 {
+    let modes = damped_modes(model, track, FrictionState::Locked);
+    let highest = modes.iter().map(|m| m.0).fold(0.0, f64::max);
+    let decay = modes
+        .iter()
+        .filter(|m| m.0 >= 0.5 * highest)
+        .map(|&(hz, ratio)| ratio * 2.0 * std::f64::consts::PI * hz)
+        .fold(f64::INFINITY, f64::min);
+    if decay > 0.0 && decay.is_finite() {
+        RING_DOWN_DECADES * std::f64::consts::LN_10 / decay
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Linear static system: vehicle springs plus K_t per wheel, gravity, and the contact maps.

@@ -381,12 +381,18 @@ pub(crate) fn step_size(
         }
         return Ok(dt);
     }
-    let profile_bound = if profile_dx_m > 0.0 {
+    let profile_bound = profile_step_bound(profile_dx_m, speed_m_s);
+    Ok(model_bound_s.min(profile_bound).min(stability_limit_s))
+}
+
+/// The profile's bound on the step (`docs/numerics.md` §9): the curvature is held over a
+/// step, so Δt ≤ (L_sample/v)/5; none for an unsampled profile.
+pub(crate) fn profile_step_bound(profile_dx_m: f64, speed_m_s: f64) -> f64 {
+    if profile_dx_m > 0.0 {
         profile_dx_m / speed_m_s / 5.0
     } else {
         f64::INFINITY
-    };
-    Ok(model_bound_s.min(profile_bound).min(stability_limit_s))
+    }
 }
 
 /// Largest stable step of Hunt's central difference with three-point backward damper
@@ -468,19 +474,65 @@ pub(crate) fn track_acceleration(geometry: &Geometry, x_m: f64, speed: f64, dt_s
 }
 
 /// [`track_acceleration`] for a wheel moving forward, its place in the geometry kept in
-/// `cursor`: the same value, without the searches per step.
+/// `cursor` (the same value without the searches per step), on a variable step grid: the
+/// kinks in (x - v h_last/2, x + v h_next/2] (the windows of successive steps tile the track),
+/// each an impulse -α v spread over the (h_last + h_next)/2 that the variable-step central
+/// difference gives the acceleration at t_T. Equal steps give the uniform rule's bits.
 #[inline]
-pub(crate) fn track_acceleration_moving(
+pub(crate) fn track_acceleration_between(
     geometry: &Geometry,
     cursor: &mut Cursor,
     x_m: f64,
     speed: f64,
-    dt_s: f64,
+    steps: StepSizes,
 ) -> f64 {
-    let half = 0.5 * speed * dt_s;
-    let (curvature, kinks) = geometry.vertical_forcing(cursor, x_m, x_m - half, x_m + half);
+    let (back, ahead) = (0.5 * speed * steps.last_s, 0.5 * speed * steps.next_s);
+    let (curvature, kinks) = geometry.vertical_forcing(cursor, x_m, x_m - back, x_m + ahead);
     let kinks: f64 = kinks.iter().map(|k| k.angle_rad).sum();
-    -speed * speed * curvature - speed * kinks / dt_s
+    -speed * speed * curvature - speed * kinks / (0.5 * (steps.last_s + steps.next_s))
+}
+
+/// The step sizes around t_T of a variable-step pass: `next_s` = t_{T+1} - t_T, `last_s` =
+/// t_T - t_{T-1}, `before_s` = t_{T-1} - t_{T-2} (dampers need the last two, the central
+/// difference the next and the last).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StepSizes {
+    pub next_s: f64,
+    pub last_s: f64,
+    pub before_s: f64,
+}
+
+impl StepSizes {
+    /// A uniform grid of step `dt_s` (also the start of a pass: z_{-1} = z_0 at that step).
+    pub fn uniform(dt_s: f64) -> StepSizes {
+        StepSizes {
+            next_s: dt_s,
+            last_s: dt_s,
+            before_s: dt_s,
+        }
+    }
+
+    /// The sizes at the next instant, whose next step is `next_s`.
+    pub fn then(self, next_s: f64) -> StepSizes {
+        StepSizes {
+            next_s,
+            last_s: self.next_s,
+            before_s: self.last_s,
+        }
+    }
+
+    /// The central difference of m z̈ = Q on uneven steps,
+    /// z_{T+1} = z_T + (h_next/h_last)(z_T - z_{T-1}) + h_next (h_next + h_last) Q/(2m),
+    /// written as 2 z_T - z_{T-1} + h² Q/m on equal steps (the uniform scheme's bits).
+    #[inline]
+    pub fn central_difference(self, current: f64, previous: f64, force: f64, mass: f64) -> f64 {
+        let (h, last) = (self.next_s, self.last_s);
+        if h == last {
+            2.0 * current - previous + h * h * force / mass
+        } else {
+            current + (h / last) * (current - previous) + 0.5 * h * (h + last) * force / mass
+        }
+    }
 }
 
 /// The sleeper grid covered by a geometry: indices i with offset + i spacing inside it.

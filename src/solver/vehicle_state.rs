@@ -4,6 +4,7 @@
 //! advances by central difference z_{T+1} = 2 z_T - z_{T-1} + Δt² Q/m. Element velocities come
 //! from the three-point backward difference inside the damper law. Nothing allocates per step.
 
+use super::StepSizes;
 use super::elements::{FrictionState, ViscousState};
 use crate::vehicle::RailModel;
 
@@ -63,6 +64,25 @@ impl VehicleState {
         track_acceleration: &[f64],
         dt_s: f64,
     ) {
+        self.step_between(
+            model,
+            contact_n,
+            track_acceleration,
+            StepSizes::uniform(dt_s),
+        );
+    }
+
+    /// [`VehicleState::step`] on a variable step grid (`steps` around the current instant):
+    /// the dampers' backward differences and the central difference on uneven steps, the same
+    /// bits as `step` on equal ones.
+    #[inline]
+    pub(crate) fn step_between(
+        &mut self,
+        model: &RailModel,
+        contact_n: &[f64],
+        track_acceleration: &[f64],
+        steps: StepSizes,
+    ) {
         let wheels = model.wheels.len();
         for (i, dof) in model.dofs.iter().enumerate() {
             let row = &model.track_map[i * wheels..(i + 1) * wheels];
@@ -76,7 +96,7 @@ impl VehicleState {
             let x = deflection(&element.coupling, &self.current);
             let mut p = element.stiffness_n_per_m * x;
             if let Some(viscous) = state.viscous.as_mut() {
-                p += viscous.force(x, dt_s);
+                p += viscous.force_uneven(x, steps.last_s, steps.before_s);
             }
             if let Some(friction) = state.friction.as_mut() {
                 p += friction.force(x);
@@ -85,10 +105,13 @@ impl VehicleState {
                 self.force[i] -= c * p;
             }
         }
-        let dt2 = dt_s * dt_s;
         for (i, dof) in model.dofs.iter().enumerate() {
-            self.next[i] =
-                2.0 * self.current[i] - self.previous[i] + dt2 * self.force[i] / dof.inertia;
+            self.next[i] = steps.central_difference(
+                self.current[i],
+                self.previous[i],
+                self.force[i],
+                dof.inertia,
+            );
         }
         std::mem::swap(&mut self.previous, &mut self.current);
         std::mem::swap(&mut self.current, &mut self.next);
