@@ -427,22 +427,30 @@ impl Geometry {
     }
 
     /// Where the vertical forcing of the defects changes abruptly, as position intervals
-    /// (start, end), unsorted: each kink (an impulse) and each end of a defect's support (a
-    /// jump in curvature) as a point, and the whole support of a defect whose shape changes
-    /// over less than `resolved_feature_m` (`Defect::feature_length_m`). Outside them the
-    /// defects' forcing is smooth on the scale `resolved_feature_m`; a variable-step solver
-    /// takes its fine step in and after these intervals.
-    pub fn vertical_events(&self, resolved_feature_m: f64) -> Vec<(f64, f64)> {
+    /// (start, end), unsorted: each kink (an impulse) as a point; each end of a defect's
+    /// support where the curvature jumps by more than `curvature_jump_per_m` (1/m) as a point;
+    /// and the whole support of a defect whose shape changes over less than
+    /// `resolved_feature_m` (`Defect::feature_length_m`). Elsewhere the defects' forcing is
+    /// smooth on the scale `resolved_feature_m`; a variable-step solver takes its fine step in
+    /// and after these intervals.
+    pub fn vertical_events(
+        &self,
+        resolved_feature_m: f64,
+        curvature_jump_per_m: f64,
+    ) -> Vec<(f64, f64)> {
         let index = &self.vertical_defects;
         let mut events: Vec<(f64, f64)> = index.kinks.iter().map(|k| (k.x_m, k.x_m)).collect();
         for defect in index.local.iter().chain(&index.persistent) {
             let (start, end) = defect.support();
             if defect.feature_length_m() < resolved_feature_m && end.is_finite() {
                 events.push((start, end));
-            } else {
-                events.push((start, start));
-                if end.is_finite() {
-                    events.push((end, end));
+                continue;
+            }
+            // The curvature just inside each end (outside the support it is zero).
+            let inside = 1e-9 * (end - start).min(1.0);
+            for (at, probe) in [(start, start + inside), (end, end - inside)] {
+                if at.is_finite() && defect.local(probe).curvature.abs() > curvature_jump_per_m {
+                    events.push((at, at));
                 }
             }
         }

@@ -50,6 +50,13 @@ pub const COARSE_STABILITY_FRACTION: f64 = 0.8;
 /// exp(-ζωt) (`docs/numerics.md` §11).
 pub const RING_DOWN_DECADES: f64 = 3.0;
 
+/// A jump Δκ in the curvature of a defect's shape (at the ends of a dipped weld's approaches,
+/// say) changes the force a wheel of unsprung mass m_w needs to follow the rail by m_w v² Δκ
+/// and starts a contact-mode ringing of that amplitude. Jumps whose force is below this
+/// fraction of the smallest static wheel load are left to the coarse step (which keeps the
+/// ringing's amplitude, its frequency a few per cent off; `docs/numerics.md` §11).
+pub const EVENT_FORCE_FRACTION: f64 = 0.01;
+
 /// A prepared lumped pass for one (vehicle, track, speed).
 #[derive(Debug, Clone)]
 pub struct LumpedPass {
@@ -243,8 +250,9 @@ impl LumpedPass {
     /// `start_m`, fine step `dt`): a coarse step of `ratio` fine steps, as long as
     /// [`COARSE_STABILITY_FRACTION`] of the stability limit and the profile's bound allow, and
     /// the windows of front-axle positions where any wheel is at or within the ring-down time
-    /// after an abrupt change of the forcing (`Geometry::vertical_events`; a short defect's
-    /// whole support), or in the start transient. The reference integrator, a user step or a
+    /// after an abrupt change of the forcing (`Geometry::vertical_events`: kinks, curvature
+    /// jumps above [`EVENT_FORCE_FRACTION`], a short defect's whole support), or in the start
+    /// transient. The reference integrator, a user step or a
     /// coarse step under two fine ones give the uniform grid.
     fn step_plan(&self, geometry: &Geometry, start_m: f64, dt: f64) -> StepPlan {
         let v = self.speed_m_s;
@@ -263,8 +271,17 @@ impl LumpedPass {
         let after = v * self.ring_down_s;
         // A defect crossed in fewer coarse steps than a feature needs is fine all along.
         let resolved = FAST_STEPS_PER_FEATURE * reach;
+        let jump = self
+            .model
+            .wheels
+            .iter()
+            .zip(&self.static_loads)
+            .map(|(wheel, load)| {
+                EVENT_FORCE_FRACTION * load / (self.model.dofs[wheel.dof].inertia * v * v)
+            })
+            .fold(f64::INFINITY, f64::min);
         let mut windows = vec![(start_m, start_m + after)];
-        for (from, to) in geometry.vertical_events(resolved) {
+        for (from, to) in geometry.vertical_events(resolved, jump) {
             for wheel in &self.model.wheels {
                 windows.push((from + wheel.offset_m - reach, to + wheel.offset_m + after));
             }
