@@ -40,9 +40,9 @@ pub const FAST_STEPS_PER_FEATURE: f64 = 16.0;
 
 /// Fraction of the damped stability limit (`damped_stability_limit`, with ω_max at three
 /// times the static Hertz tangent) that the fast integrator's coarse step may reach. The
-/// contact mode is not resolved at that step (ωΔt up to 1.6), only kept bounded: the coarse
+/// contact mode is not resolved at that step (ωΔt up to 1.8), only kept bounded: the coarse
 /// step is taken only where that mode carries nothing (`docs/numerics.md` §11).
-pub const COARSE_STABILITY_FRACTION: f64 = 0.8;
+pub const COARSE_STABILITY_FRACTION: f64 = 0.9;
 
 /// Decades by which the contact modes must have rung down after an abrupt change of the
 /// forcing (a kink, a defect's end, a short defect) before the fast integrator leaves its fine
