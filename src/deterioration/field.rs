@@ -16,11 +16,23 @@ pub fn lognormal_factors<R: Rng + ?Sized>(
     correlation_m: f64,
     rng: &mut R,
 ) -> Vec<f64> {
-    if cov <= 0.0 {
+    lognormal_factors_varying(spacing_m, &vec![cov; sleepers], correlation_m, rng)
+}
+
+/// [`lognormal_factors`] with each sleeper's own coefficient of variation (route segments of
+/// different formation): one Gaussian field along the whole route, each sleeper's factor
+/// exp(mu_i + sigma_i g_i) from its own cov, so segments of equal cov give the bits of one
+/// segment, and a segment of cov 0 has factors of exactly 1. No draws when every cov is 0.
+pub fn lognormal_factors_varying<R: Rng + ?Sized>(
+    spacing_m: f64,
+    covs: &[f64],
+    correlation_m: f64,
+    rng: &mut R,
+) -> Vec<f64> {
+    let sleepers = covs.len();
+    if covs.iter().all(|&cov| cov <= 0.0) {
         return vec![1.0; sleepers];
     }
-    let sigma2 = (1.0 + cov * cov).ln();
-    let (mu, sigma) = (-0.5 * sigma2, sigma2.sqrt());
     let rho = if correlation_m > 0.0 {
         (-spacing_m / correlation_m).exp()
     } else {
@@ -29,11 +41,17 @@ pub fn lognormal_factors<R: Rng + ?Sized>(
     let innovation = (1.0 - rho * rho).sqrt();
     let mut gaussian: f64 = StandardNormal.sample(rng);
     let mut factors = Vec::with_capacity(sleepers);
-    for i in 0..sleepers {
+    for (i, &cov) in covs.iter().enumerate() {
         if i > 0 {
             let e: f64 = StandardNormal.sample(rng);
             gaussian = rho * gaussian + innovation * e;
         }
+        if cov <= 0.0 {
+            factors.push(1.0);
+            continue;
+        }
+        let sigma2 = (1.0 + cov * cov).ln();
+        let (mu, sigma) = (-0.5 * sigma2, sigma2.sqrt());
         factors.push((mu + sigma * gaussian).exp());
     }
     factors

@@ -13,7 +13,7 @@
 use rand::Rng;
 
 use super::lateral::{LateralChannel, LateralForces, lateral_passes};
-use super::{CycleForces, Settings, Sleepers, Traffic, cycle_forces, sleeper_sd};
+use super::{CycleForces, Passes, Settings, Sleepers, Traffic, cycle_forces, overlay, sleeper_sd};
 use crate::error::{Error, Result};
 use crate::maintenance::{
     Action, Event, EventKind, Inspection, Policy, Section, SectionCondition, SectionMaintenance,
@@ -21,8 +21,8 @@ use crate::maintenance::{
 };
 use crate::profile::Profile;
 use crate::profile::quality;
+use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
-use crate::solver::{Prepared, Solver};
 
 /// A time point of the loop: an inspection, due work, or the end of a cycle.
 #[derive(Debug, Clone, Copy)]
@@ -62,7 +62,8 @@ pub(super) struct Care {
 
 /// The passes at the restricted speed and the forces they give.
 struct Restricted {
-    prepared: Vec<Prepared>,
+    /// At the restricted speed (and any lower stretch limit).
+    passes: Passes,
     /// The lateral passes at the restricted speed (runs with the alignment channel).
     lateral_passes: Option<Vec<LateralPass>>,
     /// On the geometry of the line-speed forces; `None` once those changed.
@@ -78,7 +79,7 @@ impl Care {
         traffic: &[Traffic],
         solver: &Solver,
         profile: &Profile,
-        ranges: &[(usize, usize)],
+        (ranges, sleepers): (&[(usize, usize)], &Sleepers),
     ) -> Result<Care> {
         let policy = settings.maintenance.clone();
         let line_speed_kmh = traffic
@@ -93,16 +94,13 @@ impl Care {
         let restricted = match urgent {
             Some(u) if u.action == UrgentAction::SpeedRestriction => {
                 let speed_m_s = u.restricted_speed_kmh.unwrap_or(line_speed_kmh) / 3.6;
-                let prepared = traffic
-                    .iter()
-                    .map(|t| solver.prepare(&t.vehicle, t.speed_m_s.min(speed_m_s), profile.dx_m))
-                    .collect::<Result<Vec<_>>>()?;
+                let passes = Passes::new(solver, traffic, profile.dx_m, Some(speed_m_s), sleepers)?;
                 let lateral_passes = match settings.lateral {
                     Some(_) => Some(lateral_passes(traffic, solver, speed_m_s)?),
                     None => None,
                 };
                 Some(Restricted {
-                    prepared,
+                    passes,
                     lateral_passes,
                     forces: None,
                     merged: None,
@@ -213,7 +211,7 @@ impl Care {
             restricted.forces = Some(cycle_forces(
                 profile,
                 geometry,
-                &restricted.prepared,
+                &restricted.passes,
                 sleepers,
                 ranges,
                 settings,
@@ -237,22 +235,7 @@ impl Care {
             .iter()
             .map(|&x| zones.iter().any(|&(a, b)| (a..=b).contains(&x)))
             .collect();
-        for (s, _) in in_zone.iter().enumerate().filter(|(_, inside)| **inside) {
-            for t in 0..merged.peak_n.len() {
-                let axles = merged.static_axle_n[t].len();
-                let span = s * axles..(s + 1) * axles;
-                merged.peak_n[t][span.clone()].copy_from_slice(&slow.peak_n[t][span.clone()]);
-                merged.static_n[t][span.clone()].copy_from_slice(&slow.static_n[t][span]);
-            }
-        }
-        for &k in &sections {
-            merged.section_wheel_n[k] = slow.section_wheel_n[k];
-            merged.section_ballast_n[k] = slow.section_ballast_n[k];
-            for t in 0..merged.type_wheel_n.len() {
-                merged.type_wheel_n[t][k] = slow.type_wheel_n[t][k];
-                merged.type_ballast_n[t][k] = slow.type_ballast_n[t][k];
-            }
-        }
+        overlay(&mut merged, slow, &in_zone, &sections);
         restricted.merged = Some(merged);
         restricted.merged_lateral = match (line_lateral, slow_lateral) {
             (Some(line), Some(slow)) => {
@@ -563,6 +546,9 @@ mod tests {
             seat_stiffness_n_per_m: 60e6,
             section: vec![None; n],
             spans: vec![(40, 80)],
+            settlement_scale: vec![1.0; n],
+            speed_limit_m_s: vec![None; n],
+            section_limit_m_s: vec![None],
         };
         run_out(&mut sleepers, (40, 80), 10.0);
         let level_mm = |i: usize| 1e3 * sleepers.change_m[i];

@@ -68,6 +68,20 @@ pub struct Variability {
     pub void_depth_m: f64,
 }
 
+/// A stretch of the route with its own formation and line speed (a scenario's segment, in SI
+/// and route metres from the profile's first sample).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stretch {
+    pub start_m: f64,
+    pub end_m: f64,
+    /// Multiplier on the law's settlement on this stretch (replaces the route's).
+    pub settlement_scale: f64,
+    /// Coefficient of variation of the per-sleeper settlement factor (replaces the route's).
+    pub variability_cov: f64,
+    /// Each vehicle runs at the lower of its speed and this limit over the stretch (m/s).
+    pub speed_limit_m_s: Option<f64>,
+}
+
 /// Settings of a deterioration run.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -93,6 +107,10 @@ pub struct Settings {
     /// Evolve the alignment too (BR lateral law on the lateral solver's L/P); every vehicle
     /// needs lateral data.
     pub lateral: Option<LateralSettings>,
+    /// The route's stretches in order (contiguous); empty = one stretch of the route's
+    /// `settlement_scale` and `variability.cov` without a speed limit. A sleeper takes the
+    /// stretch it lies on, a section the stretch of its midpoint.
+    pub stretches: Vec<Stretch>,
 }
 
 /// Indices of one section after one cycle (SI units).
@@ -175,6 +193,12 @@ struct Sleepers {
     section: Vec<Option<usize>>,
     /// Sleeper index range of each section.
     spans: Vec<(usize, usize)>,
+    /// Multiplier on the law's settlement of each sleeper (its stretch's).
+    settlement_scale: Vec<f64>,
+    /// Speed limit of each sleeper's stretch (m/s), if any.
+    speed_limit_m_s: Vec<Option<f64>>,
+    /// Speed limit of each section's stretch (m/s), if any.
+    section_limit_m_s: Vec<Option<f64>>,
 }
 
 /// Forces of one cycle, per vehicle type, on the route's sleepers.
@@ -230,10 +254,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         },
         ..solver.clone()
     };
-    let prepared = traffic
-        .iter()
-        .map(|t| vertical_solver.prepare(&t.vehicle, t.speed_m_s, profile.dx_m))
-        .collect::<Result<Vec<Prepared>>>()?;
+    let passes = Passes::new(&vertical_solver, traffic, profile.dx_m, None, &sleepers)?;
     let lateral = match &settings.lateral {
         Some(lateral) => Some(LateralChannel::new(
             profile,
@@ -249,13 +270,19 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     let route = Route {
         profile,
         base: &base,
-        prepared: &prepared,
+        passes: &passes,
         ranges: &ranges,
         settings,
     };
     // The initial surface carries the initial voids, if any.
     let mut track = Track::new(route, sleepers, lateral);
-    let mut care = Care::new(settings, traffic, &vertical_solver, profile, &ranges)?;
+    let mut care = Care::new(
+        settings,
+        traffic,
+        &vertical_solver,
+        profile,
+        (&ranges, &track.sleepers),
+    )?;
     let mut outcome = Outcome::empty(track.sleepers.x_m.clone());
     // Out-of-plan work before the first cycle shows in cycle 1's rows.
     let mut tamped_at_start = vec![false; ranges.len()];
@@ -337,7 +364,7 @@ impl Outcome {
 struct Route<'a> {
     profile: &'a Profile,
     base: &'a [f64],
-    prepared: &'a [Prepared],
+    passes: &'a Passes,
     ranges: &'a [(usize, usize)],
     settings: &'a Settings,
 }
@@ -482,7 +509,7 @@ impl Cycles<'_> {
             &mut track.sleepers,
             &self.step_traffic,
             self.care.effective(&self.loads.line),
-            (&settings.law, settings.settlement_scale),
+            &settings.law,
             cycle,
         )?;
         if let (Some(channel), Some(lateral_forces)) = (
@@ -676,6 +703,53 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
     if !(settings.run_in_m.is_finite() && settings.run_in_m >= 0.0) {
         return Err(Error::input("run-in length must be non-negative"));
     }
+    check_stretches(settings, traffic)
+}
+
+/// Stretches in order with usable values; speed limits only where the alignment channel is
+/// off (its lateral passes run at the traffic's speed over the whole route).
+fn check_stretches(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
+    for (i, s) in settings.stretches.iter().enumerate() {
+        let ordered = s.start_m.is_finite()
+            && s.end_m > s.start_m
+            && i.checked_sub(1)
+                .is_none_or(|p| settings.stretches[p].end_m <= s.start_m);
+        if !ordered {
+            return Err(Error::input(format!(
+                "stretch {i} ({} m to {} m): stretches must be ordered and not overlap",
+                s.start_m, s.end_m
+            )));
+        }
+        if !(s.settlement_scale.is_finite() && s.settlement_scale > 0.0) {
+            return Err(Error::input(format!(
+                "stretch {i}: settlement scale = {}: allowed a positive number",
+                s.settlement_scale
+            )));
+        }
+        if !(s.variability_cov.is_finite() && (0.0..=2.0).contains(&s.variability_cov)) {
+            return Err(Error::input(format!(
+                "stretch {i}: ballast variability cov = {}: allowed 0 to 2",
+                s.variability_cov
+            )));
+        }
+        if let Some(limit) = s.speed_limit_m_s {
+            if !(limit.is_finite() && limit > 0.0) {
+                return Err(Error::input(format!(
+                    "stretch {i}: speed limit = {} km/h: allowed a positive speed",
+                    3.6 * limit
+                )));
+            }
+            let binding = traffic.iter().any(|t| t.speed_m_s > limit);
+            if binding && settings.lateral.is_some() {
+                return Err(Error::input(format!(
+                    "stretch {i}: a speed limit ({} km/h) below a traffic speed with the \
+                     alignment channel on is not supported yet (the lateral passes run at the \
+                     traffic's speed)",
+                    3.6 * limit
+                )));
+            }
+        }
+    }
     Ok(())
 }
 
@@ -704,13 +778,16 @@ fn route_sleepers<R: Rng + ?Sized>(
         .collect();
     let geometry = Geometry::new(profile.x0_m, profile.dx_m, base.to_vec(), Vec::new(), &[]);
     let base_m = x_m.iter().map(|&x| geometry.elevation_m(x)).collect();
-    let factors = field::lognormal_factors(
-        x_m.len(),
-        spacing,
-        settings.variability.cov,
-        settings.variability.correlation_m,
-        rng,
-    );
+    let stretch: Vec<Option<Stretch>> = x_m
+        .iter()
+        .map(|&x| stretch_at(settings, x - profile.x0_m))
+        .collect();
+    let covs: Vec<f64> = stretch
+        .iter()
+        .map(|s| s.map_or(settings.variability.cov, |s| s.variability_cov))
+        .collect();
+    let factors =
+        field::lognormal_factors_varying(spacing, &covs, settings.variability.correlation_m, rng);
     // Voids are drawn after the factors, so adding voids leaves the factors unchanged.
     let change_m = (0..x_m.len())
         .map(|_| {
@@ -736,7 +813,23 @@ fn route_sleepers<R: Rng + ?Sized>(
             (start, end)
         })
         .collect();
+    let section_limit_m_s = ranges
+        .iter()
+        .map(|&(a, b)| {
+            let middle = 0.5 * (a + b) as f64 * profile.dx_m;
+            stretch_at(settings, middle).and_then(|s| s.speed_limit_m_s)
+        })
+        .collect();
     Ok(Sleepers {
+        settlement_scale: stretch
+            .iter()
+            .map(|s| s.map_or(settings.settlement_scale, |s| s.settlement_scale))
+            .collect(),
+        speed_limit_m_s: stretch
+            .iter()
+            .map(|s| s.and_then(|s| s.speed_limit_m_s))
+            .collect(),
+        section_limit_m_s,
         beta_per_m: (foundation / (4.0 * bending)).powf(0.25),
         seat_stiffness_n_per_m: foundation * spacing,
         section,
@@ -746,6 +839,16 @@ fn route_sleepers<R: Rng + ?Sized>(
         x_m,
         base_m,
     })
+}
+
+/// The stretch holding route position `x_m` (m from the profile's first sample): [start, end),
+/// the last stretch holding the route's end; `None` without stretches.
+fn stretch_at(settings: &Settings, x_m: f64) -> Option<Stretch> {
+    let stretches = &settings.stretches;
+    let k = stretches.partition_point(|s| s.end_m <= x_m);
+    stretches
+        .get(k.min(stretches.len().checked_sub(1)?))
+        .copied()
 }
 
 /// The current geometry extended by level run-ins, with the profile's defects kept analytic.
@@ -774,16 +877,136 @@ fn pass_geometry(
     Geometry::new(x0, profile.dx_m, samples, lateral_samples, &profile.defects)
 }
 
+/// The passes of the traffic: at its speed (capped under a restriction) over the whole route,
+/// and at each stretch speed limit that slows some vehicle down, whose forces replace the
+/// others on that limit's sleepers and sections ([`overlay`], the mechanism of the speed
+/// restrictions). The speed changes at the stretch boundary (no acceleration model): a sleeper
+/// sees each vehicle at the speed of its own stretch, from passes on the same geometry.
+pub(crate) struct Passes {
+    line: Vec<Prepared>,
+    limited: Vec<Limited>,
+}
+
+/// The passes at one stretch speed limit and where their forces apply.
+struct Limited {
+    prepared: Vec<Prepared>,
+    in_zone: Vec<bool>,
+    sections: Vec<usize>,
+}
+
+impl Passes {
+    fn new(
+        solver: &Solver,
+        traffic: &[Traffic],
+        dx_m: f64,
+        cap_m_s: Option<f64>,
+        sleepers: &Sleepers,
+    ) -> Result<Passes> {
+        let speed = |t: &Traffic, limit: Option<f64>| {
+            let capped = cap_m_s.map_or(t.speed_m_s, |cap| t.speed_m_s.min(cap));
+            limit.map_or(capped, |limit| capped.min(limit))
+        };
+        let prepare = |limit: Option<f64>| {
+            traffic
+                .iter()
+                .map(|t| solver.prepare(&t.vehicle, speed(t, limit), dx_m))
+                .collect::<Result<Vec<_>>>()
+        };
+        let mut limits: Vec<f64> = sleepers
+            .speed_limit_m_s
+            .iter()
+            .chain(&sleepers.section_limit_m_s)
+            .flatten()
+            .copied()
+            .collect();
+        limits.sort_by(f64::total_cmp);
+        limits.dedup();
+        let mut limited = Vec::new();
+        for limit in limits {
+            // A limit no vehicle reaches changes nothing and adds no passes.
+            if traffic
+                .iter()
+                .all(|t| speed(t, Some(limit)) == speed(t, None))
+            {
+                continue;
+            }
+            let here = |l: &Option<f64>| *l == Some(limit);
+            limited.push(Limited {
+                prepared: prepare(Some(limit))?,
+                in_zone: sleepers.speed_limit_m_s.iter().map(here).collect(),
+                sections: (0..sleepers.section_limit_m_s.len())
+                    .filter(|&k| here(&sleepers.section_limit_m_s[k]))
+                    .collect(),
+            });
+        }
+        Ok(Passes {
+            line: prepare(None)?,
+            limited,
+        })
+    }
+}
+
+/// The forces of `slow` in place of those of `merged` on the sleepers `in_zone` (every type
+/// and axle) and on `sections` (their largest forces).
+fn overlay(merged: &mut CycleForces, slow: &CycleForces, in_zone: &[bool], sections: &[usize]) {
+    for (s, _) in in_zone.iter().enumerate().filter(|(_, inside)| **inside) {
+        for t in 0..merged.peak_n.len() {
+            let axles = merged.static_axle_n[t].len();
+            let span = s * axles..(s + 1) * axles;
+            merged.peak_n[t][span.clone()].copy_from_slice(&slow.peak_n[t][span.clone()]);
+            merged.static_n[t][span.clone()].copy_from_slice(&slow.static_n[t][span]);
+        }
+    }
+    for &k in sections {
+        merged.section_wheel_n[k] = slow.section_wheel_n[k];
+        merged.section_ballast_n[k] = slow.section_ballast_n[k];
+        for t in 0..merged.type_wheel_n.len() {
+            merged.type_wheel_n[t][k] = slow.type_wheel_n[t][k];
+            merged.type_ballast_n[t][k] = slow.type_ballast_n[t][k];
+        }
+    }
+}
+
 fn cycle_forces(
     profile: &Profile,
     vertical: &[f64],
-    prepared: &[Prepared],
+    passes: &Passes,
     sleepers: &Sleepers,
     ranges: &[(usize, usize)],
     settings: &Settings,
     lateral: Option<(&LateralChannel, &[LateralPass])>,
 ) -> Result<(CycleForces, Option<LateralForces>)> {
     let geometry = pass_geometry(profile, vertical, settings.run_in_m, lateral.map(|l| l.0));
+    let (mut forces, wheel_loads) = pass_forces(&geometry, &passes.line, sleepers, ranges)?;
+    for group in &passes.limited {
+        let (slow, _) = pass_forces(&geometry, &group.prepared, sleepers, ranges)?;
+        forces
+            .step_warnings
+            .extend(slow.step_warnings.iter().cloned());
+        overlay(&mut forces, &slow, &group.in_zone, &group.sections);
+    }
+    let lateral_forces = match lateral {
+        Some((channel, passes)) => Some(channel.forces(
+            passes,
+            &geometry,
+            &wheel_loads,
+            &sleepers.x_m,
+            &sleepers.section,
+            ranges.len(),
+        )?),
+        None => None,
+    };
+    Ok((forces, lateral_forces))
+}
+
+/// The forces of `prepared` passes over `geometry` on the route's sleepers and sections, and
+/// the wheel loads of their histories (when recorded).
+fn pass_forces(
+    geometry: &Geometry,
+    prepared: &[Prepared],
+    sleepers: &Sleepers,
+    ranges: &[(usize, usize)],
+) -> Result<(CycleForces, Vec<WheelLoads>)> {
     let mut wheel_loads = Vec::new();
     let mut forces = CycleForces {
         peak_n: Vec::new(),
@@ -796,7 +1019,7 @@ fn cycle_forces(
         step_warnings: Vec::new(),
     };
     for pass in prepared {
-        let result = pass.run(&geometry)?;
+        let result = pass.run(geometry)?;
         forces.step_warnings.extend(result.summary.step_warning());
         if let Some(histories) = &result.histories {
             wheel_loads.push(WheelLoads::from_histories(histories));
@@ -834,18 +1057,7 @@ fn cycle_forces(
         forces.peak_n.push(peak);
         forces.static_n.push(statics);
     }
-    let lateral_forces = match lateral {
-        Some((channel, passes)) => Some(channel.forces(
-            passes,
-            &geometry,
-            &wheel_loads,
-            &sleepers.x_m,
-            &sleepers.section,
-            ranges.len(),
-        )?),
-        None => None,
-    };
-    Ok((forces, lateral_forces))
+    Ok((forces, wheel_loads))
 }
 
 /// Peak and static ballast forces and peak wheel forces of one pass on the route's sleepers
@@ -911,7 +1123,7 @@ fn settle(
     sleepers: &mut Sleepers,
     traffic: &[Traffic],
     forces: &CycleForces,
-    (law, scale): (&Law, f64),
+    law: &Law,
     cycle: usize,
 ) -> Result<()> {
     // One buffer for every sleeper's blocks (each axle of each vehicle type): no allocation
@@ -942,9 +1154,9 @@ fn settle(
                     sleepers.x_m[s]
                 ))
             })?;
-        // The route's scale multiplies the displacement, not the law's state: the law
+        // The stretch's scale multiplies the displacement, not the law's state: the law
         // continues from its own settlement, and 1.0 leaves every result bit-identical.
-        sleepers.change_m[s] -= scale * increment;
+        sleepers.change_m[s] -= sleepers.settlement_scale[s] * increment;
     }
     Ok(())
 }
@@ -1015,7 +1227,7 @@ impl Track {
     ) -> Result<Loads> {
         let Route {
             profile,
-            prepared,
+            passes,
             ranges,
             settings,
             ..
@@ -1026,7 +1238,7 @@ impl Track {
             let error = match cycle_forces(
                 profile,
                 &track.vertical,
-                prepared,
+                passes,
                 &track.sleepers,
                 ranges,
                 settings,

@@ -34,6 +34,7 @@ fn settings(cycles: usize, feedback: bool) -> Settings {
         run_in_m: 40.0,
         limits: Default::default(),
         lateral: None,
+        stretches: Vec::new(),
     }
 }
 
@@ -917,8 +918,11 @@ fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
             seat_stiffness_n_per_m: seat_stiffness,
             section: vec![None],
             spans: vec![],
+            settlement_scale: vec![1.0],
+            speed_limit_m_s: vec![None],
+            section_limit_m_s: vec![],
         };
-        settle(&mut sleepers, &traffic, &forces, (&law, 1.0), 0).unwrap();
+        settle(&mut sleepers, &traffic, &forces, &law, 0).unwrap();
         let expected_mm = closed_form_mix_mm(&law, &levels);
         let settled_mm = -1e3 * sleepers.change_m[0];
         assert!(
@@ -927,4 +931,129 @@ fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
             law.name()
         );
     }
+}
+
+/// A stretch of the route from `start_m` to `end_m` with the given scale, cov and limit.
+fn stretch(start_m: f64, end_m: f64, scale: f64, cov: f64, limit_m_s: Option<f64>) -> Stretch {
+    Stretch {
+        start_m,
+        end_m,
+        settlement_scale: scale,
+        variability_cov: cov,
+        speed_limit_m_s: limit_m_s,
+    }
+}
+
+fn weld_run(s: &Settings, traffic: &[Traffic]) -> Outcome {
+    let profile = flat_profile(80.0, &["dipped-weld:angle_mrad=10,length_m=4.5,at_m=40"]);
+    let rng = crate::rng::stream(7, &["stretches".into()]);
+    run(
+        &profile,
+        &solver("hunt-standard"),
+        traffic,
+        s,
+        &mut rng.clone(),
+        &mut rng.clone(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_stretch_settlement_scale_of_two_doubles_its_settlement_and_leaves_the_rest() {
+    // Without feedback the forces are those of the initial geometry in both runs, so the
+    // scaled stretch settles exactly twice as much (a power of two scales exactly).
+    let mut plain = settings(2, false);
+    plain.section_m = 40.0;
+    let scaled = Settings {
+        stretches: vec![
+            stretch(0.0, 40.0, 1.0, 0.0, None),
+            stretch(40.0, 80.0, 2.0, 0.0, None),
+        ],
+        ..plain.clone()
+    };
+    let (a, b) = (
+        weld_run(&plain, &wagon(20_000.0)),
+        weld_run(&scaled, &wagon(20_000.0)),
+    );
+    let mut doubled = 0;
+    for ((x, one), two) in a
+        .sleeper_x_m
+        .iter()
+        .zip(&a.sleeper_settlement_m)
+        .zip(&b.sleeper_settlement_m)
+    {
+        assert!(*one > 0.0);
+        if *x < 40.0 {
+            assert_eq!(one, two, "{x} m");
+        } else {
+            assert_eq!(2.0 * one, *two, "{x} m");
+            doubled += 1;
+        }
+    }
+    assert!(doubled > 50, "{doubled}");
+}
+
+#[test]
+fn two_identical_stretches_give_the_bits_of_one_and_of_none() {
+    // Feedback on, variability drawn, a limit above the traffic's speed: the route's values
+    // on two stretches, on one, or as the route's own give the same outcome, bit for bit.
+    let mut none = settings(2, true);
+    none.section_m = 40.0;
+    none.settlement_scale = 1.5;
+    none.variability = Variability {
+        cov: 0.1,
+        correlation_m: 3.0,
+        ..Variability::default()
+    };
+    let one = Settings {
+        stretches: vec![stretch(0.0, 80.0, 1.5, 0.1, None)],
+        ..none.clone()
+    };
+    let two = Settings {
+        stretches: vec![
+            stretch(0.0, 33.3, 1.5, 0.1, Some(40.0)),
+            stretch(33.3, 80.0, 1.5, 0.1, None),
+        ],
+        ..none.clone()
+    };
+    let reference = weld_run(&none, &wagon(20_000.0));
+    assert_eq!(weld_run(&one, &wagon(20_000.0)), reference);
+    assert_eq!(weld_run(&two, &wagon(20_000.0)), reference);
+}
+
+#[test]
+fn a_stretch_speed_limit_runs_the_traffic_at_the_limit_there_only() {
+    // Without feedback a sleeper's settlement is a function of its own forces: the limited
+    // stretch settles as a run at the limit, the rest as a run at line speed, exactly.
+    let mut line = settings(1, false);
+    line.section_m = 40.0;
+    let limited = Settings {
+        stretches: vec![
+            stretch(0.0, 40.0, 1.0, 0.0, None),
+            stretch(40.0, 80.0, 1.0, 0.0, Some(12.0)),
+        ],
+        ..line.clone()
+    };
+    let slow_traffic = vec![Traffic {
+        speed_m_s: 12.0,
+        ..wagon(20_000.0)[0].clone()
+    }];
+    let fast = weld_run(&line, &wagon(20_000.0));
+    let slow = weld_run(&line, &slow_traffic);
+    let mixed = weld_run(&limited, &wagon(20_000.0));
+    for (s, x) in mixed.sleeper_x_m.iter().enumerate() {
+        let expected = if *x < 40.0 { &fast } else { &slow };
+        assert_eq!(
+            mixed.sleeper_settlement_m[s], expected.sleeper_settlement_m[s],
+            "{x} m"
+        );
+    }
+    // The weld sits in the limited stretch, whose section takes the slow forces.
+    let cycle0 = |o: &Outcome| o.rows[1].peak_wheel_force_n;
+    assert_eq!(cycle0(&mixed), cycle0(&slow));
+    assert!(cycle0(&fast) > cycle0(&slow) * 1.05);
+    assert_eq!(
+        mixed.rows[0].peak_wheel_force_n,
+        fast.rows[0].peak_wheel_force_n
+    );
 }

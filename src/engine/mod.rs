@@ -32,7 +32,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::deterioration::{self, LateralSettings, Outcome, Settings, Traffic, Variability};
+use crate::deterioration::{
+    self, LateralSettings, Outcome, Settings, Stretch, Traffic, Variability,
+};
 use crate::error::{Error, Result};
 use crate::maintenance::Policy as MaintenancePolicy;
 use crate::output::{Column, ParquetStream, Table};
@@ -217,7 +219,10 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
         maintenance: policy.maintenance.as_ref(),
         lateral: scenario.lateral,
     };
-    let settings = settings(&inputs, &traffic, cycles, years_per_cycle);
+    let settings = Settings {
+        stretches: stretches(scenario),
+        ..settings(&inputs, &traffic, cycles, years_per_cycle)
+    };
     Ok(PolicyPlan {
         name: policy.name.clone(),
         traffic,
@@ -278,7 +283,27 @@ pub fn settings(
             cov: ballast.lateral_cov.unwrap_or(LateralSettings::DEFAULT_COV),
             ..LateralSettings::default()
         }),
+        stretches: Vec::new(),
     }
+}
+
+/// The scenario's segments as the loop's stretches; none when the scenario gives no segments
+/// (the route's values everywhere, as before segments existed).
+fn stretches(scenario: &Scenario) -> Vec<Stretch> {
+    if scenario.route.segment.is_empty() {
+        return Vec::new();
+    }
+    scenario
+        .segments()
+        .iter()
+        .map(|s| Stretch {
+            start_m: s.start_m,
+            end_m: s.end_m,
+            settlement_scale: s.settlement_scale,
+            variability_cov: s.variability_cov,
+            speed_limit_m_s: s.speed_limit_kmh.map(|v| v / 3.6),
+        })
+        .collect()
 }
 
 impl Plan {

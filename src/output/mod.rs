@@ -12,8 +12,8 @@ mod table;
 pub use loads::{LoadColumns, read_loads};
 pub use profiles::{profile_table, read_profile, read_tabulated, resolve_psd, welch_table};
 pub use table::{
-    Column, ParquetStream, ROW_GROUP_ROWS, Sheet, Table, default_format, parquet_rows,
-    read_parquet_rows, read_table, write_table, write_workbook,
+    Column, ParquetStream, ROW_GROUP_ROWS, Sheet, Table, csv_table, default_format, parquet_rows,
+    read_parquet_rows, read_table, read_table_with_text, write_table, write_workbook,
 };
 
 use std::fs;

@@ -612,6 +612,12 @@ fn write_column(
 /// columns only; a cell that is not a number is an error naming line and column; an empty
 /// cell reads as NaN so the caller can say what is missing).
 pub fn read_table(path: &Path) -> Result<Table> {
+    read_table_with_text(path, &[])
+}
+
+/// [`read_table`] with the CSV columns named in `text` kept as text (cells trimmed, quotes
+/// removed): asset tables carry names beside numbers. Parquet columns keep their own types.
+pub fn read_table_with_text(path: &Path, text: &[&str]) -> Result<Table> {
     match format_of(path)? {
         Format::Parquet => {
             let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -620,7 +626,7 @@ pub fn read_table(path: &Path) -> Result<Table> {
                 .map_err(|e| Error::Format(format!("{}: {e}", path.display())))?;
             Table::from_frame(&frame, path)
         }
-        Format::Csv => read_numeric_csv(path),
+        Format::Csv => read_csv(path, text),
         Format::Xlsx => Err(Error::input(format!(
             "{}: reading spreadsheets is not supported; export the sheet as .csv",
             path.display()
@@ -628,26 +634,37 @@ pub fn read_table(path: &Path) -> Result<Table> {
     }
 }
 
-fn read_numeric_csv(path: &Path) -> Result<Table> {
+fn read_csv(path: &Path, text_columns: &[&str]) -> Result<Table> {
     let text = fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    csv_table(&text, &path.display().to_string(), text_columns)
+}
+
+/// A CSV text as [`read_table_with_text`] reads a file; `source` names it in messages (an
+/// embedded table has no path).
+pub fn csv_table(text: &str, source: &str, text_columns: &[&str]) -> Result<Table> {
     let mut lines = text
         .lines()
         .enumerate()
         .filter(|(_, line)| !line.trim().is_empty() && !line.trim_start().starts_with('#'));
     let (_, header) = lines
         .next()
-        .ok_or_else(|| Error::input(format!("{}: the file is empty", path.display())))?;
+        .ok_or_else(|| Error::input(format!("{}: the file is empty", source)))?;
     let names: Vec<String> = header
         .split(',')
         .map(|n| n.trim().trim_matches('"').to_string())
         .collect();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let is_text: Vec<bool> = names
+        .iter()
+        .map(|n| text_columns.contains(&n.as_str()))
+        .collect();
+    let mut texts: Vec<Vec<String>> = vec![Vec::new(); names.len()];
     for (index, line) in lines {
         let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != names.len() {
             return Err(Error::input(format!(
                 "{}: line {} has {} fields, the header has {}",
-                path.display(),
+                source,
                 index + 1,
                 cells.len(),
                 names.len()
@@ -655,13 +672,17 @@ fn read_numeric_csv(path: &Path) -> Result<Table> {
         }
         for (c, cell) in cells.iter().enumerate() {
             let cell = cell.trim();
+            if is_text[c] {
+                texts[c].push(cell.trim_matches('"').to_string());
+                continue;
+            }
             let value = if cell.is_empty() {
                 f64::NAN
             } else {
                 cell.parse::<f64>().map_err(|_| {
                     Error::input(format!(
                         "{}: line {}, column {}: '{}' is not a number",
-                        path.display(),
+                        source,
                         index + 1,
                         names[c],
                         cell
@@ -672,8 +693,19 @@ fn read_numeric_csv(path: &Path) -> Result<Table> {
         }
     }
     let mut table = Table::new();
-    for (name, values) in names.into_iter().zip(columns) {
-        table.push(name, Column::F64(values));
+    for ((name, values), (text, is_text)) in names
+        .into_iter()
+        .zip(columns)
+        .zip(texts.into_iter().zip(is_text))
+    {
+        table.push(
+            name,
+            if is_text {
+                Column::Str(text)
+            } else {
+                Column::F64(values)
+            },
+        );
     }
     Ok(table)
 }

@@ -4,12 +4,15 @@
 //! scenario hash.
 //!
 //! Unknown keys are errors (serde `deny_unknown_fields`). Depends on `psd`, `profile`,
-//! `settlement` and `maintenance` for their parameter types; resolves no files itself (PSD
-//! files, vehicles and tracks are resolved by the engine).
+//! `settlement` and `maintenance` for their parameter types. The one file it reads is a route's
+//! segment table (`segments`), inlined when the scenario is loaded; PSD files, vehicles and
+//! tracks are resolved by the engine.
 
 mod calibration;
+pub mod segments;
 
 pub use calibration::{Calibration, Posterior};
+pub use segments::{KmDirection, Segment, SegmentSpec};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -100,6 +103,16 @@ pub struct Route {
     /// so the hash of a scenario without the key is unchanged.
     #[serde(default, skip_serializing_if = "is_fast")]
     pub integrator: Integrator,
+    /// Segment table (CSV or Parquet, relative to the scenario file): read into `segment` when
+    /// the scenario is loaded, so the effective scenario carries the rows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segments: Option<String>,
+    /// Kilometre post at the route's 0 m (km): outputs carry `start_km`/`end_km` beside metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub km_post_start: Option<f64>,
+    /// Whether the posts increase or decrease along the route's metres.
+    #[serde(default, skip_serializing_if = "is_increasing")]
+    pub km_post_direction: KmDirection,
     pub irregularity: Irregularity,
     #[serde(default)]
     pub defects: Vec<toml::Table>,
@@ -108,7 +121,18 @@ pub struct Route {
     /// Isolated-defect limits on |D1| for exceedance counts (columns appear when set).
     #[serde(default)]
     pub limits: DefectLimits,
+    /// Route segments (`[[route.segment]]`, or the rows of `segments`); none = one segment
+    /// equal to the route (not written, so older scenarios keep their text and hash).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segment: Vec<SegmentSpec>,
 }
+
+fn is_increasing(direction: &KmDirection) -> bool {
+    *direction == KmDirection::Increasing
+}
+
+/// The shipped examples' segment tables (file name, CSV text), for the embedded examples.
+pub const EXAMPLE_TABLES: &[(&str, &str)] = &[];
 
 /// Isolated-defect limits (mm, mean to peak of the D1 signal).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -412,10 +436,21 @@ fn check_range(
 impl Scenario {
     /// Parses and validates scenario TOML; `file` names its source in messages.
     pub fn from_toml(text: &str, file: &str) -> Result<Scenario> {
-        let scenario: Scenario =
+        Scenario::parse(text, file, None)
+    }
+
+    /// Parses, inlines the segment table (from `embedded` when it holds it) and validates.
+    fn parse(text: &str, file: &str, embedded: Option<&[(&str, &str)]>) -> Result<Scenario> {
+        let mut scenario: Scenario =
             toml::from_str(text).map_err(|e| Error::input(format!("{file}: {e}")))?;
+        segments::inline_file(&mut scenario.route, file, embedded)?;
         scenario.validate(file)?;
         Ok(scenario)
+    }
+
+    /// The route's segments with the route's values filled in (one when none are given).
+    pub fn segments(&self) -> Vec<Segment> {
+        segments::resolve(&self.route)
     }
 
     /// An embedded example by name.
@@ -427,10 +462,8 @@ impl Scenario {
                 names.join(", ")
             ))
         })?;
-        Ok((
-            Scenario::from_toml(text, &format!("scenarios/{name}.toml"))?,
-            text,
-        ))
+        let file = format!("scenarios/{name}.toml");
+        Ok((Scenario::parse(text, &file, Some(EXAMPLE_TABLES))?, text))
     }
 
     /// Checks every value, naming the key path and its allowed range.
@@ -507,6 +540,12 @@ impl Scenario {
             route.length_m,
             false,
         )?;
+        if !route.segment.is_empty() {
+            segments::validate(&route.segment, route, segments::Source::Inline(file))?;
+        }
+        if let Some(km) = route.km_post_start {
+            check_range(file, "route.km_post_start", km, -1e5, 1e5, false)?;
+        }
         let [low, high] = route.irregularity.band_m;
         Band::new(low, high).map_err(|e| context_error(file, "route.irregularity.band_m", e))?;
         if low < 2.0 * route.dx_m {
