@@ -35,7 +35,15 @@ fn every_shipped_scenario_runs_to_completion() {
             .filter(|path| path.extension().is_some_and(|e| e == "toml"))
             .collect();
     files.sort();
-    assert!(files.len() >= 5, "{files:?}");
+    assert!(files.len() >= 6, "{files:?}");
+    // Segment tables are read relative to the scenario file: they go next to the copies.
+    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios")).unwrap()
+    {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "csv") {
+            std::fs::copy(&path, dir.path().join(path.file_name().unwrap())).unwrap();
+        }
+    }
     for file in files {
         let mut scenario: toml::Table =
             toml::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();

@@ -22,9 +22,11 @@
 //! Depends on `scenario`, `deterioration` and below, and on `output` for tables; never prints
 //! (progress goes to an `Observer`). The run directory, its manifest and checkpoint: `rundir`.
 
+mod route;
 pub mod rundir;
 mod summary;
 
+pub use route::RouteColumns;
 pub use rundir::{Checkpoint, Observer};
 pub use summary::{SummaryBuilder, percentile, summary_table};
 
@@ -68,6 +70,8 @@ pub struct Plan {
     pub profile: ProfileSpec,
     pub solver: Solver,
     pub policies: Vec<PolicyPlan>,
+    /// The segment and km-post columns of the per-section rows.
+    pub route_columns: RouteColumns,
 }
 
 /// A (policy, realisation) pair.
@@ -162,6 +166,7 @@ pub fn plan(scenario: Scenario, file: &str) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        route_columns: RouteColumns::new(&scenario)?,
         scenario,
         profile,
         solver,
@@ -506,14 +511,24 @@ impl Plan {
         let lateral = settings.lateral.is_some();
         let cycles = section_table(&outcome.rows, settings.limits, true, lateral);
         let spectra = spectra_table(outcome, self.profile.dx_m, Some(policy.years_per_cycle));
-        ItemTables {
+        let mut tables = ItemTables {
             cycles: keyed(name, item, cycles),
             events: keyed(name, item, events_table(&outcome.events, true)),
             inspections: inspections_table(name, item, &outcome.inspections),
             costs: costs_table(name, item, &self.scenario.costs, outcome),
             spectra: keyed(name, item, spectra),
             warnings: warnings_table(name, item, &outcome.warnings),
+        };
+        for table in [
+            &mut tables.cycles,
+            &mut tables.events,
+            &mut tables.inspections,
+            &mut tables.costs,
+        ] {
+            let sections = table.i64s("section").unwrap_or_default().to_vec();
+            self.route_columns.append(table, &sections);
         }
+        tables
     }
 
     /// Empty tables with the output columns (for joining zero items).

@@ -301,7 +301,10 @@ impl<'a> SummaryBuilder<'a> {
             start = end;
         }
         self.push_events(&mut rows);
-        Ok(rows.table())
+        let mut table = rows.table();
+        let sections = table.i64s("section").unwrap_or_default().to_vec();
+        self.plan.route_columns.append(&mut table, &sections);
+        Ok(table)
     }
 
     /// Sorts a chunk's metric values into the groups of the current batch.

@@ -1,11 +1,11 @@
 //! The planners' charts, built from the planner tables: SD D1 fan per policy with the
 //! intervention limit, tamping per year, the spectrum before and after, and the peak ballast
-//! force along the route.
+//! force along the route (with the route segments' boundaries marked).
 
 use super::run::Run;
 use crate::error::{Error, Result};
 use crate::output::Table;
-use crate::plot::{Chart, Corner, Level, Series};
+use crate::plot::{Chart, Corner, Level, Mark, Series};
 
 /// The x axis of time charts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,6 +51,7 @@ fn blank(title: &str, x_label: &str, y_label: &str) -> Chart {
         y_label: y_label.into(),
         series: Vec::new(),
         levels: Vec::new(),
+        marks: Vec::new(),
         log_x: false,
         log_y: false,
         y_from_zero: true,
@@ -205,7 +206,25 @@ pub fn ballast(run: &Run, table: &Table) -> Chart {
             .series
             .push(fan(&mine, &name, x, "peak_ballast_force", "_kn"));
     }
+    chart.marks = segment_marks(run);
     chart
+}
+
+/// The route segments' boundaries, each marked with the name of the segment it starts (none
+/// for a route without segments).
+fn segment_marks(run: &Run) -> Vec<Mark> {
+    if run.scenario.route.segment.is_empty() {
+        return Vec::new();
+    }
+    run.scenario
+        .segments()
+        .into_iter()
+        .skip(1)
+        .map(|s| Mark {
+            label: s.label,
+            x: s.start_m,
+        })
+        .collect()
 }
 
 /// Cumulative discounted cost per policy (table: `tables::cost_npv`), in the scenario's

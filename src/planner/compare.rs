@@ -56,6 +56,29 @@ pub struct Outcome {
     /// total and per cost kind ([`CostKind::ALL`] order); 0 without unit costs.
     pub cost_npv: f64,
     pub cost_npv_by_kind: Vec<f64>,
+    /// Runs with route segments: the mean of the section SD D1 at the horizon over each
+    /// segment's sections ([`segment_labels`] order; mm).
+    pub segment_sd_horizon_mm: Vec<f64>,
+}
+
+/// The run's segments in route order (first appearance in `cycles.parquet`), empty for a run
+/// without segments.
+pub fn segment_labels(run: &Run) -> Vec<String> {
+    let mut labels: Vec<String> = Vec::new();
+    for label in run.cycles.strs("segment").unwrap_or_default() {
+        if !labels.contains(label) {
+            labels.push(label.clone());
+        }
+    }
+    labels
+}
+
+/// A segment label as part of a column name (letters, digits and underscores).
+fn column_safe(label: &str) -> String {
+    label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
 }
 
 /// One policy's row.
@@ -81,8 +104,9 @@ pub struct Comparison {
     pub rows: Vec<PolicyRow>,
 }
 
-/// Figure names, in the order `figures` computes them; `lateral` adds the alignment's.
-pub fn figure_names(bands: &Bands, lateral: bool) -> Vec<String> {
+/// Figure names, in the order `figures` computes them; `lateral` adds the alignment's,
+/// `segments` the horizon SD of each segment (`segment_{label}_sd_d1_horizon_mean_mm`).
+pub fn figure_names(bands: &Bands, lateral: bool, segments: &[String]) -> Vec<String> {
     let mut names: Vec<String> = [
         "tamping_mean_per_km_year",
         "tamping_p10_per_km_year",
@@ -116,6 +140,12 @@ pub fn figure_names(bands: &Bands, lateral: bool) -> Vec<String> {
     }
     for kind in CostKind::ALL {
         names.push(format!("cost_npv_{}_mean", kind.as_str().replace('-', "_")));
+    }
+    for label in segments {
+        names.push(format!(
+            "segment_{}_sd_d1_horizon_mean_mm",
+            column_safe(label)
+        ));
     }
     names
 }
@@ -185,6 +215,11 @@ pub fn figures(sample: &[&Outcome], bands: usize) -> Vec<f64> {
         let kind: Vec<f64> = sample.iter().map(|o| o.cost_npv_by_kind[k]).collect();
         out.push(mean(&kind));
     }
+    let segments = sample.first().map_or(0, |o| o.segment_sd_horizon_mm.len());
+    for k in 0..segments {
+        let sd: Vec<f64> = sample.iter().map(|o| o.segment_sd_horizon_mm[k]).collect();
+        out.push(mean(&sd));
+    }
     out
 }
 
@@ -226,6 +261,8 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
     let sd = run.column(c, file, "sd_d1_mm", Table::f64s)?;
     let ballast = run.column(c, file, "peak_ballast_force_kn", Table::f64s)?;
     let lateral_sd = c.f64s("sd_lateral_d1_mm");
+    let labels = segment_labels(run);
+    let segment = c.strs("segment").unwrap_or_default();
     let lateral_shift = c.f64s("max_lateral_shift_mm");
     let mut groups: BTreeMap<(String, i64), Vec<usize>> = BTreeMap::new();
     for row in 0..c.rows() {
@@ -258,6 +295,17 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
             .iter()
             .filter(|&&i| cycle[i] == last)
             .map(|&i| sd[i])
+            .collect();
+        let segment_sd_horizon_mm = labels
+            .iter()
+            .map(|label| {
+                let values: Vec<f64> = rows
+                    .iter()
+                    .filter(|&&i| cycle[i] == last && segment[i] == *label)
+                    .map(|&i| sd[i])
+                    .collect();
+                mean(&values)
+            })
             .collect();
         let mut counts = vec![0usize; bands.bands.len()];
         let mut cycled = 0usize;
@@ -302,6 +350,7 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
             peak_ballast_kn: rows.iter().map(|&i| ballast[i]).fold(0.0, f64::max),
             cost_npv,
             cost_npv_by_kind,
+            segment_sd_horizon_mm,
             lateral: lateral_sd.zip(lateral_shift).map(|(sd, shift)| {
                 let last_rows: Vec<usize> =
                     rows.iter().copied().filter(|&i| cycle[i] == last).collect();
@@ -386,6 +435,7 @@ pub fn compare(run: &Run, options: &Options) -> Result<Comparison> {
         figures: figure_names(
             &options.bands,
             run.cycles.f64s("sd_lateral_d1_mm").is_some(),
+            &segment_labels(run),
         ),
         rows,
     })
@@ -508,6 +558,7 @@ mod tests {
             lateral: None,
             cost_npv: 0.0,
             cost_npv_by_kind: vec![0.0; CostKind::ALL.len()],
+            segment_sd_horizon_mm: vec![sd, 2.0 * sd],
         }
     }
 
@@ -555,7 +606,7 @@ mod tests {
         let sample = [outcome(2.0, 1.5), outcome(4.0, 2.5)];
         let refs: Vec<&Outcome> = sample.iter().collect();
         let values = figures(&refs, 2);
-        let names = figure_names(&bands, false);
+        let names = figure_names(&bands, false, &["deck".into(), "soft bank".into()]);
         assert_eq!(values.len(), names.len());
         let get = |n: &str| values[names.iter().position(|m| m == n).unwrap()];
         assert_eq!(get("tamping_mean_per_km_year"), 3.0);
@@ -563,5 +614,7 @@ mod tests {
         assert_eq!(get("first_intervention_p50_years"), 2.5);
         assert_eq!(get("sd_d1_horizon_mean_mm"), 2.0);
         assert_eq!(get("band_below_alert_share"), 0.75);
+        assert_eq!(get("segment_deck_sd_d1_horizon_mean_mm"), 2.0);
+        assert_eq!(get("segment_soft_bank_sd_d1_horizon_mean_mm"), 4.0);
     }
 }

@@ -68,6 +68,9 @@ pub fn export_tables(run: &Run, comparison: &Comparison) -> Result<Vec<(&'static
         ("sd_trajectories", tables::sd_trajectories(run)?),
         ("route_sd", tables::route_sd(run)?),
     ];
+    if let Some(by_segment) = tables::route_sd_by_segment(run)? {
+        sheets.push(("route_sd_by_segment", by_segment));
+    }
     if let Some(lateral) = tables::route_lateral_sd(run)? {
         sheets.push(("route_lateral_sd", lateral));
     }

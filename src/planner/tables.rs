@@ -183,14 +183,64 @@ pub fn route_lateral_sd(run: &Run) -> Result<Option<Table>> {
     route_mean(run, &cycles, lateral, "route_sd_lateral_d1").map(Some)
 }
 
+/// The route-mean SD D1 per segment and cycle, for runs with route segments (`None`
+/// otherwise): `policy`, `segment`, `cycle`, `years`, `mgt`,
+/// `route_sd_d1_{mean,p10,p50,p90}_mm` over realisations of the mean over the segment's
+/// sections (segments in route order).
+pub fn route_sd_by_segment(run: &Run) -> Result<Option<Table>> {
+    let Some(segment) = run.cycles.strs("segment") else {
+        return Ok(None);
+    };
+    let cycles = Cycles::of(run)?;
+    let labels = super::compare::segment_labels(run);
+    let group: Vec<usize> = segment
+        .iter()
+        .map(|s| labels.iter().position(|l| l == s).unwrap_or(0))
+        .collect();
+    let table = route_mean_by(run, &cycles, cycles.sd, "route_sd_d1", &group)?;
+    Ok(Some(name_groups(table, Some(&labels))))
+}
+
 /// Per (policy, cycle): spread over realisations of the section mean of `values` (mm).
 fn route_mean(run: &Run, cycles: &Cycles, values: &[f64], stem: &str) -> Result<Table> {
+    let table = route_mean_by(run, cycles, values, stem, &vec![0; values.len()])?;
+    Ok(name_groups(table, None))
+}
+
+/// `table` with its `group` column dropped (`None`) or replaced by `segment` names.
+fn name_groups(table: Table, labels: Option<&[String]>) -> Table {
+    let mut out = Table::new();
+    for (name, column) in table.names().iter().zip(table.columns()) {
+        match (name.as_str(), labels, column) {
+            ("group", Some(labels), Column::I64(groups)) => {
+                let names = groups.iter().map(|&g| labels[g as usize].clone()).collect();
+                out.push("segment", Column::Str(names));
+            }
+            ("group", _, _) => {}
+            _ => out.push(name.clone(), column.clone()),
+        }
+    }
+    out
+}
+
+/// (policy order, group, cycle).
+type GroupKey = (usize, usize, i64);
+
+/// Per (policy, group, cycle): spread over realisations of the mean of `values` over the rows
+/// of the group (`group` per row), with a `group` column after `policy`.
+fn route_mean_by(
+    run: &Run,
+    cycles: &Cycles,
+    values: &[f64],
+    stem: &str,
+    group: &[usize],
+) -> Result<Table> {
     let order = policy_index(run);
-    // (policy, cycle) -> realisation -> (sum, n); and the cycle's years and mgt.
-    let mut sums: BTreeMap<(usize, i64), BTreeMap<i64, (f64, f64)>> = BTreeMap::new();
-    let mut times: BTreeMap<(usize, i64), (f64, f64)> = BTreeMap::new();
+    // (policy, group, cycle) -> realisation -> (sum, n); and the cycle's years and mgt.
+    let mut sums: BTreeMap<GroupKey, BTreeMap<i64, (f64, f64)>> = BTreeMap::new();
+    let mut times: BTreeMap<GroupKey, (f64, f64)> = BTreeMap::new();
     for (row, value) in values.iter().enumerate() {
-        let key = (order(&cycles.policy[row]), cycles.cycle[row]);
+        let key = (order(&cycles.policy[row]), group[row], cycles.cycle[row]);
         let entry = sums
             .entry(key)
             .or_default()
@@ -201,17 +251,19 @@ fn route_mean(run: &Run, cycles: &Cycles, values: &[f64], stem: &str) -> Result<
         times.insert(key, (cycles.years[row], cycles.mgt[row]));
     }
     let names = run.policies();
-    let (mut policy, mut cycle, mut years, mut mgt, mut stats) =
-        (vec![], vec![], vec![], vec![], vec![]);
-    for (&(p, c), per) in &sums {
+    let (mut policy, mut groups, mut cycle, mut years, mut mgt, mut stats) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for (&(p, g, c), per) in &sums {
         policy.push(names[p].clone());
+        groups.push(g as i64);
         cycle.push(c);
-        years.push(times[&(p, c)].0);
-        mgt.push(times[&(p, c)].1);
+        years.push(times[&(p, g, c)].0);
+        mgt.push(times[&(p, g, c)].1);
         stats.push(spread(per.values().map(|(s, n)| s / n).collect()));
     }
     let mut table = Table::new()
         .with("policy", Column::Str(policy))
+        .with("group", Column::I64(groups))
         .with("cycle", Column::I64(cycle))
         .with("years", Column::F64(years))
         .with("mgt", Column::F64(mgt));

@@ -40,6 +40,13 @@ pub struct Level {
     pub y: f64,
 }
 
+/// A vertical reference line (e.g. a route segment's start), labelled at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mark {
+    pub label: String,
+    pub x: f64,
+}
+
 /// A line chart.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart {
@@ -49,6 +56,8 @@ pub struct Chart {
     pub y_label: String,
     pub series: Vec<Series>,
     pub levels: Vec<Level>,
+    /// Vertical marks across the plot (linear x axes).
+    pub marks: Vec<Mark>,
     pub log_x: bool,
     pub log_y: bool,
     /// Start a linear y axis at zero.
@@ -265,6 +274,16 @@ fn draw<DB: DrawingBackend>(
             .label(level.label.as_str())
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.stroke_width(1)));
     }
+    let grey = RGBColor(110, 110, 110);
+    for mark in chart.marks.iter().filter(|m| x_range.contains(&m.x)) {
+        let points = vec![(mark.x, y_range.start), (mark.x, y_range.end)];
+        area.draw_series(DashedLineSeries::new(points, 6, 4, grey.stroke_width(1)))?;
+        area.draw_series(std::iter::once(Text::new(
+            mark.label.clone(),
+            (mark.x, y_range.end),
+            ("sans-serif", 13).into_font().color(&grey),
+        )))?;
+    }
     area.configure_series_labels()
         .position(match chart.legend {
             Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
@@ -295,6 +314,10 @@ mod tests {
             levels: vec![Level {
                 label: "limit".into(),
                 y: 2.2,
+            }],
+            marks: vec![Mark {
+                label: "bridge".into(),
+                x: 1.2,
             }],
             log_x: false,
             log_y: false,

@@ -44,6 +44,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "lateral-kinks",
         include_str!("../../scenarios/lateral-kinks.toml"),
     ),
+    (
+        "segments-transition",
+        include_str!("../../scenarios/segments-transition.toml"),
+    ),
 ];
 
 /// A forecast scenario.
@@ -132,7 +136,10 @@ fn is_increasing(direction: &KmDirection) -> bool {
 }
 
 /// The shipped examples' segment tables (file name, CSV text), for the embedded examples.
-pub const EXAMPLE_TABLES: &[(&str, &str)] = &[];
+pub const EXAMPLE_TABLES: &[(&str, &str)] = &[(
+    "segments-transition.csv",
+    include_str!("../../scenarios/segments-transition.csv"),
+)];
 
 /// Isolated-defect limits (mm, mean to peak of the D1 signal).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
