@@ -275,12 +275,15 @@ fn draw<DB: DrawingBackend>(
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.stroke_width(1)));
     }
     let grey = RGBColor(110, 110, 110);
-    for mark in chart.marks.iter().filter(|m| x_range.contains(&m.x)) {
+    // Labels of neighbouring marks alternate between two heights, so close marks stay legible.
+    let step = 0.05 * (y_range.end - y_range.start);
+    let marks = chart.marks.iter().filter(|m| x_range.contains(&m.x));
+    for (i, mark) in marks.enumerate() {
         let points = vec![(mark.x, y_range.start), (mark.x, y_range.end)];
         area.draw_series(DashedLineSeries::new(points, 6, 4, grey.stroke_width(1)))?;
         area.draw_series(std::iter::once(Text::new(
             mark.label.clone(),
-            (mark.x, y_range.end),
+            (mark.x, y_range.end - (i % 2) as f64 * step),
             ("sans-serif", 13).into_font().color(&grey),
         )))?;
     }
