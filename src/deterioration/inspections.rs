@@ -17,7 +17,7 @@
 use rand::Rng;
 
 use super::lateral::{LateralChannel, LateralForces, lateral_passes};
-use super::{CycleForces, Settings, Sleepers, Traffic, cycle_forces, sleeper_sd};
+use super::{CycleForces, Passes, Settings, Sleepers, Traffic, cycle_forces, overlay, sleeper_sd};
 use crate::error::{Error, Result};
 use crate::maintenance::{
     Action, EMERGENCY_SPEED_KMH, Event, EventKind, Inspection, Policy, Section, SectionCondition,
@@ -25,8 +25,8 @@ use crate::maintenance::{
 };
 use crate::profile::Profile;
 use crate::profile::quality;
+use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
-use crate::solver::{Prepared, Solver};
 
 /// A time point of the loop: an inspection, due work, or the end of a cycle.
 #[derive(Debug, Clone, Copy)]
@@ -83,15 +83,15 @@ struct Slow {
 }
 
 impl Slow {
-    fn passes(&self) -> Result<Restricted> {
-        let prepared = self
-            .traffic
-            .iter()
-            .map(|t| {
-                let speed = t.speed_m_s.min(self.speed_kmh / 3.6);
-                self.solver.prepare(&t.vehicle, speed, self.dx_m)
-            })
-            .collect::<Result<Vec<_>>>()?;
+    /// The passes at the restricted speed (and any lower stretch limit).
+    fn passes(&self, sleepers: &Sleepers) -> Result<Restricted> {
+        let passes = Passes::new(
+            &self.solver,
+            &self.traffic,
+            self.dx_m,
+            Some(self.speed_kmh / 3.6),
+            sleepers,
+        )?;
         let lateral_passes = match self.lateral {
             true => Some(lateral_passes(
                 &self.traffic,
@@ -101,7 +101,7 @@ impl Slow {
             false => None,
         };
         Ok(Restricted {
-            prepared,
+            passes,
             lateral_passes,
             forces: None,
             merged: None,
@@ -112,7 +112,8 @@ impl Slow {
 
 /// The passes at the restricted speed and the forces they give.
 struct Restricted {
-    prepared: Vec<Prepared>,
+    /// At the restricted speed (and any lower stretch limit).
+    passes: Passes,
     /// The lateral passes at the restricted speed (runs with the alignment channel).
     lateral_passes: Option<Vec<LateralPass>>,
     /// On the geometry of the line-speed forces; `None` once those changed.
@@ -128,7 +129,7 @@ impl Care {
         traffic: &[Traffic],
         solver: &Solver,
         profile: &Profile,
-        ranges: &[(usize, usize)],
+        (ranges, sleepers): (&[(usize, usize)], &Sleepers),
     ) -> Result<Care> {
         let policy = settings.maintenance.clone();
         let line_speed_kmh = traffic
@@ -150,7 +151,7 @@ impl Care {
             lateral: settings.lateral.is_some(),
         };
         let restricted = match urgent {
-            Some(u) if u.action == UrgentAction::SpeedRestriction => Some(slow.passes()?),
+            Some(u) if u.action == UrgentAction::SpeedRestriction => Some(slow.passes(sleepers)?),
             _ => None,
         };
         let interval_years = policy
@@ -257,7 +258,7 @@ impl Care {
             restricted.forces = Some(cycle_forces(
                 profile,
                 geometry,
-                &restricted.prepared,
+                &restricted.passes,
                 sleepers,
                 ranges,
                 settings,
@@ -282,22 +283,7 @@ impl Care {
             .iter()
             .map(|&x| zones.iter().any(|&(a, b)| (a..=b).contains(&x)))
             .collect();
-        for (s, _) in in_zone.iter().enumerate().filter(|(_, inside)| **inside) {
-            for t in 0..merged.peak_n.len() {
-                let axles = merged.static_axle_n[t].len();
-                let span = s * axles..(s + 1) * axles;
-                merged.peak_n[t][span.clone()].copy_from_slice(&slow.peak_n[t][span.clone()]);
-                merged.static_n[t][span.clone()].copy_from_slice(&slow.static_n[t][span]);
-            }
-        }
-        for &k in &sections {
-            merged.section_wheel_n[k] = slow.section_wheel_n[k];
-            merged.section_ballast_n[k] = slow.section_ballast_n[k];
-            for t in 0..merged.type_wheel_n.len() {
-                merged.type_wheel_n[t][k] = slow.type_wheel_n[t][k];
-                merged.type_ballast_n[t][k] = slow.type_ballast_n[t][k];
-            }
-        }
+        overlay(&mut merged, slow, &in_zone, &sections);
         restricted.merged = Some(merged);
         restricted.merged_lateral = match (line_lateral, slow_lateral) {
             (Some(line), Some(slow)) => {
@@ -465,12 +451,13 @@ impl Care {
         years: f64,
         section: usize,
         maintenance: &mut [SectionMaintenance],
+        sleepers: &Sleepers,
     ) -> Result<Option<f64>> {
         let Some(policy) = &self.policy else {
             return Ok(None);
         };
         if self.restricted.is_none() {
-            self.restricted = Some(self.slow.passes()?);
+            self.restricted = Some(self.slow.passes(sleepers)?);
         }
         policy.emergency_restriction(&mut maintenance[section], years);
         Ok(Some(self.slow.speed_kmh))
@@ -649,6 +636,9 @@ mod tests {
             seat_stiffness_n_per_m: 60e6,
             section: vec![None; n],
             spans: vec![(40, 80)],
+            settlement_scale: vec![1.0; n],
+            speed_limit_m_s: vec![None; n],
+            section_limit_m_s: vec![None],
         };
         run_out(&mut sleepers, (40, 80), 10.0);
         let level_mm = |i: usize| 1e3 * sleepers.change_m[i];

@@ -22,9 +22,11 @@
 //! Depends on `scenario`, `deterioration` and below, and on `output` for tables; never prints
 //! (progress goes to an `Observer`). The run directory, its manifest and checkpoint: `rundir`.
 
+mod route;
 pub mod rundir;
 mod summary;
 
+pub use route::RouteColumns;
 pub use rundir::{Checkpoint, Observer};
 pub use summary::{SummaryBuilder, percentile, summary_table};
 
@@ -32,7 +34,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::deterioration::{self, LateralSettings, Outcome, Settings, Traffic, Variability};
+use crate::deterioration::{
+    self, LateralSettings, Outcome, Settings, Stretch, Traffic, Variability,
+};
 use crate::error::{Error, Result};
 use crate::maintenance::Policy as MaintenancePolicy;
 use crate::output::{Column, ParquetStream, Table};
@@ -66,6 +70,8 @@ pub struct Plan {
     pub profile: ProfileSpec,
     pub solver: Solver,
     pub policies: Vec<PolicyPlan>,
+    /// The segment and km-post columns of the per-section rows.
+    pub route_columns: RouteColumns,
 }
 
 /// A (policy, realisation) pair.
@@ -160,6 +166,7 @@ pub fn plan(scenario: Scenario, file: &str) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        route_columns: RouteColumns::new(&scenario)?,
         scenario,
         profile,
         solver,
@@ -217,7 +224,10 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
         maintenance: policy.maintenance.as_ref(),
         lateral: scenario.lateral,
     };
-    let settings = settings(&inputs, &traffic, cycles, years_per_cycle);
+    let settings = Settings {
+        stretches: stretches(scenario),
+        ..settings(&inputs, &traffic, cycles, years_per_cycle)
+    };
     Ok(PolicyPlan {
         name: policy.name.clone(),
         traffic,
@@ -278,7 +288,27 @@ pub fn settings(
             cov: ballast.lateral_cov.unwrap_or(LateralSettings::DEFAULT_COV),
             ..LateralSettings::default()
         }),
+        stretches: Vec::new(),
     }
+}
+
+/// The scenario's segments as the loop's stretches; none when the scenario gives no segments
+/// (the route's values everywhere, as before segments existed).
+fn stretches(scenario: &Scenario) -> Vec<Stretch> {
+    if scenario.route.segment.is_empty() {
+        return Vec::new();
+    }
+    scenario
+        .segments()
+        .iter()
+        .map(|s| Stretch {
+            start_m: s.start_m,
+            end_m: s.end_m,
+            settlement_scale: s.settlement_scale,
+            variability_cov: s.variability_cov,
+            speed_limit_m_s: s.speed_limit_kmh.map(|v| v / 3.6),
+        })
+        .collect()
 }
 
 impl Plan {
@@ -481,14 +511,24 @@ impl Plan {
         let lateral = settings.lateral.is_some();
         let cycles = section_table(&outcome.rows, settings.limits, true, lateral);
         let spectra = spectra_table(outcome, self.profile.dx_m, Some(policy.years_per_cycle));
-        ItemTables {
+        let mut tables = ItemTables {
             cycles: keyed(name, item, cycles),
             events: keyed(name, item, events_table(&outcome.events, true)),
             inspections: inspections_table(name, item, &outcome.inspections),
             costs: costs_table(name, item, &self.scenario.costs, outcome),
             spectra: keyed(name, item, spectra),
             warnings: warnings_table(name, item, &outcome.warnings),
+        };
+        for table in [
+            &mut tables.cycles,
+            &mut tables.events,
+            &mut tables.inspections,
+            &mut tables.costs,
+        ] {
+            let sections = table.i64s("section").unwrap_or_default().to_vec();
+            self.route_columns.append(table, &sections);
         }
+        tables
     }
 
     /// Empty tables with the output columns (for joining zero items).

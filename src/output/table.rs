@@ -619,6 +619,12 @@ fn write_column(
 /// columns only; a cell that is not a number is an error naming line and column; an empty
 /// cell reads as NaN so the caller can say what is missing).
 pub fn read_table(path: &Path) -> Result<Table> {
+    read_table_with_text(path, &[])
+}
+
+/// [`read_table`] with the CSV columns named in `text` kept as text (cells trimmed, quotes
+/// removed): asset tables carry names beside numbers. Parquet columns keep their own types.
+pub fn read_table_with_text(path: &Path, text: &[&str]) -> Result<Table> {
     match format_of(path)? {
         Format::Parquet => {
             let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -627,7 +633,7 @@ pub fn read_table(path: &Path) -> Result<Table> {
                 .map_err(|e| Error::Format(format!("{}: {e}", path.display())))?;
             Table::from_frame(&frame, path)
         }
-        Format::Csv => read_numeric_csv(path),
+        Format::Csv => read_csv(path, text),
         Format::Xlsx => Err(Error::input(format!(
             "{}: reading spreadsheets is not supported; export the sheet as .csv",
             path.display()
@@ -635,17 +641,23 @@ pub fn read_table(path: &Path) -> Result<Table> {
     }
 }
 
-/// A numeric CSV file by the `csv` crate (RFC 4180 quoting, so the quoted cells `write_table`
-/// writes read back): `#` comment lines and blank lines skipped, cells trimmed.
-fn read_numeric_csv(path: &Path) -> Result<Table> {
-    let file = fs::File::open(path).map_err(|e| Error::io(path, e))?;
+fn read_csv(path: &Path, text_columns: &[&str]) -> Result<Table> {
+    let text = fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    csv_table(&text, &path.display().to_string(), text_columns)
+}
+
+/// A CSV text as [`read_table_with_text`] reads a file, by the `csv` crate (RFC 4180 quoting,
+/// so the quoted cells `write_table` writes read back): `#` comment lines and blank lines
+/// skipped, cells trimmed, the `text_columns` kept as text and the others numeric; `source`
+/// names it in messages (an embedded table has no path).
+pub fn csv_table(text: &str, source: &str, text_columns: &[&str]) -> Result<Table> {
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
         .flexible(true)
-        .from_reader(std::io::BufReader::new(file));
-    let unreadable = |e: csv::Error| Error::input(format!("{}: {e}", path.display()));
+        .from_reader(text.as_bytes());
+    let unreadable = |e: csv::Error| Error::input(format!("{source}: {e}"));
     // Whitespace-only lines read as one empty cell: skipped like blank lines.
     let mut records = reader
         .records()
@@ -654,28 +666,35 @@ fn read_numeric_csv(path: &Path) -> Result<Table> {
         .next()
         .transpose()
         .map_err(unreadable)?
-        .ok_or_else(|| Error::input(format!("{}: the file is empty", path.display())))?;
+        .ok_or_else(|| Error::input(format!("{source}: the file is empty")))?;
     let names: Vec<String> = header.iter().map(str::to_string).collect();
+    let is_text: Vec<bool> = names
+        .iter()
+        .map(|n| text_columns.contains(&n.as_str()))
+        .collect();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let mut texts: Vec<Vec<String>> = vec![Vec::new(); names.len()];
     for record in records {
         let record = record.map_err(unreadable)?;
         let line = record.position().map_or(0, csv::Position::line);
         if record.len() != names.len() {
             return Err(Error::input(format!(
-                "{}: line {line} has {} fields, the header has {}",
-                path.display(),
+                "{source}: line {line} has {} fields, the header has {}",
                 record.len(),
                 names.len()
             )));
         }
         for (c, cell) in record.iter().enumerate() {
+            if is_text[c] {
+                texts[c].push(cell.to_string());
+                continue;
+            }
             let value = if cell.is_empty() {
                 f64::NAN
             } else {
                 cell.parse::<f64>().map_err(|_| {
                     Error::input(format!(
-                        "{}: line {line}, column {}: '{cell}' is not a number",
-                        path.display(),
+                        "{source}: line {line}, column {}: '{cell}' is not a number",
                         names[c],
                     ))
                 })?
@@ -684,8 +703,19 @@ fn read_numeric_csv(path: &Path) -> Result<Table> {
         }
     }
     let mut table = Table::new();
-    for (name, values) in names.into_iter().zip(columns) {
-        table.push(name, Column::F64(values));
+    for ((name, values), (text, is_text)) in names
+        .into_iter()
+        .zip(columns)
+        .zip(texts.into_iter().zip(is_text))
+    {
+        table.push(
+            name,
+            if is_text {
+                Column::Str(text)
+            } else {
+                Column::F64(values)
+            },
+        );
     }
     Ok(table)
 }
