@@ -517,8 +517,8 @@ impl Policy {
     /// [`SectionMaintenance::lift_restriction`].
     ///
     /// Tamping: draws SD_after from the recovery model, restores the levels
-    /// ([`restore_section`], with this policy's memory fraction), gives each sleeper its lift
-    /// (Shenton's L), restarts consolidation and raises the deterioration factor
+    /// ([`restore_section`], with this policy's memory fraction), gives every sleeper of the
+    /// section the section's mean lift as Shenton's L, restarts consolidation and raises the deterioration factor
     /// ([`SleeperState::tamp`]). Renewal: restores to the renewal SD with no memory and resets
     /// the sleepers to new track ([`SleeperState::renew`]).
     pub fn intervene<R: Rng + ?Sized>(
@@ -572,10 +572,13 @@ impl Policy {
             &mut lift_mm,
         )?;
         let growth = 1.0 + self.rate_increase_per_tamping;
-        for (sleeper, lift) in section.sleepers.iter_mut().zip(&lift_mm) {
+        // Shenton's L is the lift of the tamped track, one value for the worked length (see
+        // `SleeperState::tamp`), not each sleeper's own.
+        let mean_lift_mm = lift_mm.iter().sum::<f64>() / lift_mm.len() as f64;
+        for sleeper in section.sleepers.iter_mut() {
             match kind {
                 EventKind::Renewal => sleeper.renew(),
-                _ => sleeper.tamp(*lift, growth),
+                _ => sleeper.tamp(mean_lift_mm, growth),
             }
         }
         let maintenance = section.maintenance;

@@ -367,9 +367,12 @@ fn tamping_restores_the_section_sets_lift_and_restarts_consolidation() {
         (maintenance.tampings, maintenance.last_intervention_years),
         (1, 6.0)
     );
-    let lifts: Vec<f64> = sleepers.iter().map(|s| s.lift_mm).collect();
-    assert!((event.max_lift_mm - lifts.iter().copied().fold(0.0, f64::max)).abs() < 1e-12);
-    assert!((event.mean_lift_mm - lifts.iter().sum::<f64>() / lifts.len() as f64).abs() < 1e-12);
+    // The tamper's lift varies along the section (the event's max is above its mean, the
+    // smallest is 0), Shenton's L is the section's mean lift on every sleeper.
+    assert!(event.max_lift_mm > event.mean_lift_mm && event.mean_lift_mm > 0.0);
+    for sleeper in &sleepers {
+        assert_eq!(sleeper.lift_mm, event.mean_lift_mm);
+    }
     for sleeper in &sleepers {
         assert_eq!(
             (sleeper.settlement_m, sleeper.cycles, sleeper.tampings),

@@ -52,7 +52,8 @@ impl SleeperState {
         self.variability_factor * self.deterioration_factor
     }
 
-    /// Tamping (docs/settlement.md §4, §10): sets Shenton's lift `lift_mm` (negative lifts are
+    /// Tamping (docs/settlement.md §4, §10): sets Shenton's lift `lift_mm`, the lift of the
+    /// tamped length (the maintenance loop passes the section's mean lift; negative lifts are
     /// clamped to 0: a tamper only raises), restarts consolidation (N = 0, settlement and
     /// tonnage since tamping = 0, Varandas history cleared: the ballast is rearranged),
     /// multiplies the deterioration factor by `rate_growth` (>= 1) and counts the tamping.
