@@ -263,3 +263,46 @@ fn bad_scenarios_fail_with_the_key_and_range() {
         assert!(ok(&["scenario", "check", path.to_str().unwrap()]).contains("ok"));
     }
 }
+
+/// The default scenario inspected monthly (the busiest legal decision clock of both policies)
+/// runs to its horizon, and no tamping lifts a sleeper by more than a tamper does (tens of mm):
+/// with each sleeper's own lift in Shenton's L term the most-lifted sleepers settled most and
+/// were lifted most next time, until the lifts reached hundreds of mm and the run stopped.
+#[test]
+fn a_monthly_clock_runs_the_default_to_its_horizon_with_tamper_sized_lifts() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml"),
+    )
+    .unwrap()
+    .replace(
+        "inspection_interval_months = 6",
+        "inspection_interval_months = 1",
+    );
+    assert_eq!(text.matches("inspection_interval_months = 1").count(), 2);
+    let scenario = dir.path().join("monthly.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.path().join("out");
+    ok(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--realisations",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let events =
+        trackdet::output::read_table_with_text(&out.join("events.parquet"), &["kind"]).unwrap();
+    let Some(trackdet::output::Column::F64(lifts)) = events.get("max_lift_mm") else {
+        panic!("events.parquet has no max_lift_mm column");
+    };
+    let tampings = lifts.iter().filter(|l| l.is_finite()).count();
+    assert!(tampings > 10, "{tampings} tampings");
+    let largest = lifts
+        .iter()
+        .copied()
+        .filter(|l| l.is_finite())
+        .fold(0.0, f64::max);
+    assert!(largest < 60.0, "largest lift {largest} mm");
+}
