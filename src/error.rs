@@ -1,6 +1,8 @@
 //! The crate's error type: every failure that reaches a user names what was wrong (file,
 //! field, value, allowed range) so that it can be fixed without reading the code.
 
+#![warn(missing_docs)]
+
 use std::path::PathBuf;
 
 /// One error type for the whole crate. Variants separate who has to act: the user
@@ -17,11 +19,18 @@ pub enum Error {
     /// A vehicle pass that diverged at `x_m` (m along the geometry): a step too large, or a
     /// geometry beyond what the vehicle can run over.
     #[error("{message}")]
-    Divergence { x_m: f64, message: String },
+    Divergence {
+        /// Where the pass diverged (m along the geometry).
+        x_m: f64,
+        /// What diverged, with the vehicle, speed and value.
+        message: String,
+    },
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// What the operating system said.
         source: std::io::Error,
     },
     /// A data-frame or file-format operation failed while writing or reading outputs.

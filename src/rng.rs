@@ -5,6 +5,8 @@
 //!
 //! Owns nothing else; depends on nothing in the crate.
 
+#![warn(missing_docs)]
+
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use sha2::{Digest, Sha256};
@@ -12,7 +14,9 @@ use sha2::{Digest, Sha256};
 /// One component of a stream path.
 #[derive(Debug, Clone, Copy)]
 pub enum Label<'a> {
+    /// A name (policy, channel, stage).
     Text(&'a str),
+    /// An index or seed.
     Number(u64),
 }
 

@@ -31,14 +31,18 @@ pub struct Settings {
     pub quantile: f64,
     /// At most this many candidates are evaluated (the forward-run budget / realisations).
     pub max_evaluations: usize,
+    /// Base seed of every stream (candidate paths hang off it).
     pub seed: u64,
 }
 
 /// One proposed parameter vector, in the sampling coordinates.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Candidate {
+    /// The generation it was proposed for (0 = drawn from the prior).
     pub generation: u64,
+    /// Its index within the generation's proposals.
     pub index: u64,
+    /// The parameter vector in sampling coordinates (ln for log-uniform priors).
     pub z: Vec<f64>,
 }
 
@@ -59,12 +63,15 @@ impl Candidate {
 /// when the budget ran out during its generation).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Population {
+    /// The generation it is the result of.
     pub generation: u64,
     /// Distance every particle is within.
     pub tolerance: f64,
+    /// The particles, in sampling coordinates.
     pub z: Vec<Vec<f64>>,
     /// Normalised importance weights.
     pub weights: Vec<f64>,
+    /// Each particle's distance to the record (mm).
     pub distances: Vec<f64>,
 }
 
@@ -78,6 +85,7 @@ impl Population {
 /// The result: the final population and what it cost.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fit {
+    /// The last population: the posterior sample.
     pub population: Population,
     /// Candidates evaluated (each is one model call).
     pub evaluations: usize,

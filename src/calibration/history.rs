@@ -15,13 +15,16 @@ pub struct Record {
     pub years: f64,
     /// Index of the scenario's section.
     pub section: usize,
+    /// The recorded SD of longitudinal level D1 (mm).
     pub sd_d1_mm: f64,
 }
 
 /// The history file's records, in file order, with the file's SHA-256.
 #[derive(Debug, Clone, PartialEq)]
 pub struct History {
+    /// The records, in file order.
     pub records: Vec<Record>,
+    /// SHA-256 of the file's bytes (hex), recorded in the fitted scenario.
     pub sha256: String,
 }
 
@@ -31,7 +34,9 @@ pub const COLUMNS: [&str; 4] = ["years", "start_m", "end_m", "sd_d1_mm"];
 /// A section of the scenario: [start_m, end_m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Section {
+    /// Start along the route (m).
     pub start_m: f64,
+    /// End along the route (m).
     pub end_m: f64,
 }
 

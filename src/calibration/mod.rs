@@ -14,6 +14,8 @@
 //! Owns the parameters, the history file and the calibration record's numbers; depends on
 //! `engine`, `scenario` and `output`. Never prints (progress goes to an [`Observer`]).
 
+#![warn(missing_docs)]
+
 pub mod abc;
 pub mod history;
 mod parameters;
@@ -43,10 +45,13 @@ pub const QUANTILE: f64 = 0.5;
 pub struct Request {
     /// The scenario to fit (validated) and its file name for messages.
     pub scenario: Scenario,
+    /// The scenario's file name, for messages.
     pub file: String,
     /// Index of the policy whose traffic and maintenance run.
     pub policy: usize,
+    /// The parameters to fit, each with its prior.
     pub parameters: Vec<Parameter>,
+    /// The recorded section SDs.
     pub history: History,
     /// The history file as given (recorded in `[calibration]`).
     pub history_file: String,
@@ -54,6 +59,7 @@ pub struct Request {
     pub realisations: u64,
     /// At most this many forward runs (engine items) in all.
     pub budget_runs: u64,
+    /// Base seed of the calibration's streams.
     pub seed: u64,
 }
 
@@ -62,6 +68,7 @@ pub struct Request {
 pub struct Calibrated {
     /// The scenario with the posterior means written in and its `[calibration]` record.
     pub scenario: Scenario,
+    /// The ABC-SMC result: posterior sample and cost.
     pub fit: abc::Fit,
     /// Forward runs that failed (a track the traffic could not run over): rejected candidates.
     pub failed_runs: usize,

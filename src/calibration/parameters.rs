@@ -24,8 +24,11 @@ pub const PARAMETERS: [Parameter; 3] = [
 /// A prior: uniform on [min, max], or uniform in ln(value) (log-uniform) when `log`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prior {
+    /// Lower end, in the parameter's unit.
     pub min: f64,
+    /// Upper end, in the parameter's unit.
     pub max: f64,
+    /// Uniform in ln(value) rather than in the value.
     pub log: bool,
 }
 

@@ -193,7 +193,8 @@ pub enum Action {
 pub enum EventKind {
     /// Planned tamping on the trigger.
     Tamping,
-    /// Ballast renewal at the cap.
+    /// Ballast renewal: at the cap on tampings, or out of plan on track the traffic can no
+    /// longer run over (when the policy renews).
     Renewal,
     /// Tamping ordered on an isolated defect beyond the urgent limit.
     UrgentTamping,

@@ -6,6 +6,8 @@
 //! Knows charts, not trackdet's tables: `planner` builds the `Chart`s. Depends on nothing in
 //! the crate but `error`; never touches files.
 
+#![warn(missing_docs)]
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -27,38 +29,52 @@ const PALETTE: [RGBColor; 6] = [
 /// One line, optionally with a band (low, high) around it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// Legend entry.
     pub label: String,
+    /// Abscissae, in the x axis's unit.
     pub x: Vec<f64>,
+    /// Ordinates, one per x.
     pub y: Vec<f64>,
+    /// Lower and upper edges of a band (e.g. P10-P90), one pair per x.
     pub band: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 /// A horizontal reference line (e.g. an intervention limit).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Level {
+    /// Legend entry.
     pub label: String,
+    /// Height, in the y axis's unit.
     pub y: f64,
 }
 
 /// A vertical reference line (e.g. a route segment's start), labelled at the top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mark {
+    /// Text at the top of the line.
     pub label: String,
+    /// Position, in the x axis's unit.
     pub x: f64,
 }
 
 /// A line chart.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart {
+    /// Title above the plot.
     pub title: String,
     /// Axis descriptions with units, e.g. "time (years)".
     pub x_label: String,
+    /// The y axis's description with its unit.
     pub y_label: String,
+    /// The lines, in legend order.
     pub series: Vec<Series>,
+    /// Horizontal reference lines (dashed).
     pub levels: Vec<Level>,
     /// Vertical marks across the plot (linear x axes).
     pub marks: Vec<Mark>,
+    /// Logarithmic x axis.
     pub log_x: bool,
+    /// Logarithmic y axis.
     pub log_y: bool,
     /// Start a linear y axis at zero.
     pub y_from_zero: bool,
@@ -69,7 +85,9 @@ pub struct Chart {
 /// A corner of the plotting area.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Corner {
+    /// Upper left.
     UpperLeft,
+    /// Lower right.
     LowerRight,
 }
 

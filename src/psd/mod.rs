@@ -6,6 +6,8 @@
 //! All densities are one-sided (variance = integral over positive wavenumbers only). Depends on
 //! nothing else in the crate but the error type; file reading is done by `output`.
 
+#![warn(missing_docs)]
+
 mod models;
 mod quadrature;
 mod units;
@@ -22,11 +24,15 @@ use crate::error::{Error, Result};
 /// A built-in PSD: its stable name, what it is and where it comes from.
 #[derive(Debug, Clone)]
 pub struct Entry {
+    /// Stable name used in scenarios and on the command line.
     pub name: String,
+    /// One line on what the spectrum describes.
     pub description: String,
+    /// Where its equation and values come from.
     pub source: &'static str,
     /// Wavelength range the source calls valid (m), for guidance.
     pub valid_m: (f64, f64),
+    /// The spectrum itself.
     pub psd: Psd,
 }
 

@@ -17,11 +17,17 @@ use super::units::CyclesPerMetre;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HuntVertical {
+    /// Gain of the rail-length hump term (0.448).
     pub hump_gain: f64,
+    /// Knee coefficient of the hump term (1.71e-5, in m^-p).
     pub hump_knee: f64,
+    /// Exponent p of the hump knee (7.5).
     pub hump_exponent: f64,
+    /// Gain of the long-wave trend term (0.063).
     pub trend_gain: f64,
+    /// Exponent q of the trend term (1.317).
     pub trend_exponent: f64,
+    /// Overall scale of S_lambda (1e-8 m^2/m).
     pub scale_m2_per_m: f64,
 }
 
@@ -56,11 +62,17 @@ impl HuntVertical {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HuntLateral {
+    /// Gain of the long-wave term (3e-9).
     pub long_gain: f64,
+    /// Knee wavelength of the long-wave term (25 m).
     pub long_knee_m: f64,
+    /// Gain of the mid-wave term (12).
     pub mid_gain: f64,
+    /// Exponent r of the mid-wave term (0.9).
     pub mid_exponent: f64,
+    /// Constant floor of the bracket (54).
     pub floor_gain: f64,
+    /// Overall scale of G_lambda (1e-12 m^2/m).
     pub scale_m2_per_m: f64,
 }
 
@@ -94,9 +106,12 @@ impl HuntLateral {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Fra {
+    /// Roughness parameter A of the track class (cm^2 rad/m).
     pub a_cm2_rad_per_m: f64,
+    /// Critical wavenumber Omega_c (rad/m; 0.8245 for the FRA classes).
     #[serde(default = "fra_omega_c")]
     pub omega_c_rad_per_m: f64,
+    /// Safety factor k (0.25 customary; sources quote 0.25-1).
     #[serde(default = "fra_k")]
     pub k: f64,
 }
@@ -136,9 +151,12 @@ impl Fra {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct German {
+    /// Roughness parameter A (m rad): low or high disturbance.
     pub a_m2_rad_per_m: f64,
+    /// Critical wavenumber Omega_c (rad/m).
     #[serde(default = "german_omega_c")]
     pub omega_c_rad_per_m: f64,
+    /// Long-wave wavenumber Omega_r (rad/m).
     #[serde(default = "german_omega_r")]
     pub omega_r_rad_per_m: f64,
 }
@@ -175,8 +193,11 @@ impl German {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PiecewisePower {
+    /// Spatial frequencies where the power law changes (cycles/m), increasing.
     pub breakpoints_cycles_per_m: Vec<f64>,
+    /// Coefficient c_i of each segment: S_n at n = 1 cycle/m (m^2/(cycle/m)).
     pub coefficients_m2_per_cycle_per_m: Vec<f64>,
+    /// Exponent k_i of each segment (S_n = c_i n^(-k_i)).
     pub exponents: Vec<f64>,
 }
 
@@ -231,7 +252,9 @@ impl PiecewisePower {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Sncf {
+    /// Level A (m^2/(cycle/m)): 0.509 or 1.790 times 308e-6 for good or poor track.
     pub a_m2_per_cycle_per_m: f64,
+    /// Corner frequency n0 (cycles/m; 0.0489).
     #[serde(default = "sncf_n0")]
     pub n0_cycles_per_m: f64,
 }
@@ -257,7 +280,9 @@ impl Sncf {
 /// zero outside the table. Integrated exactly segment by segment.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Tabulated {
+    /// Spatial frequencies of the points (cycles/m), increasing.
     pub cycles_per_m: Vec<f64>,
+    /// One-sided density at each point (m^2/(cycle/m)).
     pub density_m2_per_cycle_per_m: Vec<f64>,
 }
 
@@ -303,12 +328,19 @@ impl Tabulated {
 /// Any PSD trackdet can synthesise from. One-sided; S_n in m^2/(cycle/m).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Psd {
+    /// Hunt's fitted vertical PSD.
     HuntVertical(HuntVertical),
+    /// Hunt's lateral PSD.
     HuntLateral(HuntLateral),
+    /// An FRA track class.
     Fra(Fra),
+    /// The ORE/ERRI B176 low or high disturbance spectrum.
     German(German),
+    /// A piecewise power law (China TB/T 3352 form).
     PiecewisePower(PiecewisePower),
+    /// The SNCF good or poor track spectrum.
     Sncf(Sncf),
+    /// A tabulated PSD (from a CSV file).
     Tabulated(Tabulated),
 }
 

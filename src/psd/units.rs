@@ -43,7 +43,9 @@ impl CyclesPerMetre {
 /// A wavelength band [shortest, longest] in metres (inclusive).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Band {
+    /// Shortest wavelength (m).
     pub shortest_m: f64,
+    /// Longest wavelength (m).
     pub longest_m: f64,
 }
 

@@ -31,6 +31,8 @@
 //! Plain Rust over values: no I/O, no printing. Must not depend on `solver`, `profile`,
 //! `vehicle` or `track`; it takes the peak forces as numbers.
 
+#![warn(missing_docs)]
+
 mod guerin;
 mod lateral;
 mod li_selig;
@@ -87,12 +89,19 @@ pub trait SettlementLaw {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "law", rename_all = "kebab-case")]
 pub enum Law {
+    /// Shenton's vertical law with the lift term (`law = "shenton"`).
     Shenton(Shenton),
+    /// The BR lateral law (`law = "br-lateral"`).
     BrLateral(BrLateral),
+    /// Sato's vertical law (`law = "sato"`).
     Sato(Sato),
+    /// The ORE D117 vertical law (`law = "ore-d117"`).
     OreD117(OreD117),
+    /// Guérin's vertical law (`law = "guerin"`).
     Guerin(Guerin),
+    /// Varandas' load-history law (`law = "varandas"`).
     Varandas(Varandas),
+    /// Li & Selig's subgrade law (`law = "li-selig"`).
     LiSelig(LiSelig),
 }
 

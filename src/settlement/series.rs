@@ -11,8 +11,11 @@ pub const SAME_SLEEPER_M: f64 = 1e-3;
 /// on the sleeper at `x_m`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadRow {
+    /// Sleeper position (m).
     pub x_m: f64,
+    /// Sleeper (rail-seat) force of each pass (N).
     pub force_n: f64,
+    /// Number of consecutive axle passes at that force.
     pub passes: f64,
 }
 
