@@ -275,3 +275,112 @@ fn a_calibration_is_a_pure_function_of_its_seed() {
     assert_eq!(a, calibrate("3", "b.toml"));
     assert_ne!(a, calibrate("4", "c.toml"));
 }
+
+/// The calibration scenario with a maintenance policy whose trigger never fires (the record
+/// says when the route was tamped).
+fn maintained_text() -> String {
+    scenario_text(1.0)
+        + "[policy.maintenance]\n\
+           trigger = { kind = \"section-sd\", limit_mm = 100.0 }\n\
+           recovery = { model = \"audley-andrews\", intercept_mm = 0.3, slope = 0.2, scatter_sd_mm = 0.0 }\n\
+           memory_fraction = 0.0\n"
+}
+
+#[test]
+fn bad_event_files_name_the_file_row_and_column_and_a_good_one_is_replayed() {
+    let dir = tempfile::tempdir().unwrap();
+    let maintained = write(dir.path(), "m.toml", &maintained_text());
+    let bare = write(dir.path(), "bare.toml", &scenario_text(1.0));
+    let history = write(
+        dir.path(),
+        "h.csv",
+        "years,start_m,end_m,sd_d1_mm\n0,0,50,0.8\n2,0,50,1.4\n3,0,50,0.9\n",
+    );
+    let out = dir.path().join("fitted.toml");
+    let calibrate = |scenario: &Path, events: &Path| {
+        vec![
+            "calibrate".to_string(),
+            scenario.display().to_string(),
+            "--history".into(),
+            history.display().to_string(),
+            "--events".into(),
+            events.display().to_string(),
+            "--parameters".into(),
+            "settlement_scale".into(),
+            "--budget".into(),
+            "12".into(),
+            "--out".into(),
+            out.display().to_string(),
+            "--quiet".into(),
+        ]
+    };
+    let header = "years,start_m,end_m,kind\n";
+    let cases = [
+        (
+            "kind.csv",
+            "2.5,0,50,grinding\n",
+            vec![
+                "kind.csv",
+                "row 1",
+                "column kind",
+                "grinding",
+                "tamping, renewal",
+            ],
+        ),
+        (
+            "section.csv",
+            "2.5,0,50,tamping\n1,60,110,tamping\n",
+            vec!["section.csv", "row 2", "column start_m", "60"],
+        ),
+        (
+            "late.csv",
+            "5,0,50,tamping\n",
+            vec!["late.csv", "row 1", "column years", "horizon_years"],
+        ),
+        (
+            "renewal.csv",
+            "2.5,50,100,renewal\n",
+            vec!["renewal.csv", "row 1", "column kind", "sd_after_mm"],
+        ),
+    ];
+    for (name, rows, needles) in cases {
+        let events = write(dir.path(), name, &format!("{header}{rows}"));
+        let args = calibrate(&maintained, &events);
+        let stderr = refused(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        for needle in needles {
+            assert!(
+                stderr.contains(needle),
+                "{name}: '{needle}' not in {stderr}"
+            );
+        }
+        assert!(!out.exists());
+    }
+    let columns = write(dir.path(), "columns.csv", "years,start_m,end_m\n2.5,0,50\n");
+    let args = calibrate(&maintained, &columns);
+    let stderr = refused(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        stderr.contains("columns.csv") && stderr.contains("kind"),
+        "{stderr}"
+    );
+    let events = write(
+        dir.path(),
+        "events.csv",
+        &format!("{header}2.5,0,50,tamping\n"),
+    );
+    let args = calibrate(&bare, &events);
+    let stderr = refused(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        stderr.contains("events.csv") && stderr.contains("[policy.maintenance]"),
+        "{stderr}"
+    );
+    // The good file: the fitted scenario records it, and its forecast (the policy deciding)
+    // still runs.
+    let args = calibrate(&maintained, &events);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let fitted = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        fitted.contains("events = ") && fitted.contains("events_sha256 = "),
+        "{fitted}"
+    );
+    Scenario::from_toml(&fitted, "fitted.toml").unwrap();
+}

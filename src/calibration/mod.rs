@@ -31,6 +31,7 @@ use rayon::prelude::*;
 use crate::deterioration::Outcome;
 use crate::engine::{self, Item, Observer, Plan};
 use crate::error::{Error, Result};
+use crate::maintenance::{Action, RecordedWork};
 use crate::rng::{self, Label};
 use crate::scenario::{Calibration, Posterior, Scenario};
 
@@ -55,12 +56,26 @@ pub struct Request {
     pub history: History,
     /// The history file as given (recorded in `[calibration]`).
     pub history_file: String,
+    /// The work done on the route (`--events`), replayed in every forward run instead of the
+    /// policy's decisions; `None`: the policy decides.
+    pub events: Option<Events>,
     /// Forward realisations per candidate.
     pub realisations: u64,
     /// At most this many forward runs (engine items) in all.
     pub budget_runs: u64,
     /// Base seed of the calibration's streams.
     pub seed: u64,
+}
+
+/// An events file's recorded work, with the file as given and its SHA-256.
+#[derive(Debug, Clone)]
+pub struct Events {
+    /// The work, one entry per row.
+    pub work: Vec<RecordedWork>,
+    /// The file as given (recorded in `[calibration]`).
+    pub file: String,
+    /// SHA-256 of the file's bytes (hex).
+    pub sha256: String,
 }
 
 /// A calibration's result.
@@ -86,6 +101,29 @@ pub fn sections(scenario: &Scenario) -> Result<Vec<Section>> {
             end_m: b as f64 * route.dx_m,
         })
         .collect())
+}
+
+impl Events {
+    /// Checks that policy `policy` of `scenario` can carry the work out: it has maintenance
+    /// (the recovery model), and a renewal SD where the record holds renewals. Messages name
+    /// the file, the row and the policy's key.
+    pub fn check(&self, scenario: &Scenario, policy: usize) -> Result<()> {
+        let name = &scenario.policies[policy].name;
+        let Some(maintenance) = &scenario.policies[policy].maintenance else {
+            return Err(Error::input(format!(
+                "{}: replaying recorded work needs policy '{name}' to have a [policy.maintenance]                  (its recovery model gives the SD after each tamping)",
+                self.file
+            )));
+        };
+        match self.work.iter().position(|w| w.action == Action::Renew) {
+            Some(row) if !maintenance.renews() => Err(Error::input(format!(
+                "{}: row {}, column kind: a renewal needs policy '{name}' to have                  maintenance.renewal = {{ kind = \"renew\", sd_after_mm = ... }} (the SD after                  renewal)",
+                self.file,
+                row + 1
+            ))),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// The index of the policy named `name` (default: the first policy).
@@ -197,8 +235,8 @@ pub fn calibrate(request: &Request, observer: &dyn Observer) -> Result<Calibrate
         seed: request.seed,
         history: request.history_file.clone(),
         history_sha256: request.history.sha256.clone(),
-        events: None,
-        events_sha256: None,
+        events: request.events.as_ref().map(|e| e.file.clone()),
+        events_sha256: request.events.as_ref().map(|e| e.sha256.clone()),
         rmse_mm,
         bias_mm,
         settlement_scale: posterior(Parameter::SettlementScale),
@@ -239,7 +277,13 @@ fn forward_runs(
 ) -> Result<Vec<Option<Vec<f64>>>> {
     let plans = scenarios
         .iter()
-        .map(|s| engine::plan(s.clone(), &request.file))
+        .map(|s| {
+            let mut plan = engine::plan(s.clone(), &request.file)?;
+            if let Some(events) = &request.events {
+                plan.policies[request.policy].settings.replay = events.work.clone();
+            }
+            Ok(plan)
+        })
         .collect::<Result<Vec<Plan>>>()?;
     let r = request.realisations.max(1);
     let items: Vec<(usize, u64)> = (0..plans.len())

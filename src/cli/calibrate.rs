@@ -20,6 +20,12 @@ pub struct CalibrateArgs {
     /// `end_m` (m, the scenario's sections), `sd_d1_mm` (SD of longitudinal level D1, mm).
     #[arg(long)]
     pub history: PathBuf,
+    /// The work done on the route, CSV or Parquet: `years` (since the scenario's start),
+    /// `start_m`, `end_m` (m, the scenario's sections), `kind` (`tamping` or `renewal`). Every
+    /// forward run replays it at those times instead of the policy's trigger (the record is
+    /// what happened); the policy still gives the recovery model and the renewal SD.
+    #[arg(long, value_name = "FILE")]
+    pub events: Option<PathBuf>,
     /// Policy whose traffic and maintenance the route carried; default the first.
     #[arg(long)]
     pub policy: Option<String>,
@@ -66,6 +72,25 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<String> {
         0.5 * scenario.route.dx_m,
         scenario.horizon_years,
     )?;
+    let events = match &args.events {
+        Some(path) => {
+            let (work, sha256) = history::read_events(
+                path,
+                &sections,
+                0.5 * scenario.route.dx_m,
+                scenario.horizon_years,
+            )?;
+            Some(calibration::Events {
+                work,
+                file: path.display().to_string(),
+                sha256,
+            })
+        }
+        None => None,
+    };
+    if let Some(events) = &events {
+        events.check(&scenario, policy)?;
+    }
     if args.out.extension().and_then(|e| e.to_str()) != Some("toml") {
         return Err(Error::input(format!(
             "--out {}: give a .toml file for the fitted scenario",
@@ -80,6 +105,7 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<String> {
         parameters,
         history,
         history_file: args.history.display().to_string(),
+        events,
         realisations: args.realisations,
         budget_runs: args.budget,
     };

@@ -10,6 +10,11 @@
 //! the alignment channel runs, its lateral passes over the zones run at the restricted speed
 //! too, so the lateral forces and the alignment's growth follow the restriction as well.
 //!
+//! With recorded work to replay (`Settings::replay`, calibration's `--events`) the record
+//! decides instead of the policy: each recorded tamping or renewal is carried out at its time
+//! (a point of the loop), the trigger and the urgent rule do nothing, and there is no work out
+//! of the record (a track the traffic cannot run over stops the run).
+//!
 //! A section the traffic cannot run over at line speed even after out-of-plan work gets an
 //! emergency speed restriction ([`Care::emergency`]) at the policy's restricted speed (its
 //! urgent `restricted_speed_kmh`, else [`EMERGENCY_SPEED_KMH`]), with the same restricted passes.
@@ -20,8 +25,8 @@ use super::lateral::{LateralChannel, LateralForces, lateral_passes};
 use super::{CycleForces, Passes, Settings, Sleepers, Traffic, cycle_forces, overlay, sleeper_sd};
 use crate::error::{Error, Result};
 use crate::maintenance::{
-    Action, EMERGENCY_SPEED_KMH, Event, EventKind, Inspection, Policy, Section, SectionCondition,
-    SectionMaintenance, UrgentAction, YEARS_SLACK,
+    Action, EMERGENCY_SPEED_KMH, Event, EventKind, Inspection, Policy, RecordedWork, Section,
+    SectionCondition, SectionMaintenance, UrgentAction, YEARS_SLACK,
 };
 use crate::profile::Profile;
 use crate::profile::quality;
@@ -69,6 +74,9 @@ pub(super) struct Care {
     /// Sample ranges of the sections on the route's grid, and its spacing (m).
     ranges: Vec<(usize, usize)>,
     dx_m: f64,
+    /// Recorded work to replay, by time (empty: the policy decides), and the next one's index.
+    replay: Vec<RecordedWork>,
+    replayed: usize,
 }
 
 /// What the restricted passes are built from.
@@ -158,6 +166,7 @@ impl Care {
             .as_ref()
             .filter(|_| settings.years_per_cycle > 0.0)
             .map(|p| p.inspection_interval_months / 12.0);
+        let replay = checked_replay(&settings.replay, policy.as_ref(), ranges.len())?;
         Ok(Care {
             policy,
             interval_years,
@@ -170,6 +179,8 @@ impl Care {
             section_m: settings.section_m,
             ranges: ranges.to_vec(),
             dx_m: profile.dx_m,
+            replay,
+            replayed: 0,
         })
     }
 
@@ -195,7 +206,11 @@ impl Care {
             })
             .fold(f64::INFINITY, f64::min)
             .max(years);
-        let next = inspection.min(due).min(end);
+        let recorded = self
+            .replay
+            .get(self.replayed)
+            .map_or(f64::INFINITY, |w| w.years.max(years));
+        let next = inspection.min(due).min(recorded).min(end);
         (next, inspection <= next + YEARS_SLACK)
     }
 
@@ -315,6 +330,20 @@ impl Care {
         let Some(policy) = self.policy.clone() else {
             return Ok(change);
         };
+        if !self.replay.is_empty() {
+            return self.replay_work(
+                &policy,
+                point,
+                profile,
+                vertical,
+                sleepers,
+                maintenance,
+                rng,
+                outcome,
+                lateral,
+                tamped,
+            );
+        }
         let conditions = if point.inspect {
             self.next += 1;
             Some(self.conditions(profile, vertical, lateral.as_deref())?)
@@ -408,6 +437,11 @@ impl Care {
                 "the policy has no maintenance to act on it".to_string(),
             ));
         };
+        if !self.replay.is_empty() {
+            return Ok(Some(
+                "the recorded work is replayed, and the record holds no work out of it".to_string(),
+            ));
+        }
         let action = match renew {
             true if policy.renews() => Action::Renew,
             true => Action::Nothing,
@@ -433,9 +467,10 @@ impl Care {
         Ok(None)
     }
 
-    /// Whether a maintenance policy acts on the track.
-    pub fn has_policy(&self) -> bool {
-        self.policy.is_some()
+    /// Whether a maintenance policy decides the work (not without one, nor when recorded
+    /// work is replayed).
+    pub fn decides(&self) -> bool {
+        self.policy.is_some() && self.replay.is_empty()
     }
 
     /// Whether the policy renews ballast (the escalation when tamping does not help).
@@ -580,6 +615,73 @@ impl Care {
         Ok(true)
     }
 
+    /// The replayed counterpart of [`Care::act`]: measures the sections at an inspection and
+    /// carries out the recorded work due by `point` (a renewal where a section has both).
+    #[allow(clippy::too_many_arguments)]
+    fn replay_work<R: Rng + ?Sized>(
+        &mut self,
+        policy: &Policy,
+        point: Point,
+        profile: &Profile,
+        vertical: &[f64],
+        sleepers: &mut Sleepers,
+        maintenance: &mut [SectionMaintenance],
+        rng: &mut R,
+        outcome: &mut super::Outcome,
+        mut lateral: Option<&mut LateralChannel>,
+        tamped: &mut [bool],
+    ) -> Result<Change> {
+        let conditions = if point.inspect {
+            self.next += 1;
+            Some(self.conditions(profile, vertical, lateral.as_deref())?)
+        } else {
+            None
+        };
+        let mut actions = vec![Action::Nothing; sleepers.spans.len()];
+        while let Some(work) = self
+            .replay
+            .get(self.replayed)
+            .filter(|w| w.years <= point.years + YEARS_SLACK)
+        {
+            let action = &mut actions[work.section];
+            if *action != Action::Renew {
+                *action = work.action;
+            }
+            self.replayed += 1;
+        }
+        let mut change = Change::default();
+        for (section, &action) in actions.iter().enumerate() {
+            if let Some(condition) = conditions.as_ref().map(|c| c[section]) {
+                outcome.inspections.push(Inspection {
+                    cycle: point.cycle as u64,
+                    years: point.years,
+                    mgt: point.mgt,
+                    section,
+                    length_m: self.length_m(section),
+                    condition,
+                    action: work_kind(action),
+                });
+            }
+            if action != Action::Nothing
+                && self.work(
+                    policy,
+                    action,
+                    point,
+                    section,
+                    sleepers,
+                    maintenance,
+                    rng,
+                    outcome,
+                    lateral.as_deref_mut(),
+                )?
+            {
+                tamped[section] = true;
+                change.worked = true;
+            }
+        }
+        Ok(change)
+    }
+
     /// Section length on the route's grid (m).
     fn length_m(&self, section: usize) -> f64 {
         let (a, b) = self.ranges[section];
@@ -604,6 +706,57 @@ fn run_out(sleepers: &mut Sleepers, (a, b): (usize, usize), length_m: f64) {
             }
         }
     }
+}
+
+/// The recorded work in time order, checked: tamping or renewal on an existing section, a
+/// policy to take the recovery from, and its renewal SD for a renewal.
+fn checked_replay(
+    replay: &[RecordedWork],
+    policy: Option<&Policy>,
+    sections: usize,
+) -> Result<Vec<RecordedWork>> {
+    if replay.is_empty() {
+        return Ok(Vec::new());
+    }
+    let Some(policy) = policy else {
+        return Err(Error::input(
+            "recorded work needs the policy's maintenance (its recovery model) to replay it",
+        ));
+    };
+    for work in replay {
+        let at = || {
+            format!(
+                "recorded work at {} years on section {}",
+                work.years, work.section
+            )
+        };
+        if work.section >= sections {
+            return Err(Error::input(format!(
+                "{}: the route has {sections} sections",
+                at()
+            )));
+        }
+        match work.action {
+            Action::Tamp => {}
+            Action::Renew if policy.renews() => {}
+            Action::Renew => {
+                return Err(Error::input(format!(
+                    "{}: a renewal needs the policy's maintenance.renewal = {{ kind = \"renew\", \
+                     sd_after_mm = ... }} (the SD after renewal)",
+                    at()
+                )));
+            }
+            other => {
+                return Err(Error::input(format!(
+                    "{}: only tamping and renewal are replayed, not {other:?}",
+                    at()
+                )));
+            }
+        }
+    }
+    let mut sorted = replay.to_vec();
+    sorted.sort_by(|a, b| a.years.total_cmp(&b.years).then(a.section.cmp(&b.section)));
+    Ok(sorted)
 }
 
 /// The event kind of an action (`None` for nothing).

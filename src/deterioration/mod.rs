@@ -34,7 +34,7 @@ use rand::{Rng, RngExt};
 
 use crate::error::{Error, Result};
 use crate::maintenance::{
-    Event, EventKind, Inspection, Policy, SectionMaintenance, Trigger, YEARS_SLACK,
+    Event, EventKind, Inspection, Policy, RecordedWork, SectionMaintenance, Trigger, YEARS_SLACK,
 };
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Channel, Defect, Geometry, Profile};
@@ -114,6 +114,9 @@ pub struct Settings {
     /// `settlement_scale` and `variability.cov` without a speed limit. A sleeper takes the
     /// stretch it lies on, a section the stretch of its midpoint.
     pub stretches: Vec<Stretch>,
+    /// Recorded work replayed at its times instead of the maintenance policy's decisions
+    /// (empty: the policy decides). The policy still gives the recovery model and renewal SD.
+    pub replay: Vec<RecordedWork>,
 }
 
 /// Indices of one section after one cycle (SI units).
@@ -1380,8 +1383,8 @@ impl Track {
                     renew,
                 )?;
                 match refusal {
-                    // Without a policy nobody acts on the track.
-                    Some(why) if !care.has_policy() => break Some(why),
+                    // Without a policy deciding nobody acts on the track.
+                    Some(why) if !care.decides() => break Some(why),
                     // No more work on the section: the next remedy.
                     Some(_) => continue,
                     None => {}

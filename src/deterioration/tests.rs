@@ -35,6 +35,7 @@ fn settings(cycles: usize, feedback: bool) -> Settings {
         limits: Default::default(),
         lateral: None,
         stretches: Vec::new(),
+        replay: Vec::new(),
     }
 }
 
@@ -1168,5 +1169,85 @@ fn a_stretch_speed_limit_runs_the_traffic_at_the_limit_there_only() {
     assert_eq!(
         mixed.rows[0].peak_wheel_force_n,
         fast.rows[0].peak_wheel_force_n
+    );
+}
+
+#[test]
+fn recorded_work_is_replayed_at_its_times_instead_of_the_policy() {
+    use crate::maintenance::{Action, RecordedWork};
+    let profile = flat_profile(80.0, &["dipped-weld:angle_mrad=10,length_m=4.5,at_m=40"]);
+    let base = |limit_mm: f64, replay: Vec<RecordedWork>| {
+        let mut s = settings(2, true);
+        s.section_m = 40.0;
+        s.years_per_cycle = 1.0;
+        s.maintenance = Some(sd_policy(limit_mm, 6.0, ""));
+        s.replay = replay;
+        timed_run(&profile, &s, 50_000.0)
+    };
+    // A trigger that fires at every inspection, overridden by one recorded tamping of section
+    // 1 at 0.8 years (between the inspections at 0.5 and 1.0).
+    let eager = base(1e-3, Vec::new());
+    assert!(eager.events.len() > 2);
+    let recorded = vec![RecordedWork {
+        years: 0.8,
+        section: 1,
+        action: Action::Tamp,
+    }];
+    let replayed = base(1e-3, recorded.clone());
+    assert_eq!(replayed.events.len(), 1, "{:?}", replayed.events);
+    let event = &replayed.events[0];
+    assert_eq!((event.section, event.kind), (1, EventKind::Tamping));
+    assert!((event.years - 0.8).abs() < 1e-9, "{}", event.years);
+    // The inspections go on at the policy's clock, and record what the record did there.
+    assert_eq!(replayed.inspections.len(), 2 * 4);
+    assert!(replayed.inspections.iter().all(|i| i.action.is_none()));
+    // The replay does not depend on the trigger it replaces.
+    let lazy = base(1e3, recorded);
+    assert_eq!(lazy.events, replayed.events);
+    assert_eq!(
+        lazy.snapshots.last().unwrap().vertical_m,
+        replayed.snapshots.last().unwrap().vertical_m
+    );
+}
+
+#[test]
+fn recorded_work_on_a_missing_section_or_a_renewal_without_its_sd_is_refused() {
+    use crate::maintenance::{Action, RecordedWork};
+    let profile = flat_profile(80.0, &[]);
+    let refused = |work: RecordedWork| {
+        let mut s = settings(1, true);
+        s.section_m = 40.0;
+        s.years_per_cycle = 1.0;
+        s.maintenance = Some(sd_policy(1.0, 6.0, ""));
+        s.replay = vec![work];
+        let mut rng = crate::rng::stream(1, &["test".into()]);
+        let error = run(
+            &profile,
+            &solver("hunt-standard"),
+            &wagon(1000.0),
+            &s,
+            &mut rng.clone(),
+            &mut rng,
+        )
+        .unwrap_err();
+        error.to_string()
+    };
+    let message = refused(RecordedWork {
+        years: 0.5,
+        section: 2,
+        action: Action::Tamp,
+    });
+    assert!(
+        message.contains("section 2") && message.contains("2 sections"),
+        "{message}"
+    );
+    let message = refused(RecordedWork {
+        years: 0.5,
+        section: 0,
+        action: Action::Renew,
+    });
+    assert!(
+        message.contains("renewal") && message.contains("sd_after_mm"),
+        "{message}"
     );
 }

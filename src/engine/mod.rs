@@ -289,6 +289,7 @@ pub fn settings(
             ..LateralSettings::default()
         }),
         stretches: Vec::new(),
+        replay: Vec::new(),
     }
 }
 

@@ -187,6 +187,18 @@ pub enum Action {
     UrgentTamp,
 }
 
+/// Work recorded on the route (`trackdet calibrate --events`): replayed at its time instead of
+/// the policy's decisions, because the record is what was done.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordedWork {
+    /// Years since the scenario's start.
+    pub years: f64,
+    /// Index of the section worked.
+    pub section: usize,
+    /// [`Action::Tamp`] or [`Action::Renew`].
+    pub action: Action,
+}
+
 /// The kind of a recorded intervention.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
