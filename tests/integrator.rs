@@ -74,8 +74,9 @@ fn check(label: &str, track: &str, vehicle: &str, speed_kmh: f64, geometry: &Geo
     assert!(a.summary.dt_s > b.summary.dt_s, "{label}");
     let d = differences(&a, &b);
     eprintln!(
-        "{label}: fast dt {:.1} us, fine {:.1} us; wheel {:.3} %, ballast {:.3} %, sleepers {:.3} %",
+        "{label}: fast dt {:.1} us, {} steps, fine {:.1} us; wheel {:.3} %, ballast {:.3} %, sleepers {:.3} %",
         a.summary.dt_s * 1e6,
+        a.summary.steps,
         b.summary.dt_s * 1e6,
         100.0 * d[0],
         100.0 * d[1],
@@ -203,7 +204,8 @@ fn the_fast_path_takes_coarse_steps_on_smooth_track_and_is_deterministic() {
         b.summary.steps as f64 / uniform(&b),
     );
     eprintln!("steps over the fine grid's: smooth {ra:.3}, welded {rb:.3}");
-    assert!(ra < 0.5 && rb < 0.9 && ra < rb, "{ra} {rb}");
+    // The implicit contact takes the coarse step to the profile's bound, 8 fine steps here.
+    assert!(ra < 0.2 && rb < 0.5 && ra < rb, "{ra} {rb}");
     assert_eq!(
         b,
         pass("hunt-standard", "hunt-freight-25t", 96.0, &welded, fast())

@@ -38,10 +38,12 @@ pub const FAST_STEPS_PER_PERIOD: f64 = 17.0;
 /// than the contact period, so the step must follow the shape there (`docs/numerics.md` §11).
 pub const FAST_STEPS_PER_FEATURE: f64 = 16.0;
 
-/// Fraction of the damped stability limit (`damped_stability_limit`, with ω_max at three
-/// times the static Hertz tangent) that the fast integrator's coarse step may reach. The
-/// contact mode is not resolved at that step (ωΔt up to 1.8), only kept bounded: the coarse
-/// step is taken only where that mode carries nothing (`docs/numerics.md` §11).
+/// Fraction of the damped stability limit of the explicitly integrated part of a coarse step
+/// (the vehicle's suspension, friction locked: `damped_stability_limit` of its own ω_max and
+/// γ_max) that the fast integrator's coarse step may reach. The wheel-Hertz-track subsystem is
+/// implicit there ([`implicit_contact_step`]), so the stiff contact mode sets no limit; it is
+/// not resolved either, and the coarse step is taken only where that mode carries nothing
+/// (`docs/numerics.md` §11).
 pub const COARSE_STABILITY_FRACTION: f64 = 0.9;
 
 /// Decades by which the contact modes must have rung down after an abrupt change of the
@@ -72,7 +74,9 @@ pub struct LumpedPass {
     /// to resolve a geometry's defects and lengthen it where the forcing is smooth.
     automatic_step: bool,
     /// Longest coarse step of the fast integrator (s): [`COARSE_STABILITY_FRACTION`] of the
-    /// damped stability limit; the profile's bound is applied per geometry.
+    /// damped stability limit of the vehicle alone (the contact is implicit on coarse steps);
+    /// the profile's bound is applied per geometry. Zero (no coarse steps) when two wheels
+    /// share a DOF, which the per-wheel implicit step does not handle.
     coarse_limit_s: f64,
     /// Time for the contact modes to ring down by [`RING_DOWN_DECADES`] (s).
     ring_down_s: f64,
@@ -115,6 +119,7 @@ impl LumpedPass {
         };
         let stability_limit_s = damped_stability_limit(omega_max, gamma_max, 2.0);
         let ring_down_s = ring_down_s(&model, &lumped);
+        let coarse_limit_s = coarse_limit_s(&model);
         let dt_s = step_size(
             2.0 * std::f64::consts::PI / (steps_per_period * omega_max),
             stability_limit_s,
@@ -141,7 +146,7 @@ impl LumpedPass {
             dt_s,
             integrator: options.integrator,
             automatic_step: options.dt_s.is_none(),
-            coarse_limit_s: COARSE_STABILITY_FRACTION * stability_limit_s,
+            coarse_limit_s,
             ring_down_s,
             record_histories: options.record_histories,
         })
@@ -206,10 +211,17 @@ impl LumpedPass {
                 h.push_step(t, x_front, &state.contact);
             }
             self.sleeper_forces(&mut state, &mut sleepers, &mut summary);
+            let coarse = ratio > 1;
+            if coarse {
+                self.keep_implicit_terms(&mut state);
+            }
             state
                 .vehicle
                 .step_between(model, &state.contact, &state.acceleration, here);
             self.advance_track(&mut state, here);
+            if coarse {
+                self.implicit_contact(&mut state, here);
+            }
             check_contacts(model, v, &state.axle_x, &state.contact, limit)?;
             check_vehicle(
                 model,
@@ -320,6 +332,7 @@ impl LumpedPass {
             acceleration: vec![0.0; wheels],
             track_force: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
+            implicit: vec![ImplicitTerms::default(); wheels],
             cursors: vec![Cursor::default(); wheels],
             dynamic_buffer: vec![0.0; span],
             static_buffer: vec![0.0; span],
@@ -409,6 +422,48 @@ impl LumpedPass {
         }
     }
 
+    /// Before a coarse step: what [`LumpedPass::implicit_contact`] needs of the instants T and
+    /// T-1 under each wheel (the central differences overwrite them).
+    fn keep_implicit_terms(&self, state: &mut LumpedState) {
+        let g = self.model.hertz_coefficient_m_per_n_2_3;
+        let vehicle = &state.vehicle;
+        for (j, wheel) in self.model.wheels.iter().enumerate() {
+            let (y, y_previous) = (state.y[j], state.y_previous[j]);
+            let compression = vehicle.current[wheel.dof] - y;
+            let compression_previous = vehicle.previous[wheel.dof] - y_previous;
+            state.implicit[j] = ImplicitTerms {
+                hertz_tangent_n_per_m: hertz_tangent_n_per_m(compression, g),
+                compression_difference_m: compression_previous - 2.0 * compression,
+                track_difference_m: y_previous - 2.0 * y,
+                track_previous_m: y_previous,
+                damper_force_n: state.track_force[j] - self.lumped.stiffness_n_per_m * y,
+            };
+        }
+    }
+
+    /// The coarse step's implicit correction of each wheel and its track mass (the explicit
+    /// central differences have run): [`implicit_contact_step`] with this wheel's mass, the
+    /// lumped track and the terms kept before the step.
+    fn implicit_contact(&self, state: &mut LumpedState, steps: StepSizes) {
+        let track = &self.lumped;
+        for (j, wheel) in self.model.wheels.iter().enumerate() {
+            let (z, y) = implicit_contact_step(
+                ContactSubsystem {
+                    wheel_mass_kg: self.model.dofs[wheel.dof].inertia,
+                    track_mass_kg: track.mass_kg,
+                    track_stiffness_n_per_m: track.stiffness_n_per_m,
+                    track_damping_n_s_per_m: track.damping_n_s_per_m,
+                },
+                &state.implicit[j],
+                state.vehicle.current[wheel.dof],
+                state.y[j],
+                steps,
+            );
+            state.vehicle.current[wheel.dof] = z;
+            state.y[j] = y;
+        }
+    }
+
     /// Central difference of the lumped track masses: M_t ÿ = P - F.
     fn advance_track(&self, state: &mut LumpedState, steps: StepSizes) {
         let mass = self.lumped.mass_kg;
@@ -474,6 +529,71 @@ impl StepPlan {
     }
 }
 
+/// Masses and track constants of one wheel's wheel-Hertz-track subsystem.
+#[derive(Debug, Clone, Copy)]
+struct ContactSubsystem {
+    wheel_mass_kg: f64,
+    track_mass_kg: f64,
+    track_stiffness_n_per_m: f64,
+    track_damping_n_s_per_m: f64,
+}
+
+/// One wheel's terms from the instants T and T-1 for the implicit coarse step: the Hertz
+/// tangent k_H at T, the second-difference remainders δ_{T-1} - 2δ_T and y_{T-1} - 2y_T of the
+/// compression and the track displacement, y_{T-1}, and the track damper's force C ẏ_T.
+#[derive(Debug, Clone, Copy, Default)]
+struct ImplicitTerms {
+    hertz_tangent_n_per_m: f64,
+    compression_difference_m: f64,
+    track_difference_m: f64,
+    track_previous_m: f64,
+    damper_force_n: f64,
+}
+
+/// The implicit coarse step of one wheel (DOF z, unsprung mass m_w) on its lumped track mass
+/// (y; M_t, K_t, C_t), from the explicit central-difference results `z_explicit`,
+/// `y_explicit` (every force at T). The Hertz force, the track spring and the track damper
+/// are taken instead by Newmark's average acceleration (β = 1/4, γ = 1/2; Newmark 1959) in
+/// its three-level form on the step (h' = `last_s`, h = `next_s`): P* = P_T + (k_H/4)
+/// (δ_{T+1} - 2δ_T + δ_{T-1}) (the Hertz law linearised at T: one Newton iteration),
+/// K_t y* = K_t (y_{T+1} + 2y_T + y_{T-1})/4, C_t ẏ* = C_t (y_{T+1} - y_{T-1})/(h + h'); the rest
+/// of the wheel's forces (suspension, gravity, track-following forcing) stay explicit.
+/// That is Hughes & Liu's (1978) implicit-explicit element partition: stable for any step
+/// under the explicit elements' own limit, the contact mode (ω Δt up to about 3) kept bounded
+/// without being resolved. With c_w = h(h + h')/(2m_w), c_t = h(h + h')/(2M_t) the correction
+/// is the 2 x 2 linear system
+/// (1 + a) z - a y = z_e - a s_δ,
+/// -b z + (1 + b + e + g) y = y_e + b s_δ - e s_y + g y_{T-1} + c_t C_t ẏ_T,
+/// a = c_w k_H/4, b = c_t k_H/4, e = c_t K_t/4, g = c_t C_t/(h + h'), s the remainders of
+/// [`ImplicitTerms`]. Returns (z_{T+1}, y_{T+1}).
+fn implicit_contact_step(
+    system: ContactSubsystem,
+    terms: &ImplicitTerms,
+    z_explicit: f64,
+    y_explicit: f64,
+    steps: StepSizes,
+) -> (f64, f64) {
+    let (h, last) = (steps.next_s, steps.last_s);
+    let span = 0.5 * h * (h + last);
+    let (cw, ct) = (span / system.wheel_mass_kg, span / system.track_mass_kg);
+    let k = terms.hertz_tangent_n_per_m;
+    let a = 0.25 * cw * k;
+    let b = 0.25 * ct * k;
+    let e = 0.25 * ct * system.track_stiffness_n_per_m;
+    let g = ct * system.track_damping_n_s_per_m / (h + last);
+    let s = terms.compression_difference_m;
+    let r1 = z_explicit - a * s;
+    let r2 = y_explicit + b * s - e * terms.track_difference_m
+        + g * terms.track_previous_m
+        + ct * terms.damper_force_n;
+    let diagonal = 1.0 + b + e + g;
+    let determinant = (1.0 + a) * diagonal - a * b;
+    (
+        (r1 * diagonal + a * r2) / determinant,
+        ((1.0 + a) * r2 + b * r1) / determinant,
+    )
+}
+
 /// The state of one lumped pass, allocated before the time loop.
 struct LumpedState {
     vehicle: VehicleState,
@@ -486,6 +606,8 @@ struct LumpedState {
     acceleration: Vec<f64>,
     track_force: Vec<f64>,
     axle_x: Vec<f64>,
+    /// Per wheel: the instants T and T-1 kept for a coarse step's implicit correction.
+    implicit: Vec<ImplicitTerms>,
     /// Each wheel's place in the geometry (it only moves forward).
     cursors: Vec<Cursor>,
     /// Dynamic and static sleeper forces around the vehicle.
@@ -521,6 +643,28 @@ fn ring_down_s(model: &RailModel, track: &LumpedTrack) -> f64 {
     } else {
         f64::INFINITY
     }
+}
+
+/// The longest coarse step: [`COARSE_STABILITY_FRACTION`] of the damped stability limit of
+/// the explicit part of a coarse step, the vehicle on its own (suspension stiffness with the
+/// friction locked, its dampers, its masses; the contact and the track are implicit); zero
+/// when two wheels share a DOF.
+fn coarse_limit_s(model: &RailModel) -> f64 {
+    let distinct = model
+        .wheels
+        .iter()
+        .enumerate()
+        .all(|(j, w)| model.wheels[..j].iter().all(|other| other.dof != w.dof));
+    if !distinct {
+        return 0.0;
+    }
+    let n = model.len();
+    let mass: Vec<f64> = model.dofs.iter().map(|d| d.inertia).collect();
+    let k = DMatrix::from_row_slice(n, n, &model.stiffness_matrix(true));
+    let c = DMatrix::from_row_slice(n, n, &model.damping_matrix());
+    let omega = largest_mass_normalised_eigenvalue(&k, &mass).sqrt();
+    let gamma = largest_mass_normalised_eigenvalue(&c, &mass);
+    COARSE_STABILITY_FRACTION * damped_stability_limit(omega, gamma, 2.0)
 }
 
 /// Linear static system: vehicle springs plus K_t per wheel, gravity, and the contact maps.
@@ -624,6 +768,121 @@ mod tests {
         assert_eq!(
             nearest_axle_from(3, middle, &axle_x),
             nearest_axle(middle, &axle_x)
+        );
+    }
+
+    /// A wheel of 1200 kg on a lumped track (250 kg, 1e8 N/m, 1e5 N s/m) over a linear
+    /// contact spring of 2.5e9 N/m: a contact mode near 540 Hz.
+    const SYSTEM: ContactSubsystem = ContactSubsystem {
+        wheel_mass_kg: 1200.0,
+        track_mass_kg: 250.0,
+        track_stiffness_n_per_m: 1e8,
+        track_damping_n_s_per_m: 1e5,
+    };
+    const CONTACT_N_PER_M: f64 = 2.5e9;
+
+    /// The relative displacement δ = z - y after `steps` coarse steps of `h` from a
+    /// displaced contact (gravity and the static load left out: the system is linear), and
+    /// the largest |δ| on the way; `implicit` false takes the plain central differences.
+    fn free_contact(h: f64, steps: usize, implicit: bool) -> (f64, f64) {
+        let (mut z, mut y) = (1e-5, 0.0);
+        let (mut z_previous, mut y_previous) = (z, y);
+        let mut largest: f64 = 0.0;
+        let sizes = StepSizes::uniform(h);
+        for _ in 0..steps {
+            let p = CONTACT_N_PER_M * (z - y);
+            let velocity = (y - y_previous) / h;
+            let damper = SYSTEM.track_damping_n_s_per_m * velocity;
+            let z_explicit = sizes.central_difference(z, z_previous, -p, SYSTEM.wheel_mass_kg);
+            let y_explicit = sizes.central_difference(
+                y,
+                y_previous,
+                p - SYSTEM.track_stiffness_n_per_m * y - damper,
+                SYSTEM.track_mass_kg,
+            );
+            let (z_next, y_next) = if implicit {
+                let terms = ImplicitTerms {
+                    hertz_tangent_n_per_m: CONTACT_N_PER_M,
+                    compression_difference_m: (z_previous - y_previous) - 2.0 * (z - y),
+                    track_difference_m: y_previous - 2.0 * y,
+                    track_previous_m: y_previous,
+                    damper_force_n: damper,
+                };
+                implicit_contact_step(SYSTEM, &terms, z_explicit, y_explicit, sizes)
+            } else {
+                (z_explicit, y_explicit)
+            };
+            (z_previous, y_previous, z, y) = (z, y, z_next, y_next);
+            largest = largest.max((z - y).abs());
+        }
+        (z - y, largest)
+    }
+
+    #[test]
+    fn the_implicit_contact_step_is_stable_beyond_the_explicit_limit() {
+        // ω of the contact mode from the 2 x 2 eigenproblem (wheel free, track on K_t).
+        let (m1, m2, k, kt) = (
+            SYSTEM.wheel_mass_kg,
+            SYSTEM.track_mass_kg,
+            CONTACT_N_PER_M,
+            SYSTEM.track_stiffness_n_per_m,
+        );
+        let (trace, det) = (k / m1 + (k + kt) / m2, k * kt / (m1 * m2));
+        let omega = (0.5 * (trace + (trace * trace - 4.0 * det).sqrt())).sqrt();
+        // At ωh = 3 (the explicit limit is ωh = 2) the central differences blow up, the
+        // implicit step keeps the contact mode bounded and lets the damping take it down.
+        let h = 3.0 / omega;
+        let (_, explicit) = free_contact(h, 200, false);
+        assert!(explicit > 1e-2, "{explicit}");
+        // (δ sums both modes, so it may pass its start on the way, but stays of its order.)
+        let (last, largest) = free_contact(h, 2000, true);
+        assert!(largest < 2e-5, "{largest}");
+        assert!(last.abs() < 1e-7, "{last}");
+        // At a small step both schemes agree (the implicit one is consistent).
+        let h = 0.01 / omega;
+        let (a, _) = free_contact(h, 2000, false);
+        let (b, _) = free_contact(h, 2000, true);
+        assert!((a - b).abs() < 5e-3 * 1e-5, "{a} {b}");
+    }
+
+    #[test]
+    fn the_implicit_contact_step_keeps_a_static_equilibrium() {
+        // At rest under a load W the explicit results are the state itself, and so is the
+        // implicit correction (to rounding).
+        let load = 1.2e5;
+        let y = load / SYSTEM.track_stiffness_n_per_m;
+        let compression = load / CONTACT_N_PER_M;
+        let z = y + compression;
+        let terms = ImplicitTerms {
+            hertz_tangent_n_per_m: CONTACT_N_PER_M,
+            compression_difference_m: -compression,
+            track_difference_m: -y,
+            track_previous_m: y,
+            damper_force_n: 0.0,
+        };
+        let steps = StepSizes {
+            next_s: 6e-4,
+            last_s: 8.5e-5,
+            before_s: 8.5e-5,
+        };
+        let (z_next, y_next) = implicit_contact_step(SYSTEM, &terms, z, y, steps);
+        assert!((z_next - z).abs() < 1e-12 * z, "{z_next} {z}");
+        assert!((y_next - y).abs() < 1e-12 * y, "{y_next} {y}");
+    }
+
+    #[test]
+    fn the_coarse_step_of_the_wagon_is_beyond_the_explicit_limit_of_its_contact_mode() {
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let track = Track::load("hunt-standard").unwrap();
+        let pass = LumpedPass::new(model, &track, 96.0 / 3.6, 0.1, &Options::default()).unwrap();
+        let (omega, _) = highest_rates(&pass.model, &pass.lumped, &pass.static_loads);
+        // The implicit contact leaves only the vehicle's own modes to the stability limit.
+        assert!(
+            omega * pass.coarse_limit_s > 4.0,
+            "{}",
+            omega * pass.coarse_limit_s
         );
     }
 }
