@@ -235,6 +235,7 @@ impl LumpedPass {
             taken += 1;
         }
         summary.steps = taken - 1;
+        sleepers.seats_from_ballast();
         sleepers.finish();
         Ok(PassResult {
             summary,
@@ -399,27 +400,33 @@ impl LumpedPass {
             .zip(track_force.iter())
             .zip(&self.static_loads)
         {
-            self.influence.for_each(x, |index, weight| {
-                let slot = (index - low) as usize;
-                dynamic_buffer[slot] += weight * force;
-                static_buffer[slot] += weight * reference;
-            });
+            let rows = self.influence.rows(x);
+            let start = (rows.first - low) as usize;
+            let end = start + rows.low.len();
+            for ((dynamic, fixed), (&a, &b)) in dynamic_buffer[start..end]
+                .iter_mut()
+                .zip(&mut static_buffer[start..end])
+                .zip(rows.low.iter().zip(rows.high))
+            {
+                let weight = rows.weight(a, b);
+                *dynamic += weight * force;
+                *fixed += weight * reference;
+            }
         }
         // Slots run from the rear (x rising) and axles from the front, so the nearest axle
         // only moves forward along the sweep: the same axle as `nearest_axle`, which the
         // midpoints decide, without a search per slot.
         let mut axle = axle_x.len() - 1;
-        for (slot, (&force, &reference)) in
-            dynamic_buffer.iter().zip(static_buffer.iter()).enumerate()
-        {
-            let index = low + slot as i64;
-            let x = offset + index as f64 * spacing;
-            axle = nearest_axle_from(axle, x, axle_x);
-            sleepers.record(index, axle, force, force, reference, contact[axle]);
-            if force > summary.peak_ballast_force_n {
-                summary.peak_ballast_force_n = force;
-            }
-        }
+        sleepers.record_equal_seats(low, dynamic_buffer, static_buffer, contact, |index| {
+            axle = nearest_axle_from(axle, offset + index as f64 * spacing, axle_x);
+            axle
+        });
+        summary.peak_ballast_force_n =
+            dynamic_buffer
+                .iter()
+                .fold(summary.peak_ballast_force_n, |peak, &force| {
+                    if force > peak { force } else { peak }
+                });
     }
 
     /// Before a coarse step: what [`LumpedPass::implicit_contact`] needs of the instants T and

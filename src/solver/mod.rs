@@ -584,6 +584,57 @@ impl SleeperLoads {
         }
     }
 
+    /// [`SleeperLoads::record`] for one instant of a solver whose rail-seat and ballast forces
+    /// are equal (the lumped track, no sleeper mass), over the slots of grid indices `low..`:
+    /// slot k carries `forces[k]` and the static `statics[k]`, attributed to the axle
+    /// `axle_at(index)` (called for the slots on the grid, in rising order) with that axle's
+    /// wheel force from `wheel_n`. Only the ballast peaks are raised;
+    /// [`SleeperLoads::seats_from_ballast`] copies them to the rail seats after the pass
+    /// (the same values as recording both).
+    #[inline]
+    pub(crate) fn record_equal_seats(
+        &mut self,
+        low: i64,
+        forces: &[f64],
+        statics: &[f64],
+        wheel_n: &[f64],
+        mut axle_at: impl FnMut(i64) -> usize,
+    ) {
+        let slots = forces.len() as i64;
+        let from = (self.first_index - low).clamp(0, slots);
+        let to = (self.first_index + self.x_m.len() as i64 - low).clamp(from, slots);
+        let (from, to) = (from as usize, to as usize);
+        if from == to {
+            return;
+        }
+        let local = (low + from as i64 - self.first_index).max(0) as usize;
+        let rows = to - from;
+        let axles = self.axles;
+        let span = local * axles..(local + rows) * axles;
+        let peaks = self.peak_ballast_n[span.clone()]
+            .chunks_exact_mut(axles)
+            .zip(self.static_n[span.clone()].chunks_exact_mut(axles))
+            .zip(self.peak_wheel_n[span].chunks_exact_mut(axles))
+            .zip(&mut self.min_rail_seat_n[local..local + rows]);
+        let values = forces[from..to].iter().zip(&statics[from..to]);
+        for (slot, ((((ballast, fixed), wheel), minimum), (&force, &reference))) in
+            (from..to).zip(peaks.zip(values))
+        {
+            let axle = axle_at(low + slot as i64);
+            raise(&mut ballast[axle], force);
+            raise(&mut fixed[axle], reference);
+            raise(&mut wheel[axle], wheel_n[axle]);
+            if force < *minimum {
+                *minimum = force;
+            }
+        }
+    }
+
+    /// The rail-seat peaks of a solver that recorded with [`SleeperLoads::record_equal_seats`].
+    pub(crate) fn seats_from_ballast(&mut self) {
+        self.peak_rail_seat_n.clone_from(&self.peak_ballast_n);
+    }
+
     /// Peak over axles of sleeper `s` for one of the per-axle arrays.
     pub fn max_over_axles(&self, values: &[f64], s: usize) -> f64 {
         values[s * self.axles..(s + 1) * self.axles]

@@ -75,20 +75,45 @@ impl InfluenceLine {
     /// Calls `visit(sleeper_index, weight)` for every sleeper loaded by a unit force at `x_m`.
     #[inline]
     pub fn for_each(&self, x_m: f64, mut visit: impl FnMut(i64, f64)) {
+        let rows = self.rows(x_m);
+        for (slot, (&low, &high)) in rows.low.iter().zip(rows.high).enumerate() {
+            visit(rows.first + slot as i64, rows.weight(low, high));
+        }
+    }
+
+    /// The two tabulated rows around the phase of a unit force at `x_m` and the fraction
+    /// between them: the weight of sleeper `first + k` is `weight(low[k], high[k])` (what
+    /// [`InfluenceLine::for_each`] visits, for callers that add whole rows at once).
+    #[inline]
+    pub fn rows(&self, x_m: f64) -> InfluenceRows<'_> {
         let position = (x_m - self.offset_m) / self.spacing_m;
         let behind = position.floor();
         let fraction = (position - behind) * self.phases as f64;
         let row = (fraction.floor() as usize).min(self.phases - 1);
-        let t = fraction - row as f64;
         let width = 2 * self.reach + 2;
-        let low = &self.weights[row * width..(row + 1) * width];
-        let high = &self.weights[(row + 1) * width..(row + 2) * width];
-        let first = behind as i64 - self.reach as i64;
-        for slot in 0..width {
-            visit(
-                first + slot as i64,
-                low[slot] + t * (high[slot] - low[slot]),
-            );
+        InfluenceRows {
+            first: behind as i64 - self.reach as i64,
+            low: &self.weights[row * width..(row + 1) * width],
+            high: &self.weights[(row + 1) * width..(row + 2) * width],
+            t: fraction - row as f64,
         }
+    }
+}
+
+/// The weights of one position of the wheel ([`InfluenceLine::rows`]).
+#[derive(Debug, Clone, Copy)]
+pub struct InfluenceRows<'a> {
+    /// Index of the sleeper of the first weight.
+    pub first: i64,
+    pub low: &'a [f64],
+    pub high: &'a [f64],
+    t: f64,
+}
+
+impl InfluenceRows<'_> {
+    /// The interpolated weight between the tabulated `low` and `high`.
+    #[inline]
+    pub fn weight(&self, low: f64, high: f64) -> f64 {
+        low + self.t * (high - low)
     }
 }
