@@ -800,6 +800,45 @@ mod tests {
     }
 
     #[test]
+    fn recording_equal_seats_gives_the_loads_of_recording_each_slot() {
+        // Five sleepers from grid index 10, two axles; the slots run from 8 to 17, past both
+        // ends of the grid, over three instants.
+        let empty = SleeperLoads {
+            x_m: (10..15).map(|i| 0.6 * i as f64).collect(),
+            first_index: 10,
+            axles: 2,
+            peak_rail_seat_n: vec![f64::NEG_INFINITY; 10],
+            peak_ballast_n: vec![f64::NEG_INFINITY; 10],
+            static_n: vec![f64::NEG_INFINITY; 10],
+            min_rail_seat_n: vec![f64::INFINITY; 5],
+            peak_wheel_n: vec![f64::NEG_INFINITY; 10],
+        };
+        let (mut a, mut b) = (empty.clone(), empty);
+        for instant in 0..3 {
+            let low = 8 + instant;
+            let forces: Vec<f64> = (0..10)
+                .map(|k| ((k * 7 + instant) % 5) as f64 - 1.0)
+                .collect();
+            let statics: Vec<f64> = (0..10).map(|k| (k % 3) as f64).collect();
+            let wheel = [100.0 + instant as f64, 90.0 - instant as f64];
+            let axle = |index: i64| usize::from(index < 12 + instant);
+            a.record_equal_seats(low, &forces, &statics, &wheel, axle);
+            for (k, (&force, &reference)) in forces.iter().zip(&statics).enumerate() {
+                let index = low + k as i64;
+                let j = axle(index);
+                b.record(index, j, force, force, reference, wheel[j]);
+            }
+        }
+        a.seats_from_ballast();
+        assert_eq!(a, b);
+        // A span wholly off the grid records nothing.
+        let before = a.clone();
+        a.record_equal_seats(40, &[1e9; 4], &[1e9; 4], &[1e9, 1e9], |_| 0);
+        a.record_equal_seats(-40, &[1e9; 4], &[1e9; 4], &[1e9, 1e9], |_| 0);
+        assert_eq!(a, before);
+    }
+
+    #[test]
     fn a_diverging_automatic_step_is_halved_and_reported() {
         // The stiffly damped track of issue 12 at the old undamped step (3.6e-5 s) diverges;
         // the retry halves it and says so.
