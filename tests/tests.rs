@@ -7,6 +7,7 @@ mod beam_integrators;
 mod calibrate;
 mod cli_deteriorate;
 mod cli_profiles;
+mod curving;
 mod dynamics;
 mod engine;
 mod fuzz;

@@ -4,10 +4,26 @@
 //! **Model.** Eight DOFs: per wheelset lateral y_i and yaw ψ_i, body lateral y_b and yaw ψ_b,
 //! and one lumped track-layer DOF s_i under each wheelset (K = 2k_b/β, M = 3m_t/(2β),
 //! C = 3c_b/(2β)). Coordinates are absolute (a straight reference line), so the alignment y_a(x)
-//! enters only through the contact offset y_i − y_a(x_i) − s_i and no track-coordinate inertia
-//! terms are needed; this is exact on straight track with irregularities and kinks, which is
-//! the trackdet use (curves are not modelled). Signs follow the standard linear derivation
-//! (Wickens; Garg & Dukkipati 1984 ch. 5; docs/vehicle-models.md §8), y left positive, ψ nose-left.
+//! enters only through the contact offset y_i − y_a(x_i) − s_i. Signs follow the standard
+//! linear derivation (Wickens; Garg & Dukkipati 1984 ch. 5; docs/vehicle-models.md §8), y left
+//! positive, ψ nose-left.
+//!
+//! **Curves** (Hunt 1986 §3.6 after Elkins & Gostling; Garg & Dukkipati ch. 7; Iwnicki's
+//! handbook ch. 8; docs/vehicle-models.md §10). On a curved layout ([`Layout`]) the coordinates
+//! follow the design track: y_i and ψ_i of a wheelset are measured from the track centreline
+//! and direction at its own position, the body's at the body centre. The curvature k(x) and the
+//! cant angle φ(x) then enter as (a) the inertial and gravity terms m(g sin φ − v² k cos φ) on
+//! every wheelset and on the body, (b) the track-frame yaw acceleration v² dk/dx in transitions,
+//! (c) the longitudinal creepages ∓l_0 (ψ̇/v + k) and the spin ψ̇/v + k (the outer wheel runs
+//! the longer path: pure rolling needs Δr = 2 l_0 r_0 k, the offset y_0 = −r_0 l_0 k/λ), and
+//! (d) the suspension seeing the track at the axles displaced from the body centre's tangent by
+//! a²(k_b/3 + k_i/6) and turned by a(k_b + k_i)/2 (exact for a curvature linear between body
+//! centre and axle). When creep cannot carry the curving force the wheelset runs on to the high
+//! rail's flange, the same flange spring as on straight track. The wheel loads carry the
+//! quasi-static load transfer of the wheelset's own uncompensated force at axle height (the
+//! body's comes through the suspension force at h_cg); the sleeper's vertical load for L/P is
+//! the track-plane normal load, g cos φ + v² k sin φ per unit mass. Only two-axle vehicles with
+//! a `[lateral]` table curve (Hunt's wagons A and B); bogie vehicles are refused.
 //!
 //! **Contact.** Coned tread (r = r_0 ± λ y), Kalker's linear creep with Shen-Hedrick-Elkins
 //! saturation, creepages γ_x = ∓l_0 ψ̇/v − Δr/r_0, γ_y = (ẏ − ṡ)/v − ψ, spin ψ̇/v ∓ sin δ/r_0,
@@ -25,6 +41,7 @@
 use crate::error::{Error, Result};
 use crate::profile::Geometry;
 use crate::track::Track;
+use crate::track::curves::{CurvePoint, Layout};
 use crate::track::influence::InfluenceLine;
 use crate::track::lateral::LateralTrack;
 use crate::vehicle::lateral::LateralData;
@@ -189,6 +206,49 @@ pub struct LateralPass {
     linear: bool,
     /// Initial lateral offset of both wheelsets from the alignment (m).
     initial_offset_m: f64,
+    /// The design curves (none: straight track, the absolute coordinates of a straight line).
+    curves: Option<Layout>,
+}
+
+/// The design curve as the vehicle sees it at one instant (track-following coordinates).
+#[derive(Debug, Clone, Copy, Default)]
+struct Curving {
+    axle: [CurvePoint; AXLES],
+    body: CurvePoint,
+    /// The track centreline at each axle from the body centre's tangent (m, left) and its rate
+    /// (m/s).
+    offset_m: [f64; AXLES],
+    offset_rate_m_s: [f64; AXLES],
+    /// The track direction at each axle against the body centre's (rad, nose left) and its
+    /// rate (rad/s).
+    yaw_rad: [f64; AXLES],
+    yaw_rate_rad_s: [f64; AXLES],
+}
+
+/// Steady curving of the vehicle on a uniform curve: forces and attitudes once the motion has
+/// died out (Hunt's steady-curving force balance). Signs are relative to the curve: positive
+/// toward its outside.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteadyCurving {
+    pub point: CurvePoint,
+    /// Lateral force of each wheelset on the track, toward the outer rail (N), from the front.
+    pub lateral_force_n: Vec<f64>,
+    /// Angle of attack: each wheelset's yaw against the track, positive with its nose toward
+    /// the outer rail (rad).
+    pub angle_of_attack_rad: Vec<f64>,
+    /// Each wheelset's offset relative to the rails, toward the outer rail (m).
+    pub offset_m: Vec<f64>,
+    /// Whether each wheelset's flange touches its rail.
+    pub flange_contact: Vec<bool>,
+    /// Uncompensated lateral acceleration (m/s², positive toward the outside: cant deficiency).
+    pub uncompensated_m_s2: f64,
+    /// Cant deficiency (m, negative: cant excess).
+    pub cant_deficiency_m: f64,
+    /// Mass of the vehicle the rails turn (kg): body and wheelsets.
+    pub mass_kg: f64,
+    /// False when the motion had not died out within the solve's time (an unstable vehicle
+    /// hunting in the curve): the values are then the mean over the last seconds.
+    pub converged: bool,
 }
 
 impl LateralPass {
@@ -244,6 +304,7 @@ impl LateralPass {
             record,
             linear: false,
             initial_offset_m: 0.0,
+            curves: None,
             track: lateral,
             vertical_line,
             data,
@@ -280,6 +341,53 @@ impl LateralPass {
         }
     }
 
+    /// Runs the pass on the design curves of `layout` (positions in the geometry's metres);
+    /// a straight layout leaves the pass as it was.
+    pub fn with_curves(self, layout: &Layout) -> LateralPass {
+        LateralPass {
+            curves: (!layout.is_straight()).then(|| layout.clone()),
+            ..self
+        }
+    }
+
+    /// Mass of the vehicle in the lateral model: body and both wheelsets (kg).
+    pub fn mass_kg(&self) -> f64 {
+        self.body_mass_kg + AXLES as f64 * self.wheelset_mass_kg
+    }
+
+    /// The design curve seen with the front axle at `front_m`.
+    fn curving_at(&self, layout: &Layout, front_m: f64) -> Curving {
+        let body = layout.at(front_m - self.semi_wheelbase_m);
+        let mut axle = [CurvePoint::default(); AXLES];
+        for (i, point) in axle.iter_mut().enumerate() {
+            *point = layout.at(self.axle_x(front_m, i));
+        }
+        self.curving(body, axle)
+    }
+
+    /// The track at the axles against the body centre's tangent, for a curvature linear from
+    /// the body centre to each axle: ∫(a − s) k ds = a²(k_b/3 + k_i/6) and ∫k ds = a(k_b + k_i)/2.
+    fn curving(&self, body: CurvePoint, axle: [CurvePoint; AXLES]) -> Curving {
+        let v = self.speed_m_s;
+        let mut curving = Curving {
+            axle,
+            body,
+            ..Curving::default()
+        };
+        for (i, point) in axle.iter().enumerate() {
+            let a = self.axle_offset_m(i);
+            let (kb, ki) = (body.curvature_per_m, point.curvature_per_m);
+            let (rb, ri) = (body.curvature_rate_per_m2, point.curvature_rate_per_m2);
+            curving.offset_m[i] = a * a * (kb / 3.0 + ki / 6.0);
+            curving.offset_rate_m_s[i] = v * a * a * (rb / 3.0 + ri / 6.0);
+            curving.yaw_rad[i] = 0.5 * a * (kb + ki);
+            // x_b and x_i move at v: d/dt of a (k_b + k_i)/2 is a v (k_b' + k_i')/2; the
+            // trailing axle's a is negative.
+            curving.yaw_rate_rad_s[i] = 0.5 * a * v * (rb + ri);
+        }
+        curving
+    }
+
     /// Explicit limit from the creep damping (2m/c) and the stiffest springs (2/ω), with the
     /// wheel loads up to twice static.
     fn stability_limit_s(&self) -> f64 {
@@ -311,23 +419,40 @@ impl LateralPass {
     }
 
     /// Suspension force on wheelset `axle` (lateral, N) and yaw moment (N m).
-    fn suspension(&self, axle: usize, q: &[f64; DOFS], u: &[f64; DOFS]) -> (f64, f64) {
+    fn suspension(
+        &self,
+        axle: usize,
+        q: &[f64; DOFS],
+        u: &[f64; DOFS],
+        curving: Option<&Curving>,
+    ) -> (f64, f64) {
         let a = self.axle_offset_m(axle);
         let (y, psi) = (2 * axle, 2 * axle + 1);
-        let stretch = q[BODY_LATERAL] + a * q[BODY_YAW] - q[y];
-        let rate = u[BODY_LATERAL] + a * u[BODY_YAW] - u[y];
+        let mut stretch = q[BODY_LATERAL] + a * q[BODY_YAW] - q[y];
+        let mut rate = u[BODY_LATERAL] + a * u[BODY_YAW] - u[y];
+        let mut twist = q[BODY_YAW] - q[psi];
+        let mut twist_rate = u[BODY_YAW] - u[psi];
+        // In a curve the wheelset's coordinates are those of the track at its axle, which lies
+        // off the body centre's tangent and turned against it.
+        if let Some(c) = curving {
+            stretch -= c.offset_m[axle];
+            rate -= c.offset_rate_m_s[axle];
+            twist -= c.yaw_rad[axle];
+            twist_rate -= c.yaw_rate_rad_s[axle];
+        }
         let mut damper = self.data.lateral_damping_n_s_per_m * rate;
         if let (Some(limit), false) = (self.data.lateral_damper_force_limit_n, self.linear) {
             damper = damper.clamp(-limit, limit);
         }
         let lateral = self.data.lateral_stiffness_n_per_m * stretch + damper;
-        let yaw = self.data.yaw_stiffness_n_m_per_rad * (q[BODY_YAW] - q[psi])
-            + self.data.yaw_damping_n_m_s_per_rad * (u[BODY_YAW] - u[psi]);
+        let yaw = self.data.yaw_stiffness_n_m_per_rad * twist
+            + self.data.yaw_damping_n_m_s_per_rad * twist_rate;
         (lateral, yaw)
     }
 
     /// Contact forces on wheelset `axle` with the rails at alignment `alignment_m`, for wheel
     /// load `wheel_n` (per wheel) and suspension force `suspension_n`.
+    #[allow(clippy::too_many_arguments)]
     fn contact(
         &self,
         axle: usize,
@@ -336,6 +461,7 @@ impl LateralPass {
         alignment_m: f64,
         wheel_n: f64,
         suspension_n: f64,
+        curving: Option<&Curving>,
     ) -> WheelsetForces {
         let v = self.speed_m_s;
         let l0 = self.data.semi_gauge_m;
@@ -350,11 +476,16 @@ impl LateralPass {
         // Quasi-static load transfer: the body's inertial force equals +S (the suspension
         // pulls the body by −S), acting at h_cg and balanced at rail level, so S > 0 (to the
         // left) loads the left wheel.
-        let transfer = if self.linear {
+        let mut transfer = if self.linear {
             0.0
         } else {
             -suspension_n * self.data.body_cg_height_m / (2.0 * l0)
         };
+        // The wheelset's own uncompensated force acts at axle height r_0.
+        if let (Some(c), false) = (curving, self.linear) {
+            let lateral = c.axle[axle].lateral_m_s2(v, GRAVITY_M_PER_S2);
+            transfer += self.wheelset_mass_kg * lateral * r0 / (2.0 * l0);
+        }
         let load_left = (wheel_n - transfer).max(0.0);
         let load_right = (wheel_n + transfer).max(0.0);
         // Flange forces (lateral components) act along the flange angle δ_f: their vertical
@@ -365,6 +496,11 @@ impl LateralPass {
         let tread_left = (load_left - flange_left / flange_tan).max(0.0);
         let tread_right = (load_right - flange_right / flange_tan).max(0.0);
         let yaw_rate = u[psi] / v;
+        // The wheelset turns with the track too (rate v k): the outer wheel runs the longer path.
+        let turn = match curving {
+            Some(c) => yaw_rate + c.axle[axle].curvature_per_m,
+            None => yaw_rate,
+        };
         let lateral_creep = (u[y] - u[s]) / v - q[psi];
         let creep_force = |load: f64, longitudinal: f64, spin: f64| {
             if self.linear {
@@ -381,13 +517,13 @@ impl LateralPass {
         };
         let left = creep_force(
             tread_left,
-            -l0 * yaw_rate - point.radius_change_left_m / r0,
-            yaw_rate - point.angle_left_rad.sin() / r0,
+            -l0 * turn - point.radius_change_left_m / r0,
+            turn - point.angle_left_rad.sin() / r0,
         );
         let right = creep_force(
             tread_right,
-            l0 * yaw_rate - point.radius_change_right_m / r0,
-            yaw_rate + point.angle_right_rad.sin() / r0,
+            l0 * turn - point.radius_change_right_m / r0,
+            turn + point.angle_right_rad.sin() / r0,
         );
         // Tread normal forces lean by the contact angle ± the wheelset roll relative to the
         // track: the gravitational force (W λ/l_0 stiffness for a cone).
@@ -419,16 +555,36 @@ impl LateralPass {
         u: &[f64; DOFS],
         alignment_m: &[f64; AXLES],
         wheel_n: &[f64; AXLES],
+        curving: Option<&Curving>,
         forces: &mut [WheelsetForces; AXLES],
     ) -> [f64; DOFS] {
+        let v = self.speed_m_s;
         let mut a = [0.0; DOFS];
         let mut body_lateral = 0.0;
         let mut body_yaw = 0.0;
         for axle in 0..AXLES {
-            let (suspension, yaw) = self.suspension(axle, q, u);
-            let contact = self.contact(axle, q, u, alignment_m[axle], wheel_n[axle], suspension);
-            a[2 * axle] = (contact.lateral_n + suspension) / self.wheelset_mass_kg;
-            a[2 * axle + 1] = (contact.yaw_n_m + yaw) / self.data.wheelset_yaw_inertia_kg_m2;
+            let (suspension, yaw) = self.suspension(axle, q, u, curving);
+            let contact = self.contact(
+                axle,
+                q,
+                u,
+                alignment_m[axle],
+                wheel_n[axle],
+                suspension,
+                curving,
+            );
+            let mut lateral = contact.lateral_n + suspension;
+            let mut yaw_acceleration =
+                (contact.yaw_n_m + yaw) / self.data.wheelset_yaw_inertia_kg_m2;
+            // Track-following coordinates: the rails must supply m (v² k cos φ − g sin φ), and
+            // the track direction turns faster by v² dk/dx in a transition.
+            if let Some(c) = curving {
+                let point = &c.axle[axle];
+                lateral -= self.wheelset_mass_kg * point.lateral_m_s2(v, GRAVITY_M_PER_S2);
+                yaw_acceleration -= v * v * point.curvature_rate_per_m2;
+            }
+            a[2 * axle] = lateral / self.wheelset_mass_kg;
+            a[2 * axle + 1] = yaw_acceleration;
             body_lateral -= suspension;
             body_yaw -= self.axle_offset_m(axle) * suspension + yaw;
             let s = TRACK + axle;
@@ -439,6 +595,11 @@ impl LateralPass {
         }
         a[BODY_LATERAL] = body_lateral / self.body_mass_kg;
         a[BODY_YAW] = body_yaw / self.data.body_yaw_inertia_kg_m2;
+        if let Some(c) = curving {
+            let body = &c.body;
+            a[BODY_LATERAL] -= body.lateral_m_s2(v, GRAVITY_M_PER_S2);
+            a[BODY_YAW] -= v * v * body.curvature_rate_per_m2;
+        }
         a
     }
 
@@ -462,7 +623,7 @@ impl LateralPass {
             )));
         }
         let steps = ((end_m - start_m) / (v * self.dt_s)).ceil() as usize;
-        let (mut q, mut u) = self.initial_state(geometry, start_m);
+        let (mut q, mut u) = self.initial_state(geometry, start_m)?;
         let mut sleepers = self.sleeper_table(start_m - wheelbase, end_m);
         let mut result = LateralResult {
             peak_lateral_force_n: vec![0.0; AXLES],
@@ -484,8 +645,10 @@ impl LateralPass {
         for step in 0..=steps {
             let front = (start_m + v * self.dt_s * step as f64).min(end_m);
             let (alignment, wheel) = self.inputs(geometry, loads, front);
-            let a = self.accelerations(&q, &u, &alignment, &wheel, &mut forces);
+            let curving = self.curves.as_ref().map(|l| self.curving_at(l, front));
+            let a = self.accelerations(&q, &u, &alignment, &wheel, curving.as_ref(), &mut forces);
             self.check_finite(&a, &q, &forces, front)?;
+            let wheel = self.normal_loads(&wheel, curving.as_ref());
             self.record_step(&forces, &q, &u, &wheel, front, &mut sleepers, &mut result);
             if let Some(h) = histories.as_mut() {
                 self.record_history(h, step as f64 * self.dt_s, front, &forces, &q, &u);
@@ -503,8 +666,13 @@ impl LateralPass {
     }
 
     /// Starts on the alignment at `start_m`, following its direction, at rest relative to the
-    /// rails: (q, u).
-    fn initial_state(&self, geometry: &Geometry, start_m: f64) -> ([f64; DOFS], [f64; DOFS]) {
+    /// rails: (q, u). Starting inside a curve, the vehicle starts in its steady curving state
+    /// there (the alignment added), so the pass has no start-up transient.
+    fn initial_state(
+        &self,
+        geometry: &Geometry,
+        start_m: f64,
+    ) -> Result<([f64; DOFS], [f64; DOFS])> {
         let wheelbase = 2.0 * self.semi_wheelbase_m;
         let v = self.speed_m_s;
         let (mut q, mut u) = ([0.0; DOFS], [0.0; DOFS]);
@@ -517,7 +685,98 @@ impl LateralPass {
         q[BODY_LATERAL] = 0.5 * (q[0] + q[2]);
         q[BODY_YAW] = (q[0] - q[2]) / wheelbase.max(1e-9);
         u[BODY_LATERAL] = 0.5 * (u[0] + u[2]);
-        (q, u)
+        if let Some(layout) = &self.curves {
+            let curving = self.curving_at(layout, start_m);
+            let curved = curving.body.curvature_per_m != 0.0
+                || curving.axle.iter().any(|p| p.curvature_per_m != 0.0);
+            if curved {
+                let steady = self.settle(&curving)?;
+                for (value, settled) in q.iter_mut().zip(&steady.q) {
+                    *value += settled;
+                }
+            }
+        }
+        Ok((q, u))
+    }
+
+    /// The wheel loads normal to the track plane: g cos φ + v² k sin φ per unit mass against
+    /// the vertical pass's g (the cant tilts the plane; the transfer between the rails moves
+    /// no load off the sleeper).
+    fn normal_loads(&self, wheel_n: &[f64; AXLES], curving: Option<&Curving>) -> [f64; AXLES] {
+        let Some(c) = curving else {
+            return *wheel_n;
+        };
+        let v = self.speed_m_s;
+        let mut loads = *wheel_n;
+        for (load, point) in loads.iter_mut().zip(&c.axle) {
+            let phi = point.cant_rad;
+            *load *= phi.cos() + v * v * point.curvature_per_m * phi.sin() / GRAVITY_M_PER_S2;
+        }
+        loads
+    }
+
+    /// Steady curving on the uniform curve `point` at static wheel loads, without
+    /// irregularities.
+    pub fn steady_curving(&self, point: CurvePoint) -> Result<SteadyCurving> {
+        let curving = self.curving(point, [point; AXLES]);
+        let steady = self.settle(&curving)?;
+        let outward = point.curvature_per_m.signum();
+        let v = self.speed_m_s;
+        Ok(SteadyCurving {
+            point,
+            lateral_force_n: steady.lateral_n.iter().map(|f| outward * f).collect(),
+            angle_of_attack_rad: (0..AXLES)
+                .map(|axle| -outward * steady.q[2 * axle + 1])
+                .collect(),
+            offset_m: steady.offset_m.iter().map(|y| -outward * y).collect(),
+            flange_contact: steady.flange.to_vec(),
+            uncompensated_m_s2: point.uncompensated_m_s2(v, GRAVITY_M_PER_S2),
+            cant_deficiency_m: point.cant_deficiency_m(v, GRAVITY_M_PER_S2),
+            mass_kg: self.mass_kg(),
+            converged: steady.converged,
+        })
+    }
+
+    /// Runs the equations on a fixed curve (static loads, no alignment) from the pure-rolling
+    /// offset until the velocities stay below 1e-7 (m/s, rad/s) over 0.5 s; at most 60 s, after
+    /// which the last 5 s are averaged and the state is flagged unconverged.
+    fn settle(&self, curving: &Curving) -> Result<Settled> {
+        const LIMIT_S: f64 = 60.0;
+        const WINDOW_S: f64 = 5.0;
+        const CALM_S: f64 = 0.5;
+        const TOLERANCE: f64 = 1e-7;
+        let data = &self.data;
+        let clearance = data.flangeway_clearance_m;
+        let (mut q, mut u) = ([0.0; DOFS], [0.0; DOFS]);
+        for axle in 0..AXLES {
+            let rolling =
+                -data.wheel_radius_m * data.semi_gauge_m * curving.axle[axle].curvature_per_m
+                    / data.conicity;
+            q[2 * axle] = rolling.clamp(-clearance, clearance);
+        }
+        q[BODY_LATERAL] = 0.5 * (q[0] + curving.offset_m[0] + q[2] + curving.offset_m[1]);
+        let wheel = [self.static_wheel_n; AXLES];
+        let alignment = [0.0; AXLES];
+        let mut forces = [WheelsetForces::default(); AXLES];
+        let steps = (LIMIT_S / self.dt_s).ceil() as usize;
+        let window = (WINDOW_S / self.dt_s).ceil() as usize;
+        let calm_steps = (CALM_S / self.dt_s).ceil() as usize;
+        let mut calm = 0;
+        let mut mean = Settled::default();
+        for step in 0..steps {
+            let a = self.accelerations(&q, &u, &alignment, &wheel, Some(curving), &mut forces);
+            self.check_finite(&a, &q, &forces, f64::NAN)?;
+            let still = u.iter().all(|v| v.abs() < TOLERANCE);
+            calm = if still { calm + 1 } else { 0 };
+            if calm >= calm_steps {
+                return Ok(Settled::of(&q, &forces, true));
+            }
+            if step + window >= steps {
+                mean.add(&Settled::of(&q, &forces, false), 1.0 / window as f64);
+            }
+            self.advance(&mut q, &mut u, &a);
+        }
+        Ok(mean)
     }
 
     /// The alignment (m) and the vertical wheel load (N) under each wheelset.
@@ -719,7 +978,7 @@ impl LateralPass {
             let mut u = [0.0; DOFS];
             q.copy_from_slice(&state[..DOFS]);
             u.copy_from_slice(&state[DOFS..]);
-            linear.accelerations(&q, &u, &[0.0; AXLES], &wheel, forces)
+            linear.accelerations(&q, &u, &[0.0; AXLES], &wheel, None, forces)
         };
         for column in 0..n {
             let step = if column < DOFS { 1e-7 } else { 1e-6 };
@@ -775,5 +1034,44 @@ impl LateralPass {
     /// The wheelbase (m).
     pub fn wheelbase_m(&self) -> f64 {
         2.0 * self.semi_wheelbase_m
+    }
+}
+
+/// A settled state on a fixed curve: displacements and contact results.
+#[derive(Debug, Clone, Copy, Default)]
+struct Settled {
+    q: [f64; DOFS],
+    /// Force of the rails on each wheelset (N, left positive).
+    lateral_n: [f64; AXLES],
+    offset_m: [f64; AXLES],
+    flange: [bool; AXLES],
+    converged: bool,
+}
+
+impl Settled {
+    fn of(q: &[f64; DOFS], forces: &[WheelsetForces; AXLES], converged: bool) -> Settled {
+        let mut settled = Settled {
+            q: *q,
+            converged,
+            ..Settled::default()
+        };
+        for (axle, f) in forces.iter().enumerate() {
+            settled.lateral_n[axle] = f.lateral_n;
+            settled.offset_m[axle] = f.offset_m;
+            settled.flange[axle] = f.flange;
+        }
+        settled
+    }
+
+    /// Adds `weight` times `other` (the flange flags: any).
+    fn add(&mut self, other: &Settled, weight: f64) {
+        for k in 0..DOFS {
+            self.q[k] += weight * other.q[k];
+        }
+        for axle in 0..AXLES {
+            self.lateral_n[axle] += weight * other.lateral_n[axle];
+            self.offset_m[axle] += weight * other.offset_m[axle];
+            self.flange[axle] |= other.flange[axle];
+        }
     }
 }

@@ -8,6 +8,7 @@
 //! Vertical values are per rail. Owns track data and closed-form track mechanics; depends only on
 //! `error`. Knows nothing of vehicles, solvers or settlement; never prints.
 
+pub mod curves;
 pub mod influence;
 pub mod lateral;
 pub mod lumped;

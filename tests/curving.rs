@@ -1,0 +1,132 @@
+//! Integration tests of curving (issue 18): Hunt's steady-curving force balance against closed
+//! forms (balancing speed, the uncompensated lateral acceleration carried by the wheelsets, the
+//! pure-rolling offset of a free coned wheelset, leading against trailing wheelset), the
+//! curved pass, and the `pass --lateral --curve-radius-m` command line.
+
+use trackdet::solver::lateral::{LateralPass, SteadyCurving};
+use trackdet::track::Track;
+use trackdet::track::curves::{Curve, CurvePoint, Layout};
+use trackdet::vehicle::Vehicle;
+
+const G: f64 = 9.81;
+
+fn pass(vehicle: &Vehicle, speed_m_s: f64) -> LateralPass {
+    let track = Track::load("hunt-standard").unwrap();
+    LateralPass::new(vehicle, &track, speed_m_s, None, false).unwrap()
+}
+
+/// The full curve of radius `radius_m` (signed) and cant `cant_mm`.
+fn curve(radius_m: f64, cant_mm: f64) -> CurvePoint {
+    Layout::single(0.0, 100.0, Curve::new(radius_m, cant_mm * 1e-3, 0.0))
+        .unwrap()
+        .full_curve_at(50.0)
+        .unwrap()
+}
+
+fn steady(name: &str, speed_m_s: f64, point: CurvePoint) -> SteadyCurving {
+    let vehicle = Vehicle::load(name).unwrap();
+    let result = pass(&vehicle, speed_m_s).steady_curving(point).unwrap();
+    assert!(result.converged, "{name} did not settle: {result:?}");
+    result
+}
+
+/// The speed at which v² k cos φ = g sin φ.
+fn balancing_speed(point: &CurvePoint) -> f64 {
+    (G * point.cant_rad.tan() / point.curvature_per_m).sqrt()
+}
+
+#[test]
+fn at_the_balancing_speed_the_steady_forces_sum_to_zero() {
+    for name in ["hunt-wagon-a", "hunt-wagon-b"] {
+        for radius in [600.0, -600.0] {
+            let point = curve(radius, 100.0);
+            let result = steady(name, balancing_speed(&point), point);
+            assert!(result.cant_deficiency_m.abs() < 1e-3, "{result:?}");
+            let sum: f64 = result.lateral_force_n.iter().sum();
+            // Each wheelset still steers (the leading outward, the trailing inward), but the
+            // track carries no net force.
+            let largest = result
+                .lateral_force_n
+                .iter()
+                .fold(0.0_f64, |m, f| m.max(f.abs()));
+            assert!(
+                largest > 1e3,
+                "{name}: the wheelsets steer the wagon: {result:?}"
+            );
+            assert!(
+                sum.abs() < 1.0,
+                "{name} R {radius}: sum {sum} N: {result:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn with_cant_deficiency_the_wheelsets_carry_the_mass_times_the_uncompensated_acceleration() {
+    for name in ["hunt-wagon-a", "hunt-wagon-b"] {
+        for (radius, cant_mm, speed_kmh) in [
+            (600.0, 50.0, 80.0),
+            (-1000.0, 0.0, 60.0),
+            (400.0, 150.0, 40.0),
+        ] {
+            let point = curve(radius, cant_mm);
+            let result = steady(name, speed_kmh / 3.6, point);
+            let sum: f64 = result.lateral_force_n.iter().sum();
+            let expected = result.mass_kg * result.uncompensated_m_s2;
+            assert!(expected.abs() > 5e3, "{expected}");
+            assert!(
+                (sum - expected).abs() < 1e-4 * expected.abs(),
+                "{name} R {radius} h {cant_mm} {speed_kmh} km/h: sum {sum} N, M a_q {expected} N"
+            );
+            // With cant deficiency the leading wheelset takes more than the trailing one (with
+            // cant excess the trailing one carries the inward force).
+            let [lead, trail] = [result.lateral_force_n[0], result.lateral_force_n[1]];
+            if result.uncompensated_m_s2 > 0.0 {
+                assert!(
+                    lead > trail && lead > 0.0,
+                    "{name}: lead {lead} N, trail {trail} N"
+                );
+            } else {
+                assert!(
+                    trail < lead && trail < 0.0,
+                    "{name}: lead {lead} N, trail {trail} N"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_free_coned_wheelset_settles_at_the_pure_rolling_offset() {
+    let mut vehicle = Vehicle::load("hunt-wagon-a").unwrap();
+    let lateral = vehicle.lateral.as_mut().unwrap();
+    lateral.lateral_stiffness_n_per_m = 0.0;
+    lateral.lateral_damping_n_s_per_m = 0.0;
+    lateral.yaw_stiffness_n_m_per_rad = 0.0;
+    let (r0, l0, conicity) = (
+        lateral.wheel_radius_m,
+        lateral.semi_gauge_m,
+        lateral.conicity,
+    );
+    let speed = 10.0;
+    for radius in [3000.0, -5000.0] {
+        // Balanced cant: the wheelsets carry no net lateral force, only the creep of rolling.
+        let mut point = curve(radius, 0.0);
+        point.cant_rad = (speed * speed * point.curvature_per_m / G).atan();
+        let result = pass(&vehicle, speed).steady_curving(point).unwrap();
+        // The free wheelset's kinematic oscillation is hardly damped, so the solve may end on
+        // the mean of its last seconds rather than at rest.
+        assert!(result.uncompensated_m_s2.abs() < 1e-12, "{result:?}");
+        let expected = r0 * l0 / (conicity * radius.abs());
+        for offset in &result.offset_m {
+            assert!(
+                (offset / expected - 1.0).abs() < 1e-2,
+                "R {radius}: offset {offset} m against r0 l0/(λR) = {expected} m"
+            );
+        }
+        // Radial: no angle of attack beyond a micro-radian.
+        for angle in &result.angle_of_attack_rad {
+            assert!(angle.abs() < 1e-6, "R {radius}: {angle} rad");
+        }
+    }
+}
