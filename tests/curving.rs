@@ -8,6 +8,8 @@ use trackdet::track::Track;
 use trackdet::track::curves::{Curve, CurvePoint, Layout};
 use trackdet::vehicle::Vehicle;
 
+use crate::common::captured as trackdet;
+
 const G: f64 = 9.81;
 
 fn pass(vehicle: &Vehicle, speed_m_s: f64) -> LateralPass {
@@ -129,4 +131,112 @@ fn a_free_coned_wheelset_settles_at_the_pure_rolling_offset() {
             assert!(angle.abs() < 1e-6, "R {radius}: {angle} rad");
         }
     }
+}
+
+#[test]
+fn a_pass_through_a_transition_settles_on_the_steady_curving_forces() {
+    use trackdet::profile::Geometry;
+    use trackdet::solver::lateral::WheelLoads;
+    let vehicle = Vehicle::load("hunt-wagon-a").unwrap();
+    let speed = 60.0 / 3.6;
+    let layout = Layout::single(
+        20.0,
+        400.0,
+        Curve {
+            exit_m: 0.0,
+            ..Curve::new(-600.0, 0.06, 40.0)
+        },
+    )
+    .unwrap();
+    let curved = LateralPass::new(
+        &vehicle,
+        &Track::load("hunt-standard").unwrap(),
+        speed,
+        None,
+        true,
+    )
+    .unwrap()
+    .with_curves(&layout);
+    let static_wheel = 0.5 * (0.5 * vehicle.body_mass_kg.unwrap() + vehicle.wheelset_mass_kg) * G;
+    let result = curved
+        .run(
+            &Geometry::flat(400.0, 0.1, &[]),
+            &WheelLoads::constant(static_wheel),
+            10.0,
+            390.0,
+        )
+        .unwrap();
+    let steady = curved
+        .steady_curving(layout.full_curve_at(300.0).unwrap())
+        .unwrap();
+    let h = result.histories.unwrap();
+    let last = h.x_m.len() - 1;
+    for axle in 0..2 {
+        // Histories are left positive: the outside of a right-hand curve is to the left.
+        let dynamic = h.lateral_force_n[axle][last];
+        let expected = -steady.point.curvature_per_m.signum() * steady.lateral_force_n[axle];
+        assert!(
+            (dynamic / expected - 1.0).abs() < 1e-3,
+            "wheelset {}: pass {dynamic} N, steady {expected} N",
+            axle + 1
+        );
+    }
+}
+
+#[test]
+fn pass_reports_cant_deficiency_and_steady_curving() {
+    let args = [
+        "pass",
+        "--vehicle",
+        "hunt-wagon-b",
+        "--track",
+        "hunt-standard",
+        "--speed-kmh",
+        "80",
+        "--length-m",
+        "120",
+        "--lateral",
+        "--curve-radius-m",
+        "-600",
+        "--cant-mm",
+        "50",
+        "--json",
+    ];
+    let (ok, stdout, stderr) = trackdet(&args);
+    assert!(ok, "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    // 11.8 V²/R − h = 75.8 mm.
+    let deficiency = json["cant_deficiency_mm"].as_f64().unwrap();
+    assert!(
+        (deficiency - (11.8 * 6400.0 / 600.0 - 50.0)).abs() < 0.5,
+        "{json}"
+    );
+    let a_q = json["uncompensated_lateral_m_s2"].as_f64().unwrap();
+    let forces: Vec<f64> = json["steady_lateral_force_kn"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let mass_t = 30.0 + 2.0 * 2.39;
+    assert!(
+        (forces.iter().sum::<f64>() - mass_t * a_q).abs() < 0.01 * mass_t * a_q,
+        "{json}"
+    );
+    assert_eq!(json["angle_of_attack_mrad"].as_array().unwrap().len(), 2);
+    // Bad values name the flag and the range; a curve needs the lateral solver.
+    let mut sharp = args.to_vec();
+    sharp[11] = "100";
+    let (ok, _, stderr) = trackdet(&sharp);
+    assert!(
+        !ok && stderr.contains("--curve-radius-m") && stderr.contains("150"),
+        "{stderr}"
+    );
+    let without: Vec<&str> = args.iter().copied().filter(|a| *a != "--lateral").collect();
+    let (ok, _, stderr) = trackdet(&without);
+    assert!(!ok && stderr.contains("--lateral"), "{stderr}");
+    let mut long = args.to_vec();
+    long.extend(["--transition-m", "500"]);
+    let (ok, _, stderr) = trackdet(&long);
+    assert!(!ok && stderr.contains("--transition-m"), "{stderr}");
 }

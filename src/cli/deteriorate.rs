@@ -125,6 +125,8 @@ pub struct DeteriorateArgs {
     /// fra-4-alignment, or a PSD file), in the same band as --psd.
     #[arg(long)]
     pub lateral_psd: Option<String>,
+    #[command(flatten)]
+    pub curve: super::dynamics::CurveArgs,
     /// Output directory (cycles.parquet, forces.parquet, profiles.parquet, events.parquet).
     #[arg(long)]
     pub out: PathBuf,
@@ -234,11 +236,16 @@ pub fn run_deteriorate(args: &DeteriorateArgs) -> Result<String> {
         lateral: args.lateral,
     };
     // No calendar: cycles are shares of the given traffic.
-    let settings = deterioration::Settings {
+    let mut settings = deterioration::Settings {
         feedback: !args.no_feedback,
         keep_profiles: args.keep_profiles,
         ..engine::settings(&inputs, &traffic, args.cycles, 0.0)
     };
+    if let Some(lateral) = settings.lateral.as_mut() {
+        lateral.curves = args
+            .curve
+            .layout(0.0, profile.dx_m * (profile.len() - 1) as f64)?;
+    }
     let mut ballast_stream = crate::rng::stream(args.seed, &["ballast".into()]);
     let mut tamping_stream = crate::rng::stream(args.seed, &["maintenance".into()]);
     let outcome = deterioration::run(

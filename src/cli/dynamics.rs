@@ -16,8 +16,9 @@ use crate::solver::lateral::{LateralPass, LateralResult, WheelLoads};
 use crate::solver::lateral_modes::lateral_modes;
 use crate::solver::{BeamTheory, Integrator, Options, PassResult, Solver, SolverKind};
 use crate::track::Track;
-use crate::vehicle::Vehicle;
+use crate::track::curves::{Curve, Layout};
 use crate::vehicle::modes::{FrictionState, natural_modes};
+use crate::vehicle::{GRAVITY_M_PER_S2, Vehicle};
 
 /// Sample spacing of generated flat/defect geometry (m): the default spacing, Hunt's 0.1 m.
 const GENERATED_DX_M: f64 = crate::scenario::DEFAULT_DX_M;
@@ -78,6 +79,51 @@ pub struct PassArgs {
     /// Time step of the lateral solver (s); chosen from the creep damping when absent.
     #[arg(long, value_parser = super::limits::dt_s, requires = "lateral")]
     pub lateral_dt_s: Option<f64>,
+    #[command(flatten)]
+    pub curve: CurveArgs,
+}
+
+/// One curve over the whole profile, for studies of a single curve (`pass`, `deteriorate`).
+#[derive(Debug, Clone, Copy, Args)]
+pub struct CurveArgs {
+    /// Radius of one curve over the whole profile (m, |R| >= 150; positive curving left in the
+    /// direction of running, negative right). The curve acts through the lateral solver
+    /// (two-axle vehicles with a [lateral] table: hunt-wagon-a, hunt-wagon-b), so it needs
+    /// --lateral. `pass --json` then adds cant_deficiency_mm, uncompensated_lateral_m_s2 (m/s²,
+    /// positive toward the outside), and the steady curving values steady_lateral_force_kn per
+    /// wheelset (kN, on the track, toward the outer rail) and angle_of_attack_mrad (mrad,
+    /// nose toward the outer rail).
+    #[arg(
+        long,
+        value_parser = super::limits::curve_radius_m,
+        allow_negative_numbers = true,
+        requires = "lateral"
+    )]
+    pub curve_radius_m: Option<f64>,
+    /// Cant of the curve, the outer rail's elevation (mm, 0-200; default 0).
+    #[arg(long, value_parser = super::limits::cant_mm, requires = "curve_radius_m")]
+    pub cant_mm: Option<f64>,
+    /// Clothoid transition into the curve at the start of the profile (m): curvature and cant
+    /// rise linearly over it; default 0, the whole length at full curvature.
+    #[arg(long, value_parser = super::limits::transition_m, requires = "curve_radius_m")]
+    pub transition_m: Option<f64>,
+}
+
+impl CurveArgs {
+    /// The curve over `start_m .. end_m` (straight without --curve-radius-m).
+    pub fn layout(&self, start_m: f64, end_m: f64) -> Result<Layout> {
+        let Some(radius) = self.curve_radius_m else {
+            return Ok(Layout::default());
+        };
+        let curve = Curve {
+            entry_m: self.transition_m.unwrap_or(0.0),
+            exit_m: 0.0,
+            ..Curve::new(radius, 1e-3 * self.cant_mm.unwrap_or(0.0), 0.0)
+        };
+        let keys = ["--curve-radius-m", "--cant-mm", "--transition-m"];
+        curve.validate(end_m - start_m, "", keys)?;
+        Layout::single(start_m, end_m, curve)
+    }
 }
 
 /// Arguments of `trackdet modes`.
@@ -170,13 +216,20 @@ fn run_lateral_pass(
     geometry: &Geometry,
     vertical: &PassResult,
 ) -> Result<String> {
+    let layout = args.curve.layout(geometry.start_m(), geometry.end_m())?;
     let pass = LateralPass::new(
         vehicle,
         track,
         args.speed_kmh / 3.6,
         args.lateral_dt_s,
         args.out.is_some(),
-    )?;
+    )?
+    .with_curves(&layout);
+    let middle = 0.5 * (geometry.start_m() + geometry.end_m());
+    let steady = layout
+        .full_curve_at(middle)
+        .map(|point| pass.steady_curving(point))
+        .transpose()?;
     let histories = vertical.histories.as_ref().ok_or_else(|| {
         Error::Numerics("the vertical pass recorded no histories for the lateral pass".into())
     })?;
@@ -216,6 +269,22 @@ fn run_lateral_pass(
                 .zip(&limits)
                 .any(|(force, limit)| force / 1e3 > *limit)
         );
+        let v = pass.speed_m_s();
+        let point = steady.as_ref().map(|s| s.point).unwrap_or_default();
+        summary["cant_deficiency_mm"] = json!(1e3 * point.cant_deficiency_m(v, GRAVITY_M_PER_S2));
+        summary["uncompensated_lateral_m_s2"] =
+            json!(point.uncompensated_m_s2(v, GRAVITY_M_PER_S2));
+        let zeros = vec![0.0; lateral.peak_lateral_force_n.len()];
+        summary["steady_lateral_force_kn"] = json!(
+            steady
+                .as_ref()
+                .map_or(zeros.clone(), |s| kn(&s.lateral_force_n))
+        );
+        summary["angle_of_attack_mrad"] = json!(steady.as_ref().map_or(zeros, |s| {
+            s.angle_of_attack_rad.iter().map(|a| a * 1e3).collect()
+        }));
+        summary["steady_flange_contact"] = json!(steady.as_ref().map(|s| s.flange_contact.clone()));
+        summary["steady_converged"] = json!(steady.as_ref().map(|s| s.converged));
         summary["lateral_dt_s"] = json!(lateral.dt_s);
         summary["lateral_steps"] = json!(lateral.steps);
         text.push_str(&summary.to_string());
@@ -247,6 +316,36 @@ fn run_lateral_pass(
         lateral.dt_s,
         lateral.steps
     ));
+    if let Some(s) = &steady {
+        let list = |values: &[f64], scale: f64| {
+            values
+                .iter()
+                .map(|v| format!("{:.2}", v * scale))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        text.push_str(&format!(
+            "\ncurve R {:.0} m, cant {:.0} mm: cant deficiency {:.1} mm, uncompensated lateral \
+             acceleration {:.3} m/s²\nsteady lateral force per wheelset (kN, toward the outer \
+             rail): {}\nangle of attack (mrad): {}\nsteady flange contact: {}{}",
+            1.0 / s.point.curvature_per_m,
+            1e3 * s.point.cant_m,
+            1e3 * s.cant_deficiency_m,
+            s.uncompensated_m_s2,
+            list(&s.lateral_force_n, 1e-3),
+            list(&s.angle_of_attack_rad, 1e3),
+            s.flange_contact
+                .iter()
+                .map(|f| if *f { "yes" } else { "no" })
+                .collect::<Vec<_>>()
+                .join(", "),
+            if s.converged {
+                ""
+            } else {
+                " (the vehicle hunts in the curve: mean of the last 5 s)"
+            }
+        ));
+    }
     Ok(text)
 }
 

@@ -46,6 +46,32 @@ pub fn length_m(text: &str) -> Result<f64, String> {
     ranged(text, 1.0, 1e6, " m")
 }
 
+/// Curve radius: |R| >= 150 m, signed (positive curving left, negative right).
+pub fn curve_radius_m(text: &str) -> Result<f64, String> {
+    let min = crate::track::curves::MIN_RADIUS_M;
+    let value: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a number; allowed |R| >= {min} m"))?;
+    if value.is_finite() && value.abs() >= min {
+        Ok(value)
+    } else {
+        Err(format!(
+            "outside the allowed range |R| >= {min} m (positive curving left, negative right)"
+        ))
+    }
+}
+
+/// Cant: 0 to 200 mm.
+pub fn cant_mm(text: &str) -> Result<f64, String> {
+    ranged(text, 0.0, 1e3 * crate::track::curves::MAX_CANT_M, " mm")
+}
+
+/// Transition length: 0 to 100 km.
+pub fn transition_m(text: &str) -> Result<f64, String> {
+    ranged(text, 0.0, 1e5, " m")
+}
+
 /// Sample spacing of a profile: 1 mm to 10 m.
 pub fn dx_m(text: &str) -> Result<f64, String> {
     ranged(text, 1e-3, 10.0, " m")

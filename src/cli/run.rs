@@ -21,8 +21,9 @@ use crate::solver::Integrator;
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Scenario TOML file, or the name of a shipped scenario (default, high-speed, heavy-haul,
-    /// weld-quality, lateral-kinks, segments-transition) when no such file exists; without it
-    /// the embedded default scenario runs (`trackdet scenario show NAME` prints them).
+    /// weld-quality, lateral-kinks, segments-transition, curved-route) when no such file
+    /// exists; without it the embedded default scenario runs (`trackdet scenario show NAME`
+    /// prints them).
     pub scenario: Option<PathBuf>,
     /// Output directory; default `out/<scenario name>`. With --shard, the shard's part directory.
     #[arg(long)]
@@ -69,7 +70,8 @@ pub struct MergeArgs {
 pub enum ScenarioCommand {
     /// Print a shipped scenario as TOML (default: the embedded default) to start from.
     Show {
-        /// default, high-speed, heavy-haul, weld-quality, lateral-kinks or segments-transition.
+        /// default, high-speed, heavy-haul, weld-quality, lateral-kinks, segments-transition or
+        /// curved-route.
         name: Option<String>,
     },
     /// Validate a scenario file (keys, ranges, vehicles, tracks, PSDs) without running it.

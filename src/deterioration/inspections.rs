@@ -27,6 +27,7 @@ use crate::profile::Profile;
 use crate::profile::quality;
 use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
+use crate::track::curves::Layout;
 
 /// A time point of the loop: an inspection, due work, or the end of a cycle.
 #[derive(Debug, Clone, Copy)]
@@ -79,7 +80,8 @@ struct Slow {
     /// Every vehicle's speed over a restricted section (km/h; vehicles already slower keep
     /// theirs).
     speed_kmh: f64,
-    lateral: bool,
+    /// The lateral channel's curves (pass coordinates), when the channel runs.
+    lateral: Option<Layout>,
 }
 
 impl Slow {
@@ -92,13 +94,14 @@ impl Slow {
             Some(self.speed_kmh / 3.6),
             sleepers,
         )?;
-        let lateral_passes = match self.lateral {
-            true => Some(lateral_passes(
+        let lateral_passes = match &self.lateral {
+            Some(curves) => Some(lateral_passes(
                 &self.traffic,
                 &self.solver,
                 self.speed_kmh / 3.6,
+                curves,
             )?),
-            false => None,
+            None => None,
         };
         Ok(Restricted {
             passes,
@@ -148,7 +151,10 @@ impl Care {
             speed_kmh: urgent
                 .and_then(|u| u.restricted_speed_kmh)
                 .unwrap_or(EMERGENCY_SPEED_KMH),
-            lateral: settings.lateral.is_some(),
+            lateral: settings
+                .lateral
+                .as_ref()
+                .map(|l| l.curves.shifted(profile.x0_m)),
         };
         let restricted = match urgent {
             Some(u) if u.action == UrgentAction::SpeedRestriction => Some(slow.passes(sleepers)?),

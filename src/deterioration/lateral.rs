@@ -19,6 +19,11 @@
 //! the law (default cov 0.2 from the spread of Hunt's App. III stiffness fits); a lined
 //! section's sleepers restart the law (disturbed ballast resists less, so the N^0.25 growth
 //! starts again); the policy's recovery model is applied to the alignment SD.
+//!
+//! On a curved route (`LateralSettings::curves`) every lateral pass runs on the design curves:
+//! the steady curving force adds to each sleeper's L/P and pushes the track outward where the
+//! cant is deficient (inward where it is in excess), so the alignment grows fastest in tight
+//! curves run above their balancing speed.
 
 use rand::Rng;
 
@@ -29,6 +34,7 @@ use crate::profile::{Geometry, Profile};
 use crate::settlement::{BrLateral, EffectiveLoad, LoadBlock, SettlementLaw, SleeperState};
 use crate::solver::Solver;
 use crate::solver::lateral::{LateralPass, LateralSleeperLoads, WheelLoads};
+use crate::track::curves::Layout;
 
 use super::{Traffic, field};
 
@@ -43,6 +49,8 @@ pub struct LateralSettings {
     pub law: BrLateral,
     /// Coefficient of variation of the per-sleeper lateral factor (lognormal, mean 1).
     pub cov: f64,
+    /// The route's curves (route metres from the profile's first sample); straight by default.
+    pub curves: Layout,
 }
 
 impl LateralSettings {
@@ -56,6 +64,7 @@ impl Default for LateralSettings {
         LateralSettings {
             law: BrLateral::default(),
             cov: Self::DEFAULT_COV,
+            curves: Layout::default(),
         }
     }
 }
@@ -86,17 +95,20 @@ pub(super) struct LateralForces {
 }
 
 /// One lateral pass per vehicle type of the traffic, at its speed capped at `speed_cap_m_s`
-/// (a speed restriction; infinity for the line speed).
+/// (a speed restriction; infinity for the line speed), on the design `curves` (pass
+/// coordinates).
 pub(super) fn lateral_passes(
     traffic: &[Traffic],
     solver: &Solver,
     speed_cap_m_s: f64,
+    curves: &Layout,
 ) -> Result<Vec<LateralPass>> {
     traffic
         .iter()
         .map(|t| {
             let speed_m_s = t.speed_m_s.min(speed_cap_m_s);
-            LateralPass::new(&t.vehicle, &solver.track, speed_m_s, None, false)
+            let pass = LateralPass::new(&t.vehicle, &solver.track, speed_m_s, None, false)?;
+            Ok(pass.with_curves(curves))
         })
         .collect()
 }
@@ -156,7 +168,8 @@ impl LateralChannel {
     ) -> Result<LateralChannel> {
         settings.law.validate("lateral law")?;
         super::ranges::LATERAL_COV_RANGE.check(settings.cov)?;
-        let passes = lateral_passes(traffic, solver, f64::INFINITY)?;
+        let curves = settings.curves.shifted(profile.x0_m);
+        let passes = lateral_passes(traffic, solver, f64::INFINITY, &curves)?;
         let base_m = profile
             .lateral_with_defects()
             .unwrap_or_else(|| vec![0.0; profile.len()]);

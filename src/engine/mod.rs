@@ -48,6 +48,7 @@ use crate::scenario::{Ballast, DefectLimits, Scenario};
 use crate::settlement::Law;
 use crate::solver::{Options, Solver};
 use crate::track::Track;
+use crate::track::curves::{CurvedStretch, Layout};
 use crate::vehicle::Vehicle;
 
 /// Output schema version (bump when a column changes).
@@ -224,10 +225,13 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
         maintenance: policy.maintenance.as_ref(),
         lateral: scenario.lateral,
     };
-    let settings = Settings {
+    let mut settings = Settings {
         stretches: stretches(scenario),
         ..settings(&inputs, &traffic, cycles, years_per_cycle)
     };
+    if let Some(lateral) = settings.lateral.as_mut() {
+        lateral.curves = curves(scenario)?;
+    }
     Ok(PolicyPlan {
         name: policy.name.clone(),
         traffic,
@@ -309,6 +313,18 @@ fn stretches(scenario: &Scenario) -> Vec<Stretch> {
             speed_limit_m_s: s.speed_limit_kmh.map(|v| v / 3.6),
         })
         .collect()
+}
+
+/// The scenario's curved segments as the lateral channel's layout (route metres).
+fn curves(scenario: &Scenario) -> Result<Layout> {
+    let curved = scenario.segments().into_iter().filter_map(|s| {
+        s.curve.map(|curve| CurvedStretch {
+            start_m: s.start_m,
+            end_m: s.end_m,
+            curve,
+        })
+    });
+    Layout::new(curved.collect())
 }
 
 impl Plan {

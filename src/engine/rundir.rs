@@ -70,7 +70,7 @@ pub const ITEM_TABLES: [&str; 6] = [
 pub const WARNINGS_LISTED: usize = 20;
 /// Files other commands write into a run directory by default (`compare`'s table; `plot`'s
 /// charts when pointed at it): derived from the run, stale once a new run starts there.
-pub const DERIVED_FILES: [&str; 13] = [
+pub const DERIVED_FILES: [&str; 15] = [
     "compare.parquet",
     "sd_d1_fan.png",
     "sd_d1_fan.svg",
@@ -80,6 +80,8 @@ pub const DERIVED_FILES: [&str; 13] = [
     "peak_ballast_force.svg",
     "sd_lateral_d1_fan.png",
     "sd_lateral_d1_fan.svg",
+    "lateral_shift.png",
+    "lateral_shift.svg",
     "spectrum.png",
     "spectrum.svg",
     "cost_npv.png",

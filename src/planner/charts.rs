@@ -212,6 +212,32 @@ pub fn ballast(run: &Run, table: &Table) -> Chart {
     chart
 }
 
+/// The sleepers' mean lateral shift per section at the horizon along the route (table:
+/// `tables::lateral_shift_along_route`), at the section midpoints.
+pub fn lateral_shift(run: &Run, table: &Table) -> Chart {
+    let mut chart = blank(
+        &format!(
+            "{}: lateral shift along the route at the horizon",
+            run.scenario.name
+        ),
+        "position along the route, section midpoint (m)",
+        "mean lateral shift of the sleepers (mm)",
+    );
+    for name in run.policies() {
+        let mine = rows_of(table, &name);
+        let x: Vec<f64> = values(&mine, "start_m")
+            .iter()
+            .zip(values(&mine, "end_m"))
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        chart
+            .series
+            .push(fan(&mine, &name, x, "lateral_shift", "_mm"));
+    }
+    chart.marks = segment_marks(run);
+    chart
+}
+
 /// The route segments' boundaries, each marked with the name of the segment it starts (none
 /// for a route without segments).
 fn segment_marks(run: &Run) -> Vec<Mark> {
@@ -272,6 +298,9 @@ pub fn all(run: &Run, axis: TimeAxis) -> Result<Vec<(&'static str, Chart)>> {
     ];
     if let Some(lateral) = tables::route_lateral_sd(run)? {
         charts.push(("sd_lateral_d1_fan", lateral_sd_fan(run, &lateral, axis)));
+    }
+    if let Some(shift) = tables::lateral_shift_along_route(run)? {
+        charts.push(("lateral_shift", lateral_shift(run, &shift)));
     }
     if let Some(spectra) = tables::mean_spectra(run)? {
         charts.push(("spectrum", spectrum(run, &spectra)));

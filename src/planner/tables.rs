@@ -308,6 +308,49 @@ pub fn ballast_along_route(run: &Run) -> Result<Table> {
     Ok(table)
 }
 
+/// The sleepers' mean lateral shift per section at the horizon (the last cycle), spread over
+/// realisations, for lateral runs (`None` otherwise): `policy`, `section`, `start_m`, `end_m`,
+/// `lateral_shift_{mean,p10,p50,p90}_mm`.
+pub fn lateral_shift_along_route(run: &Run) -> Result<Option<Table>> {
+    let Some(shift) = run.cycles.f64s("mean_lateral_shift_mm") else {
+        return Ok(None);
+    };
+    let cycles = Cycles::of(run)?;
+    let order = policy_index(run);
+    // (policy, section) -> realisation -> (cycle, shift) at the latest cycle.
+    let mut last: BTreeMap<(usize, i64), BTreeMap<i64, (i64, f64)>> = BTreeMap::new();
+    let mut spans: BTreeMap<i64, (f64, f64)> = BTreeMap::new();
+    for (row, &value) in shift.iter().enumerate() {
+        let key = (order(&cycles.policy[row]), cycles.section[row]);
+        let entry = last
+            .entry(key)
+            .or_default()
+            .entry(cycles.realisation[row])
+            .or_insert((i64::MIN, 0.0));
+        if cycles.cycle[row] >= entry.0 {
+            *entry = (cycles.cycle[row], value);
+        }
+        spans.insert(cycles.section[row], (cycles.start[row], cycles.end[row]));
+    }
+    let names = run.policies();
+    let (mut policy, mut section, mut start, mut end, mut stats) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    for (&(p, s), per) in &last {
+        policy.push(names[p].clone());
+        section.push(s);
+        start.push(spans[&s].0);
+        end.push(spans[&s].1);
+        stats.push(spread(per.values().map(|v| v.1).collect()));
+    }
+    let mut table = Table::new()
+        .with("policy", Column::Str(policy))
+        .with("section", Column::I64(section))
+        .with("start_m", Column::F64(start))
+        .with("end_m", Column::F64(end));
+    push_spread(&mut table, "lateral_shift", "_mm", &stats);
+    Ok(Some(table))
+}
+
 /// The spectrum of the running surface at cycle 0 and at the horizon, averaged over
 /// realisations: `policy`, `cycle`, `years`, `wavelength_m`, `cycles_per_m`,
 /// `density_mean_m2_per_cycle_per_m`. None when the run has no `spectra.parquet`.

@@ -48,6 +48,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "segments-transition",
         include_str!("../../scenarios/segments-transition.toml"),
     ),
+    (
+        "curved-route",
+        include_str!("../../scenarios/curved-route.toml"),
+    ),
 ];
 
 /// A forecast scenario.
@@ -503,6 +507,19 @@ impl Scenario {
         )?;
         if !route.segment.is_empty() {
             segments::validate(&route.segment, route, segments::Source::Inline(file))?;
+        }
+        if let Some(row) = route
+            .segment
+            .iter()
+            .position(|s| s.curve_radius_m.is_some())
+            && !self.lateral
+        {
+            return Err(context_error(
+                file,
+                &format!("route.segment[{row}].curve_radius_m"),
+                "curves act through the lateral channel: set lateral = true (every vehicle \
+                 then needs lateral data, e.g. hunt-wagon-a, hunt-wagon-b)",
+            ));
         }
         if let Some(km) = route.km_post_start {
             check_range(file, "route.km_post_start", km, -1e5, 1e5, false)?;

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::{COV_RANGE, KeyRange, Route, SETTLEMENT_SCALE_RANGE, check_range, context_error};
 use crate::error::{Error, Result};
 use crate::output::{Column, Table};
+use crate::track::curves::Curve;
 
 /// One segment as written (inline table or a row of the asset table); absent values are the
 /// route's.
@@ -42,10 +43,20 @@ pub struct SegmentSpec {
     /// Section length (m); default the route's `section_m`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub section_m: Option<f64>,
+    /// Radius of the segment's curve (m, signed: positive curving left in the direction of
+    /// running, magnitude >= 150); absent = straight.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve_radius_m: Option<f64>,
+    /// Cant of the curve, the outer rail's elevation (mm, 0-200; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cant_mm: Option<f64>,
+    /// Clothoid length at each end of the curve, inside the segment (m; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transition_m: Option<f64>,
 }
 
 /// The columns (keys) of a segment, in table order.
-pub const SEGMENT_COLUMNS: [&str; 8] = [
+pub const SEGMENT_COLUMNS: [&str; 11] = [
     "start_m",
     "end_m",
     "name",
@@ -54,6 +65,9 @@ pub const SEGMENT_COLUMNS: [&str; 8] = [
     "variability_cov",
     "speed_limit_kmh",
     "section_m",
+    "curve_radius_m",
+    "cant_mm",
+    "transition_m",
 ];
 
 /// `speed_limit_kmh`: the traffic's own speed range, 1 to 540 km/h.
@@ -79,6 +93,8 @@ pub struct Segment {
     pub settlement_scale: f64,
     pub variability_cov: f64,
     pub speed_limit_kmh: Option<f64>,
+    /// The segment's curve (none: straight).
+    pub curve: Option<Curve>,
 }
 
 /// The direction of the kilometre posts along the route's metres.
@@ -175,6 +191,9 @@ pub fn segments_from_table(table: &Table, source: &str) -> Result<Vec<SegmentSpe
                 variability_cov: number("variability_cov", row)?,
                 speed_limit_kmh: number("speed_limit_kmh", row)?,
                 section_m: number("section_m", row)?,
+                curve_radius_m: number("curve_radius_m", row)?,
+                cant_mm: number("cant_mm", row)?,
+                transition_m: number("transition_m", row)?,
             })
         })
         .collect()
@@ -257,6 +276,7 @@ pub fn validate(specs: &[SegmentSpec], route: &Route, source: Source) -> Result<
         if let Some(track) = &spec.track {
             check_track(track, route, source, row)?;
         }
+        check_curve(spec, source, row)?;
     }
     let last = specs.len() - 1;
     let end = specs[last].end_m;
@@ -292,6 +312,41 @@ fn check_track(track: &str, route: &Route, source: Source, row: usize) -> Result
     Ok(())
 }
 
+/// A segment's curve: radius, cant and transitions in range (the message names the row and
+/// the key); cant or transitions without a radius are refused (a straight has neither).
+fn check_curve(spec: &SegmentSpec, source: Source, row: usize) -> Result<()> {
+    let Some(curve) = curve_of(spec) else {
+        for (key, value) in [
+            ("cant_mm", spec.cant_mm),
+            ("transition_m", spec.transition_m),
+        ] {
+            if value.is_some_and(|v| v != 0.0) {
+                return Err(source.error(
+                    row,
+                    key,
+                    "is given without curve_radius_m; a straight segment has no cant or \
+                     transition",
+                ));
+            }
+        }
+        return Ok(());
+    };
+    let keys = ["curve_radius_m", "cant_mm", "transition_m"];
+    curve
+        .check(spec.end_m - spec.start_m)
+        .map_err(|(k, why)| source.error(row, keys[k], why))
+}
+
+/// The curve a segment gives (none: straight).
+fn curve_of(spec: &SegmentSpec) -> Option<Curve> {
+    let radius = spec.curve_radius_m?;
+    Some(Curve::new(
+        radius,
+        1e-3 * spec.cant_mm.unwrap_or(0.0),
+        spec.transition_m.unwrap_or(0.0),
+    ))
+}
+
 /// A row as its source counts them (inline tables from 0, table rows from 1).
 fn display_row(source: Source, row: usize) -> usize {
     match source {
@@ -313,6 +368,7 @@ pub fn resolve(route: &Route) -> Vec<Segment> {
             settlement_scale: ballast.settlement_scale,
             variability_cov: ballast.variability_cov,
             speed_limit_kmh: None,
+            curve: None,
         }];
     }
     route
@@ -327,6 +383,7 @@ pub fn resolve(route: &Route) -> Vec<Segment> {
             settlement_scale: spec.settlement_scale.unwrap_or(ballast.settlement_scale),
             variability_cov: spec.variability_cov.unwrap_or(ballast.variability_cov),
             speed_limit_kmh: spec.speed_limit_kmh,
+            curve: curve_of(spec),
         })
         .collect()
 }
@@ -485,6 +542,27 @@ mod tests {
                 "route.segment[0].section_m: 100 m differs from route.section_m",
             ),
             (inline(&["start_m = 0\nend_m = 1000\ncolour = 1"]), "colour"),
+            (
+                inline(&["start_m = 0\nend_m = 1000\ncurve_radius_m = -120"]),
+                "route.segment[0].curve_radius_m: -120 m is out of range; allowed |R| >= 150 m",
+            ),
+            (
+                inline(&["start_m = 0\nend_m = 1000\ncurve_radius_m = 400\ncant_mm = 210"]),
+                "route.segment[0].cant_mm: 210 mm is out of range; allowed [0, 200] mm",
+            ),
+            (
+                inline(&["start_m = 0\nend_m = 1000\ncurve_radius_m = 400\ntransition_m = 600"]),
+                "route.segment[0].transition_m: transitions of 600 m and 600 m must be >= 0 and \
+                 fit in the curve's 1000 m",
+            ),
+            (
+                inline(&["start_m = 0\nend_m = 1000\ncant_mm = 50"]),
+                "route.segment[0].cant_mm: is given without curve_radius_m",
+            ),
+            (
+                inline(&["start_m = 0\nend_m = 1000\ncurve_radius_m = 400"]),
+                "route.segment[0].curve_radius_m: curves act through the lateral channel",
+            ),
         ];
         for (text, needle) in cases {
             let message = refused(&text, "s.toml");

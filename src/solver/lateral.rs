@@ -9,7 +9,7 @@
 //! positive, ψ nose-left.
 //!
 //! **Curves** (Hunt 1986 §3.6 after Elkins & Gostling; Garg & Dukkipati ch. 7; Iwnicki's
-//! handbook ch. 8; docs/vehicle-models.md §10). On a curved layout ([`Layout`]) the coordinates
+//! handbook ch. 8; docs/vehicle-models.md §11). On a curved layout ([`Layout`]) the coordinates
 //! follow the design track: y_i and ψ_i of a wheelset are measured from the track centreline
 //! and direction at its own position, the body's at the body centre. The curvature k(x) and the
 //! cant angle φ(x) then enter as (a) the inertial and gravity terms m(g sin φ − v² k cos φ) on

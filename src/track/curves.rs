@@ -1,5 +1,5 @@
 //! The design horizontal geometry of the track: curvature and cant along the route
-//! (docs/track-models.md §10).
+//! (docs/vehicle-models.md §11).
 //!
 //! A curve has a signed curvature k = 1/R (positive = curving left in the direction of running)
 //! and a cant h (the outer rail's elevation over the inner one, mm at the edges). Clothoid
@@ -50,37 +50,50 @@ impl Curve {
         }
     }
 
-    /// Checks radius, cant and the transitions against a stretch of `length_m`; messages name
-    /// `context` and the keys `radius_key`, `cant_key`, `transition_key`.
-    pub fn validate(&self, length_m: f64, context: &str, keys: [&str; 3]) -> Result<()> {
-        let [radius_key, cant_key, transition_key] = keys;
+    /// Checks radius, cant and the transitions against a curve of `length_m`; an error gives
+    /// which value is wrong (0 radius, 1 cant, 2 transitions) and why.
+    pub fn check(&self, length_m: f64) -> std::result::Result<(), (usize, String)> {
         let radius = 1.0 / self.curvature_per_m;
         if !(radius.is_finite() && radius.abs() >= MIN_RADIUS_M) {
-            return Err(Error::input(format!(
-                "{context}{radius_key} = {radius} m: the radius must be at least {MIN_RADIUS_M} m \
-                 in magnitude (positive curving left, negative right)"
-            )));
+            return Err((
+                0,
+                format!(
+                    "{radius} m is out of range; allowed |R| >= {MIN_RADIUS_M} m (positive \
+                     curving left, negative right)"
+                ),
+            ));
         }
         if !(self.cant_m.is_finite() && (0.0..=MAX_CANT_M).contains(&self.cant_m)) {
-            return Err(Error::input(format!(
-                "{context}{cant_key} = {} mm is out of range; allowed [0, {}] mm",
-                self.cant_m * 1e3,
-                MAX_CANT_M * 1e3
-            )));
+            return Err((
+                1,
+                format!(
+                    "{} mm is out of range; allowed [0, {}] mm",
+                    self.cant_m * 1e3,
+                    MAX_CANT_M * 1e3
+                ),
+            ));
         }
-        let transitions = self.entry_m + self.exit_m;
         let fits = [self.entry_m, self.exit_m]
             .iter()
             .all(|t| t.is_finite() && *t >= 0.0)
-            && transitions <= length_m + 1e-9;
+            && self.entry_m + self.exit_m <= length_m + 1e-9;
         if !fits {
-            return Err(Error::input(format!(
-                "{context}{transition_key}: transitions of {} m and {} m must be >= 0 and fit in \
-                 the curve's {length_m} m",
-                self.entry_m, self.exit_m
-            )));
+            return Err((
+                2,
+                format!(
+                    "transitions of {} m and {} m must be >= 0 and fit in the curve's {length_m} m",
+                    self.entry_m, self.exit_m
+                ),
+            ));
         }
         Ok(())
+    }
+
+    /// [`Curve::check`] with the values named `keys` (radius, cant, transition) after
+    /// `context`: "{context}{key}: {why}".
+    pub fn validate(&self, length_m: f64, context: &str, keys: [&str; 3]) -> Result<()> {
+        self.check(length_m)
+            .map_err(|(k, why)| Error::input(format!("{context}{}: {why}", keys[k])))
     }
 }
 
@@ -288,10 +301,10 @@ mod tests {
             message
                 .unwrap_err()
                 .to_string()
-                .contains("curve_radius_m = 100 m")
+                .contains("row 1: curve_radius_m: 100 m")
         );
         let cant = Curve::new(300.0, 0.25, 0.0).validate(50.0, "", ["r", "cant_mm", "t"]);
-        assert!(cant.unwrap_err().to_string().contains("cant_mm = 250 mm"));
+        assert!(cant.unwrap_err().to_string().contains("cant_mm: 250 mm"));
         let long = Curve::new(300.0, 0.1, 30.0).validate(50.0, "", ["r", "c", "transition_m"]);
         assert!(long.unwrap_err().to_string().contains("transition_m"));
     }
