@@ -240,3 +240,40 @@ fn pass_reports_cant_deficiency_and_steady_curving() {
     let (ok, _, stderr) = trackdet(&long);
     assert!(!ok && stderr.contains("--transition-m"), "{stderr}");
 }
+
+#[test]
+fn the_curved_route_example_shifts_the_alignment_most_in_the_tight_curve() {
+    use trackdet::engine::{Item, plan};
+    use trackdet::scenario::Scenario;
+    let (mut scenario, _) = Scenario::example("curved-route").unwrap();
+    scenario.realisations = 1;
+    scenario.horizon_years = 2.0;
+    scenario.policies.truncate(1);
+    let plan = plan(scenario, "curved-route.toml").unwrap();
+    let item = Item {
+        policy: 0,
+        realisation: 0,
+    };
+    let cycles = plan.item_tables(item, &plan.run_item(item).unwrap()).cycles;
+    let (cycle, segment) = (
+        cycles.i64s("cycle").unwrap(),
+        cycles.strs("segment").unwrap(),
+    );
+    let shift = cycles.f64s("mean_lateral_shift_mm").unwrap();
+    let last = *cycle.iter().max().unwrap();
+    let mean = |name: &str| {
+        let values: Vec<f64> = (0..cycles.rows())
+            .filter(|&r| cycle[r] == last && segment[r] == name)
+            .map(|r| shift[r])
+            .collect();
+        values.iter().sum::<f64>() / values.len() as f64
+    };
+    let tight = mean("tight-curve");
+    for other in ["straight", "tangent", "wide-curve"] {
+        assert!(
+            tight > 2.0 * mean(other),
+            "tight {tight} mm, {other} {} mm",
+            mean(other)
+        );
+    }
+}
