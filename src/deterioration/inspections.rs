@@ -633,7 +633,7 @@ mod tests {
                 .collect(),
             states: vec![SleeperState::default(); n],
             beta_per_m: 1.0,
-            seat_stiffness_n_per_m: 60e6,
+            seat_stiffness_n_per_m: vec![60e6; n],
             section: vec![None; n],
             spans: vec![(40, 80)],
             settlement_scale: vec![1.0; n],

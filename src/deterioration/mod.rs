@@ -189,10 +189,13 @@ struct Sleepers {
     /// Level change since the start (m, up positive).
     change_m: Vec<f64>,
     states: Vec<SleeperState>,
-    /// Beam-on-foundation wavenumber of the track (1/m), for the loaded running surface.
+    /// Beam-on-foundation wavenumber of the track (1/m), for the loaded running surface: the
+    /// solver's base track's (a track layout keeps one rail; the smoothing of the level
+    /// changes near a change of foundation takes the base foundation's length [M]).
     beta_per_m: f64,
-    /// Support stiffness under one rail seat (N/m), for the static deflection of deflection laws.
-    seat_stiffness_n_per_m: f64,
+    /// Support stiffness under each sleeper's rail seat (N/m, its track's), for the static
+    /// deflection of deflection laws.
+    seat_stiffness_n_per_m: Vec<f64>,
     /// Section of each sleeper (`None` past the last section kept by the indices).
     section: Vec<Option<usize>>,
     /// Sleeper index range of each section.
@@ -239,6 +242,13 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
     maintenance_rng: &mut M,
 ) -> Result<Outcome> {
     check(settings, traffic)?;
+    if settings.lateral.is_some() && !solver.layout.is_uniform() {
+        return Err(Error::input(
+            "a change of track along the route with the alignment channel on (lateral = true) \
+             is not supported yet (the lateral passes take one lateral track); give every \
+             segment the route's track or turn lateral off",
+        ));
+    }
     let base = profile.vertical_with_defects();
     let ranges = quality::section_ranges(profile.len(), profile.dx_m, settings.section_m)?;
     let sleepers = route_sleepers(profile, solver, &base, settings, &ranges, ballast_rng)?;
@@ -817,7 +827,10 @@ fn route_sleepers<R: Rng + ?Sized>(
             .collect(),
         section_limit_m_s,
         beta_per_m: (foundation / (4.0 * bending)).powf(0.25),
-        seat_stiffness_n_per_m: foundation * spacing,
+        seat_stiffness_n_per_m: x_m
+            .iter()
+            .map(|&x| solver.layout.track_at(x).series_foundation_n_per_m2() * spacing)
+            .collect(),
         section,
         spans,
         change_m,
@@ -1175,7 +1188,7 @@ fn settle(
                     forces.static_axle_n[t][axle],
                     statics,
                     forces.peak_n[t][i],
-                    statics / sleepers.seat_stiffness_n_per_m,
+                    statics / sleepers.seat_stiffness_n_per_m[s],
                 )?;
                 blocks.push(LoadBlock::new(load, item.vehicles_per_cycle));
             }

@@ -1028,7 +1028,7 @@ fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
             change_m: vec![0.0],
             states: vec![SleeperState::default()],
             beta_per_m: 1.0,
-            seat_stiffness_n_per_m: seat_stiffness,
+            seat_stiffness_n_per_m: vec![seat_stiffness],
             section: vec![None],
             spans: vec![],
             settlement_scale: vec![1.0],

@@ -46,7 +46,7 @@ use crate::psd::{Band, Psd};
 use crate::rng::{self, Label};
 use crate::scenario::{Ballast, DefectLimits, Scenario};
 use crate::settlement::Law;
-use crate::solver::{Options, Solver};
+use crate::solver::{Options, Piece, Solver, TrackLayout};
 use crate::track::Track;
 use crate::vehicle::Vehicle;
 
@@ -144,13 +144,11 @@ pub fn plan(scenario: Scenario, file: &str) -> Result<Plan> {
         defects: scenario.defect_specs(file)?,
         amplitudes: Amplitudes::Fixed,
     };
-    let track =
-        Track::load(&route.track).map_err(|e| Error::input(format!("{file}: route.track: {e}")))?;
     let options = Options {
         integrator: route.integrator,
         ..Options::default()
     };
-    let solver = Solver::new(route.solver, track, options);
+    let solver = Solver::on_layout(route.solver, track_layout(&scenario, file)?, options);
     let policies = scenario
         .policies
         .iter()
@@ -292,6 +290,31 @@ pub fn settings(
     }
 }
 
+/// The tracks along the route: the route's track, or each segment's from its start (route
+/// metres are the synthesised profile's, which starts at 0); segments whose tracks cannot share
+/// a pass are refused naming them.
+fn track_layout(scenario: &Scenario, file: &str) -> Result<TrackLayout> {
+    let route = &scenario.route;
+    let load = |name: &str, key: &str| {
+        Track::load(name).map_err(|e| Error::input(format!("{file}: {key}: {e}")))
+    };
+    if route.segment.is_empty() {
+        return Ok(TrackLayout::uniform(load(&route.track, "route.track")?));
+    }
+    let pieces = scenario
+        .segments()
+        .into_iter()
+        .map(|s| {
+            Ok(Piece {
+                start_m: s.start_m,
+                track: load(&s.track, &format!("segment '{}' track", s.label))?,
+                label: s.label,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    TrackLayout::new(pieces).map_err(|e| Error::input(format!("{file}: route.segments: {e}")))
+}
+
 /// The scenario's segments as the loop's stretches; none when the scenario gives no segments
 /// (the route's values everywhere, as before segments existed).
 fn stretches(scenario: &Scenario) -> Vec<Stretch> {
@@ -329,6 +352,10 @@ impl Plan {
             vertical_psd: Option<&'a Psd>,
             lateral_psd: Option<&'a Psd>,
             vehicles: Vec<Vec<&'a Vehicle>>,
+            /// The tracks of a layout after the first (none on one track: old fingerprints
+            /// unchanged).
+            #[serde(skip_serializing_if = "Vec::is_empty")]
+            layout_tracks: Vec<&'a crate::track::TrackData>,
         }
         let inputs = Inputs {
             trackdet_version: env!("CARGO_PKG_VERSION"),
@@ -343,6 +370,10 @@ impl Plan {
                 .policies
                 .iter()
                 .map(|p| p.traffic.iter().map(|t| &t.vehicle).collect())
+                .collect(),
+            layout_tracks: self.solver.layout.tracks()[1..]
+                .iter()
+                .map(|t| &t.data)
                 .collect(),
         };
         let json = serde_json::to_string(&inputs).expect("the inputs serialise");

@@ -255,7 +255,7 @@ pub fn validate(specs: &[SegmentSpec], route: &Route, source: Source) -> Result<
             return Err(source.error(row, "name", "must not be blank"));
         }
         if let Some(track) = &spec.track {
-            check_track(track, route, source, row)?;
+            check_track(track, source, row)?;
         }
     }
     let last = specs.len() - 1;
@@ -274,21 +274,11 @@ pub fn validate(specs: &[SegmentSpec], route: &Route, source: Source) -> Result<
     Ok(())
 }
 
-/// A segment's track: one the route cannot load names the row and the column; one other than
-/// the route's is refused (the solvers take one track per pass today).
-fn check_track(track: &str, route: &Route, source: Source, row: usize) -> Result<()> {
+/// A segment's track: one that cannot be loaded names the row and the column. Whether the
+/// tracks of the segments can share a pass (one rail and sleeper grid) is the solver's check
+/// (`solver::TrackLayout`), run when the scenario is planned.
+fn check_track(track: &str, source: Source, row: usize) -> Result<()> {
     crate::track::Track::load(track).map_err(|e| source.error(row, "track", e))?;
-    if track != route.track {
-        return Err(source.error(
-            row,
-            "track",
-            format!(
-                "'{track}' differs from route.track = '{}'; a change of track inside a pass is \
-                 not supported yet (give a formation's difference as settlement_scale)",
-                route.track
-            ),
-        ));
-    }
     Ok(())
 }
 
@@ -463,10 +453,6 @@ mod tests {
             (
                 inline(&["start_m = 0\nend_m = 1000\ntrack = \"no-such-track\""]),
                 "route.segment[0].track: unknown track 'no-such-track'",
-            ),
-            (
-                inline(&["start_m = 0\nend_m = 1000\ntrack = \"hunt-no-pads\""]),
-                "route.segment[0].track: 'hunt-no-pads' differs from route.track",
             ),
             (
                 inline(&["start_m = 0\nend_m = 1000\nsettlement_scale = 0"]),

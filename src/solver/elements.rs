@@ -51,6 +51,13 @@ impl ViscousState {
         }
     }
 
+    /// Changes the damping coefficient (N s/m), the history kept: a wheel's lumped track
+    /// damper when the wheel passes onto another track (`solver::TrackLayout`).
+    #[inline]
+    pub fn set_damping(&mut self, damping_n_s_per_m: f64) {
+        self.damping = damping_n_s_per_m;
+    }
+
     /// Force at deflection `x_m` (N); advances the history.
     #[inline]
     pub fn force(&mut self, x_m: f64, dt_s: f64) -> f64 {

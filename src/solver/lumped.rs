@@ -16,9 +16,10 @@ use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tange
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    Histories, Integrator, Options, PassResult, SleeperLoads, StepSizes, Summary, check_contacts,
-    check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue, pass_extent,
-    profile_step_bound, sleeper_grid, step_count, step_size, track_acceleration_between,
+    Histories, Integrator, Options, PassResult, SleeperLoads, StepSizes, Summary, TrackLayout,
+    check_contacts, check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue,
+    pass_extent, profile_step_bound, sleeper_grid, step_count, step_size,
+    track_acceleration_between,
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
@@ -63,7 +64,6 @@ pub struct LumpedPass {
     model: RailModel,
     track: Track,
     lumped: LumpedTrack,
-    influence: InfluenceLine,
     speed_m_s: f64,
     dt_s: f64,
     /// Fast integrator (step by accuracy, defects resolved) or the reference.
@@ -80,9 +80,92 @@ pub struct LumpedPass {
     static_track: Vec<f64>,
     static_loads: Vec<f64>,
     record_histories: bool,
+    /// The tracks along the pass; `lumped` is its base track's.
+    along: Along,
+}
+
+/// The lumped track and the sleeper influence line of each track of a layout: a wheel takes
+/// the track at its position (Hunt's equivalent track of that track, App. I) and spreads its
+/// track force with that track's line.
+#[derive(Debug, Clone)]
+struct Along {
+    layout: TrackLayout,
+    lumped: Vec<LumpedTrack>,
+    lines: Vec<InfluenceLine>,
+}
+
+impl Along {
+    fn new(layout: &TrackLayout) -> Along {
+        Along {
+            layout: layout.clone(),
+            lumped: layout.tracks().iter().map(Track::lumped).collect(),
+            lines: layout.tracks().iter().map(influence_line).collect(),
+        }
+    }
+
+    /// Sleepers on each side of a wheel that the widest line reaches.
+    fn reach(&self) -> usize {
+        self.lines
+            .iter()
+            .map(InfluenceLine::reach)
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// The static Hetényi line of `track`'s pad-ballast series foundation.
+fn influence_line(track: &Track) -> InfluenceLine {
+    InfluenceLine::hetenyi(
+        track.series_foundation_n_per_m2(),
+        track.data.rail.bending_stiffness_n_m2,
+        track.spacing_m(),
+        track.sleeper_offset_m(),
+    )
 }
 
 impl LumpedPass {
+    /// [`LumpedPass::new`] on the base track of `layout`, each wheel then taking the track at
+    /// its position; the step is the smallest any of its tracks needs (the coarse step too),
+    /// the ring-down the longest.
+    pub fn on_layout(
+        model: RailModel,
+        layout: &TrackLayout,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+        options: &Options,
+    ) -> Result<LumpedPass> {
+        let mut pass = LumpedPass::new(
+            model.clone(),
+            layout.base(),
+            speed_m_s,
+            profile_dx_m,
+            options,
+        )?;
+        if layout.is_uniform() {
+            return Ok(pass);
+        }
+        for track in &layout.tracks()[1..] {
+            let other = LumpedPass::new(model.clone(), track, speed_m_s, profile_dx_m, options)?;
+            pass.dt_s = pass.dt_s.min(other.dt_s);
+            pass.coarse_limit_s = pass.coarse_limit_s.min(other.coarse_limit_s);
+            pass.ring_down_s = pass.ring_down_s.max(other.ring_down_s);
+        }
+        pass.along = Along::new(layout);
+        Ok(pass)
+    }
+
+    /// The lumped track under a wheel at `x_m`.
+    #[inline]
+    fn lumped_at(&self, x_m: f64) -> &LumpedTrack {
+        &self.along.lumped[self.along.layout.index_at(x_m)]
+    }
+
+    /// The sleeper influence line of the track under a wheel at `x_m`.
+    #[inline]
+    fn line_at(&self, x_m: f64) -> &InfluenceLine {
+        &self.along.lines[self.along.layout.index_at(x_m)]
+    }
+
     /// Static state, influence line and step for `model` on `track` at `speed_m_s`.
     pub fn new(
         model: RailModel,
@@ -123,20 +206,14 @@ impl LumpedPass {
             options.dt_s,
             &context,
         )?;
-        let influence = InfluenceLine::hetenyi(
-            track.series_foundation_n_per_m2(),
-            track.data.rail.bending_stiffness_n_m2,
-            track.spacing_m(),
-            track.sleeper_offset_m(),
-        );
         Ok(LumpedPass {
+            along: Along::new(&TrackLayout::uniform(track.clone())),
             static_vehicle: state.as_slice()[..n].to_vec(),
             static_track: state.as_slice()[n..].to_vec(),
             static_loads: loads,
             model,
             track: track.clone(),
             lumped,
-            influence,
             speed_m_s,
             dt_s,
             integrator: options.integrator,
@@ -304,7 +381,7 @@ impl LumpedPass {
     /// The static state with every buffer of the time loop allocated.
     fn initial_state(&self) -> LumpedState {
         let wheels = self.model.wheels.len();
-        let reach = self.influence.reach() as i64;
+        let reach = self.along.reach() as i64;
         let span = ((self.model.length_m() / self.track.spacing_m()).ceil() as i64 + 2 * reach + 4)
             as usize;
         LumpedState {
@@ -337,9 +414,10 @@ impl LumpedPass {
         summary: &mut Summary,
     ) {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
-        let track = &self.lumped;
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
+            let track = self.lumped_at(x);
+            state.dampers[j].set_damping(track.damping_n_s_per_m);
             let y = state.y[j];
             let p = hertz_force_n(state.vehicle.current[wheel.dof] - y, g);
             state.axle_x[j] = x;
@@ -369,7 +447,7 @@ impl LumpedPass {
     ) {
         let spacing = self.track.spacing_m();
         let offset = self.track.sleeper_offset_m();
-        let reach = self.influence.reach() as i64;
+        let reach = self.along.reach() as i64;
         let LumpedState {
             axle_x,
             contact,
@@ -386,7 +464,7 @@ impl LumpedPass {
             .zip(track_force.iter())
             .zip(&self.static_loads)
         {
-            self.influence.for_each(x, |index, weight| {
+            self.line_at(x).for_each(x, |index, weight| {
                 let slot = (index - low) as usize;
                 dynamic_buffer[slot] += weight * force;
                 static_buffer[slot] += weight * reference;
@@ -409,10 +487,11 @@ impl LumpedPass {
         }
     }
 
-    /// Central difference of the lumped track masses: M_t ÿ = P - F.
+    /// Central difference of the lumped track masses: M_t ÿ = P - F (M_t of the track under
+    /// each wheel).
     fn advance_track(&self, state: &mut LumpedState, steps: StepSizes) {
-        let mass = self.lumped.mass_kg;
         for j in 0..state.y.len() {
+            let mass = self.lumped_at(state.axle_x[j]).mass_kg;
             let next = steps.central_difference(
                 state.y[j],
                 state.y_previous[j],

@@ -16,6 +16,7 @@ pub mod contact;
 pub mod elements;
 pub mod lateral;
 pub mod lateral_modes;
+pub mod layout;
 pub mod lumped;
 pub mod statics;
 pub mod vehicle_state;
@@ -24,6 +25,8 @@ use crate::error::{Error, Result};
 use crate::profile::{Cursor, Geometry};
 use crate::track::Track;
 use crate::vehicle::{RailModel, Vehicle};
+
+pub use layout::{Piece, TrackLayout};
 
 /// Which track model a pass uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,8 +91,11 @@ impl Default for Options {
 #[derive(Debug, Clone)]
 pub struct Solver {
     pub kind: SolverKind,
+    /// The track of the pass statics: the layout's first (`layout.base()`).
     pub track: Track,
     pub options: Options,
+    /// The tracks along the pass (uniform: `track` everywhere).
+    pub layout: TrackLayout,
 }
 
 /// Per-wheel force histories of a pass.
@@ -298,10 +304,16 @@ impl Prepared {
 
 impl Solver {
     pub fn new(kind: SolverKind, track: Track, options: Options) -> Solver {
+        Solver::on_layout(kind, TrackLayout::uniform(track), options)
+    }
+
+    /// A solver whose track changes along the pass ([`TrackLayout`]).
+    pub fn on_layout(kind: SolverKind, layout: TrackLayout, options: Options) -> Solver {
         Solver {
             kind,
-            track,
+            track: layout.base().clone(),
             options,
+            layout,
         }
     }
 
@@ -321,16 +333,16 @@ impl Solver {
         }
         let model = vehicle.rail_model();
         let pass = match self.kind {
-            SolverKind::Lumped => PreparedPass::Lumped(Box::new(lumped::LumpedPass::new(
+            SolverKind::Lumped => PreparedPass::Lumped(Box::new(lumped::LumpedPass::on_layout(
                 model,
-                &self.track,
+                &self.layout,
                 speed_m_s,
                 profile_dx_m,
                 &self.options,
             )?)),
-            SolverKind::Beam => PreparedPass::Beam(Box::new(beam::BeamPass::new(
+            SolverKind::Beam => PreparedPass::Beam(Box::new(beam::BeamPass::on_layout(
                 model,
-                &self.track,
+                &self.layout,
                 speed_m_s,
                 profile_dx_m,
                 &self.options,

@@ -47,7 +47,7 @@ use self::modal::{ModalRail, Propagator, stability_bound};
 use self::spectral::SleeperTransform;
 use self::statics::Coefficients;
 use super::statics::equilibrium;
-use super::{Integrator, Options, damped_stability_limit, step_size};
+use super::{Integrator, Options, TrackLayout, damped_stability_limit, step_size};
 use crate::error::{Error, Result};
 use crate::track::{InfluenceLine, Seat, Track};
 use crate::vehicle::RailModel;
@@ -101,7 +101,10 @@ pub struct BeamPass {
     static_sleepers: Vec<f64>,
     static_ballast: Vec<f64>,
     static_loads: Vec<f64>,
-    static_influence: InfluenceLine,
+    /// The static rail-seat influence line of each track of `layout` (entry 0 the base's).
+    static_lines: Vec<InfluenceLine>,
+    /// The tracks along the pass: each ground sleeper's seat is its track's.
+    layout: TrackLayout,
     /// Two-step propagator of the rail modal blocks for `dt_s`.
     propagator: Propagator,
     /// The AVX2/FMA shape-table kernels may be used (detected at run time). They round the
@@ -120,7 +123,59 @@ pub struct BeamPass {
 }
 
 impl BeamPass {
+    /// A pass on one track everywhere.
     pub fn new(
+        model: RailModel,
+        track: &Track,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+        options: &Options,
+    ) -> Result<BeamPass> {
+        BeamPass::on_layout(
+            model,
+            &TrackLayout::uniform(track.clone()),
+            speed_m_s,
+            profile_dx_m,
+            options,
+        )
+    }
+
+    /// A pass whose seats follow `layout`: statics on its base track, each track's static
+    /// influence line, and the smallest step any of its tracks needs (each track's uniform
+    /// pass chooses and checks its own; a user step is checked against every one).
+    pub fn on_layout(
+        model: RailModel,
+        layout: &TrackLayout,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+        options: &Options,
+    ) -> Result<BeamPass> {
+        let mut pass = BeamPass::uniform(
+            model.clone(),
+            layout.base(),
+            speed_m_s,
+            profile_dx_m,
+            options,
+        )?;
+        if layout.is_uniform() {
+            return Ok(pass);
+        }
+        let mut dt_s = pass.dt_s;
+        for track in &layout.tracks()[1..] {
+            let other = BeamPass::uniform(model.clone(), track, speed_m_s, profile_dx_m, options)?;
+            dt_s = dt_s.min(other.dt_s);
+            pass.static_lines.extend(other.static_lines);
+        }
+        pass.layout = layout.clone();
+        Ok(if dt_s < pass.dt_s {
+            pass.with_dt_s(dt_s)
+        } else {
+            pass
+        })
+    }
+
+    /// A pass on `track` everywhere.
+    fn uniform(
         model: RailModel,
         track: &Track,
         speed_m_s: f64,
@@ -162,7 +217,8 @@ impl BeamPass {
             static_sleepers: Vec::new(),
             static_ballast: Vec::new(),
             static_loads: Vec::new(),
-            static_influence: InfluenceLine::from_phases(spacing, 0.0, 0, 1, |_, _| {}),
+            static_lines: Vec::new(),
+            layout: TrackLayout::uniform(track.clone()),
             propagator: Propagator::default(),
             avx2: avx2_available(),
             sin_bay: (0..bays)
@@ -213,8 +269,8 @@ impl BeamPass {
         )?;
         pass.propagator = Propagator::new(&pass.rail, pass.dt_s);
         pass.implicit = pass.implicit_contact();
-        pass.static_influence =
-            pass.static_rail_seat_line(&layout, &stiffness, margin, &context)?;
+        pass.static_lines =
+            vec![pass.static_rail_seat_line(&layout, &stiffness, margin, &context)?];
         Ok(pass)
     }
 
@@ -467,7 +523,7 @@ mod tests {
         length: f64,
         ei: f64,
         kga: Option<f64>,
-        seat: f64,
+        seat: &[f64],
         seats: &[f64],
         s: f64,
     ) -> f64 {
@@ -479,7 +535,7 @@ mod tests {
         };
         let n = seats.len();
         let matrix = DMatrix::from_fn(n, n, |i, j| {
-            g(seats[i], seats[j]) + if i == j { 1.0 / seat } else { 0.0 }
+            g(seats[i], seats[j]) + if i == j { 1.0 / seat[i] } else { 0.0 }
         });
         let load = DVector::from_fn(n, |i, _| g(seats[i], s));
         let reactions = matrix.lu().solve(&load).unwrap();
@@ -527,7 +583,7 @@ mod tests {
                     pass.rail.length_m,
                     r.bending_stiffness_n_m2,
                     shear,
-                    seat,
+                    &vec![seat; seats.len()],
                     &seats,
                     s,
                 ));
@@ -571,5 +627,167 @@ mod tests {
                 assert!(spread / exact_spread > 0.8, "Timoshenko peak to peak");
             }
         }
+    }
+
+    /// Deflection (m) at `x` of an infinite Euler beam (bending stiffness `ei`) on two Winkler
+    /// foundations joined at x = 0, `k1` for x < 0 and `k2` for x > 0 (N/m²), under a unit
+    /// force at `a` (Hetényi 1946 Ch. 2: the semi-infinite solutions joined with w, w', M and
+    /// V continuous). For a > 0 it is the infinite beam on k2, (β₂/2k₂) e^(-β₂|x-a|)
+    /// (cos β₂|x-a| + sin β₂|x-a|), plus a free solution decaying into x > 0,
+    /// e^(-β₂x)(C cos β₂x + D sin β₂x), and on x < 0 e^(β₁x)(A cos β₁x + B sin β₁x); the four
+    /// matching conditions at 0 give A, B, C, D. Derivatives are taken as Re and Im of powers
+    /// of the complex exponents.
+    fn two_foundation_deflection(ei: f64, k1: f64, k2: f64, a: f64, x: f64) -> f64 {
+        use nalgebra::{Complex, Matrix4, Vector4};
+        if a < 0.0 {
+            return two_foundation_deflection(ei, k2, k1, -a, -x);
+        }
+        let (b1, b2) = ((k1 / (4.0 * ei)).powf(0.25), (k2 / (4.0 * ei)).powf(0.25));
+        let left = Complex::new(b1, b1);
+        let right = Complex::new(-b2, b2);
+        let amplitude = b2 / (2.0 * k2);
+        let loaded = |u: f64| amplitude * (-b2 * u).exp() * ((b2 * u).cos() + (b2 * u).sin());
+        let mut m = Matrix4::zeros();
+        let mut rhs = Vector4::zeros();
+        for n in 0..4 {
+            let (l, r) = (left.powi(n), right.powi(n));
+            m[(n as usize, 0)] = l.re;
+            m[(n as usize, 1)] = l.im;
+            m[(n as usize, 2)] = -r.re;
+            m[(n as usize, 3)] = -r.im;
+            // d^n/dx^n of the loaded solution at 0 (x < a: u = a - x).
+            let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+            rhs[n as usize] =
+                amplitude * sign * (Complex::new(1.0, -1.0) * right.powi(n) * (right * a).exp()).re;
+        }
+        let c = m
+            .lu()
+            .solve(&rhs)
+            .expect("the matching conditions are regular");
+        if x < 0.0 {
+            (b1 * x).exp() * (c[0] * (b1 * x).cos() + c[1] * (b1 * x).sin())
+        } else {
+            loaded((x - a).abs())
+                + (-b2 * x).exp() * (c[2] * (b2 * x).cos() + c[3] * (b2 * x).sin())
+        }
+    }
+
+    #[test]
+    fn the_two_foundation_closed_form_is_hetenyis_beam_away_from_the_step() {
+        let (ei, k): (f64, f64) = (4.87e6, 57e6);
+        let beta = (k / (4.0 * ei)).powf(0.25);
+        let single =
+            |u: f64| beta / (2.0 * k) * (-beta * u).exp() * ((beta * u).cos() + (beta * u).sin());
+        for (a, x) in [(0.5, 0.5), (0.5, -1.0), (-2.0, 0.3), (1.0, 4.0)] {
+            let w = two_foundation_deflection(ei, k, k, a, x);
+            assert!(
+                (w - single((x - a).abs())).abs() < 1e-12 * single(0.0),
+                "{a} {x}"
+            );
+        }
+        // Far on the stiff side the load sees the stiff foundation alone.
+        let far = two_foundation_deflection(ei, k, 4.0 * k, 12.0, 12.0);
+        let stiff = (4.0 * k / (4.0 * ei)).powf(0.25) / (2.0 * 4.0 * k);
+        assert!((far / stiff - 1.0).abs() < 1e-6, "{far} vs {stiff}");
+        // w, w', w'' continuous at the step (central differences across it).
+        let h = 1e-4;
+        let w = |x: f64| two_foundation_deflection(ei, k, 4.0 * k, 0.3, x);
+        assert!((w(-h) - w(h)).abs() < 1e-3 * w(0.0));
+        let slope = |x: f64| (w(x + h) - w(x - h)) / (2.0 * h);
+        assert!((slope(-2.0 * h) - slope(2.0 * h)).abs() < 1e-3 * beta * w(0.0));
+    }
+
+    #[test]
+    fn a_static_load_near_a_stiffness_step_matches_the_two_foundation_beam() {
+        // Euler rail (the closed form's) on hunt-standard seats, the ballast four times
+        // stiffer from the step on: the window's static system with per-sleeper seats against
+        // Hetényi's two joined Winkler foundations (seat stiffness smeared over the spacing)
+        // and against the same discrete supports in closed form (hinged beam Green's function).
+        // The discrete closed form is the same problem (the modes' error only, 1 %); the
+        // continuous foundation differs from discrete seats by a few per cent at β l ≈ 0.9 to
+        // 1.2, most next to the step, whose place inside its bay the smearing cannot say.
+        let soft = Track::load("hunt-standard").unwrap();
+        let mut stiff = soft.clone();
+        stiff.seat.ballast_stiffness_n_per_m *= 4.0;
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let options = Options {
+            beam_theory: BeamTheory::Euler,
+            ..Options::default()
+        };
+        let pass = BeamPass::new(model, &soft, 30.0, 0.1, &options).unwrap();
+        let spacing = soft.spacing_m();
+        let sleepers = pass.reference_sleepers();
+        let centre = sleepers.len() / 2;
+        // Each seat carries its bay: the step lies midway between the last soft and the first
+        // stiff sleeper.
+        let step = sleepers[centre] - 0.5 * spacing;
+        let ei = soft.data.rail.bending_stiffness_n_m2;
+        let (k1, k2) = (
+            soft.series_foundation_n_per_m2(),
+            stiff.series_foundation_n_per_m2(),
+        );
+        let modes = pass.rail.modes;
+        let mut shape = vec![0.0; modes];
+        let deflection = |seats: &[Seat], s: f64, shape: &mut Vec<f64>| {
+            let (layout, k, _) = pass.track_system_on(seats, false, Coefficients::Stiffness);
+            pass.rail.shape(s, shape);
+            let rhs = DVector::from_fn(
+                layout.total(),
+                |i, _| if i < modes { shape[i] } else { 0.0 },
+            );
+            let u = k.lu().solve(&rhs).unwrap();
+            (0..modes).map(|k| shape[k] * u[k]).sum::<f64>()
+        };
+        let stepped: Vec<Seat> = sleepers
+            .iter()
+            .map(|&x| if x < step { soft.seat } else { stiff.seat })
+            .collect();
+        let uniform = vec![soft.seat; sleepers.len()];
+        let springs: Vec<f64> = stepped
+            .iter()
+            .map(|seat| {
+                let (kp, kb) = (seat.pad_stiffness_n_per_m, seat.ballast_stiffness_n_per_m);
+                kp * kb / (kp + kb)
+            })
+            .collect();
+        let mut largest_effect: f64 = 0.0;
+        for offset in [-2.45, -1.05, -0.35, 0.0, 0.2, 0.35, 0.7, 1.4, 2.8] {
+            let s = step + offset;
+            let model_w = deflection(&stepped, s, &mut shape);
+            let model_soft = deflection(&uniform, s, &mut shape);
+            let closed = two_foundation_deflection(ei, k1, k2, offset, offset);
+            let closed_soft = two_foundation_deflection(ei, k1, k1, offset, offset);
+            let discrete = discretely_supported_compliance(
+                pass.rail.length_m,
+                ei,
+                None,
+                &springs,
+                &sleepers,
+                s,
+            );
+            eprintln!(
+                "load {offset:+.2} m from the step: model {model_w:.4e}, discrete {discrete:.4e}, \
+                 two foundations {closed:.4e} m/N; step effect model {:.4} closed form {:.4}",
+                model_w / model_soft,
+                closed / closed_soft
+            );
+            assert!(
+                (model_w / discrete - 1.0).abs() < 0.01,
+                "discrete at {offset}"
+            );
+            assert!(
+                (model_w / closed - 1.0).abs() < 0.04,
+                "continuous at {offset}"
+            );
+            assert!(
+                ((model_w / model_soft) / (closed / closed_soft) - 1.0).abs() < 0.04,
+                "step effect at {offset}"
+            );
+            largest_effect = largest_effect.max(1.0 - closed / closed_soft);
+        }
+        // The step changes the deflection far beyond the tolerances above.
+        assert!(largest_effect > 0.3, "{largest_effect}");
     }
 }

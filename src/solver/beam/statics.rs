@@ -12,7 +12,14 @@ use crate::solver::BeamTheory;
 use crate::solver::elements::{hertz_approach_m, hertz_tangent_n_per_m};
 use crate::solver::largest_mass_normalised_eigenvalue;
 use crate::solver::statics::ContactMap;
-use crate::track::InfluenceLine;
+use crate::track::{InfluenceLine, Seat};
+
+/// The coupling of two neighbouring seats' ballast shear springs: their mean (two equal values
+/// give that value exactly).
+#[inline]
+pub(super) fn mean(a: f64, b: f64) -> f64 {
+    0.5 * (a + b)
+}
 
 /// Which coefficients [`BeamPass::track_system`] assembles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,16 +83,29 @@ impl BeamPass {
         with_vehicle: bool,
         coefficients: Coefficients,
     ) -> (Layout, DMatrix<f64>, DVector<f64>) {
+        let seats = vec![self.seat; self.reference_sleepers().len()];
+        self.track_system_on(&seats, with_vehicle, coefficients)
+    }
+
+    /// [`BeamPass::track_system`] with each window sleeper's own seat (`seats`, one per
+    /// reference sleeper). The ballast shear spring between two neighbours is the mean of
+    /// their seats' (equal seats: the seat's value exactly).
+    pub(super) fn track_system_on(
+        &self,
+        seats: &[Seat],
+        with_vehicle: bool,
+        coefficients: Coefficients,
+    ) -> (Layout, DMatrix<f64>, DVector<f64>) {
         let sleepers = self.reference_sleepers();
-        let seat = &self.seat;
-        let has_ballast = seat.ballast_mass_kg > 0.0;
+        let has_ballast = self.seat.ballast_mass_kg > 0.0;
         let layout = Layout {
             vehicle: if with_vehicle { self.model.len() } else { 0 },
             modal: self.rail.coordinates(),
             sleepers: sleepers.len(),
             ballast: if has_ballast { sleepers.len() } else { 0 },
         };
-        let (kp, kb, kf, kw) = match coefficients {
+        // (pad, ballast, subgrade, shear) of one seat.
+        let values = |seat: &Seat| match coefficients {
             Coefficients::Damping => (
                 seat.pad_damping_n_s_per_m,
                 seat.ballast_damping_n_s_per_m,
@@ -121,8 +141,11 @@ impl BeamPass {
                 m[w] = 1.0;
             }
         }
+        let shear = |i: usize| values(&seats[i]).3;
         let mut shape = vec![0.0; modes];
         for (i, &s) in sleepers.iter().enumerate() {
+            let seat = &seats[i];
+            let (kp, kb, kf, kw) = values(seat);
             self.rail.shape(s, &mut shape);
             let sleeper = layout.sleeper(i);
             for a in 0..modes {
@@ -136,13 +159,20 @@ impl BeamPass {
             m[sleeper] = seat.sleeper_mass_kg;
             if has_ballast {
                 let ballast = layout.ballast_dof(i);
+                // Neighbours outside the window are held at zero through the seat's own spring.
+                let left = if i > 0 { mean(shear(i - 1), kw) } else { kw };
+                let right = if i + 1 < sleepers.len() {
+                    mean(kw, shear(i + 1))
+                } else {
+                    kw
+                };
                 k[(sleeper, ballast)] -= kb;
                 k[(ballast, sleeper)] -= kb;
-                k[(ballast, ballast)] += kb + kf + 2.0 * kw;
+                k[(ballast, ballast)] += kb + kf + (left + right);
                 if i + 1 < sleepers.len() {
                     let next = layout.ballast_dof(i + 1);
-                    k[(ballast, next)] -= kw;
-                    k[(next, ballast)] -= kw;
+                    k[(ballast, next)] -= right;
+                    k[(next, ballast)] -= right;
                 }
                 m[ballast] = seat.ballast_mass_kg;
             }

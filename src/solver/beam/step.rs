@@ -12,6 +12,7 @@ use super::BeamPass;
 use super::implicit::{ContactScratch, explicit_weights};
 use super::kernels::{LANES, axpy, backward, dot, forward};
 use super::spectral::Spectrum;
+use super::statics::mean;
 use crate::error::{Error, Result};
 use crate::profile::Geometry;
 use crate::solver::elements::hertz_force_n;
@@ -20,6 +21,7 @@ use crate::solver::{
     BeamTheory, Histories, Integrator, PassResult, SleeperLoads, Summary, check_contacts,
     check_vehicle, divergence, sleeper_grid, step_count, track_acceleration,
 };
+use crate::track::Seat;
 
 /// Where a pass runs: the window origin X0 at t = 0 (ground sleepers at the reference phase),
 /// the front axle's start, the step count and the ground sleepers that ever enter the window.
@@ -83,6 +85,58 @@ struct BeamState {
     static_buffer: Vec<f64>,
     /// The fast path's DFT work space.
     spectrum: Spectrum,
+    /// Each ground sleeper's track (index into the layout's tracks and `seats`).
+    ground_track: Vec<usize>,
+    /// Each track's seat coefficients at this pass's step.
+    seats: Vec<SeatStep>,
+}
+
+/// One track's rail-seat coefficients for the seat stage: the springs and dampers of
+/// `track::Seat` and the central-difference factors Δt²/m of its sleeper and ballast masses.
+#[derive(Debug, Clone, Copy)]
+struct SeatStep {
+    kp: f64,
+    cp: f64,
+    kb: f64,
+    cb: f64,
+    kw: f64,
+    cw: f64,
+    kf: f64,
+    cf: f64,
+    sleeper_step: f64,
+    ballast_step: f64,
+}
+
+impl SeatStep {
+    fn new(seat: &Seat, dt: f64) -> SeatStep {
+        SeatStep {
+            kp: seat.pad_stiffness_n_per_m,
+            cp: seat.pad_damping_n_s_per_m,
+            kb: seat.ballast_stiffness_n_per_m,
+            cb: seat.ballast_damping_n_s_per_m,
+            kw: seat.shear_stiffness_n_per_m,
+            cw: seat.shear_damping_n_s_per_m,
+            kf: seat.subgrade_stiffness_n_per_m,
+            cf: seat.subgrade_damping_n_s_per_m,
+            sleeper_step: dt * dt / seat.sleeper_mass_kg,
+            ballast_step: if seat.ballast_mass_kg > 0.0 {
+                dt * dt / seat.ballast_mass_kg
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// The shear force on a ballast mass at `z` from its neighbours `left` and `right` through
+/// springs (or dampers) `k_left` and `k_right`; equal springs in the form k (2z - l - r).
+#[inline]
+fn coupling(k_left: f64, k_right: f64, z: f64, left: f64, right: f64) -> f64 {
+    if k_left == k_right {
+        k_left * (2.0 * z - left - right)
+    } else {
+        k_left * (z - left) + k_right * (z - right)
+    }
 }
 
 impl BeamState {
@@ -198,7 +252,9 @@ impl BeamPass {
         let bays = self.sin_bay.len();
         let stride = bays.next_multiple_of(LANES);
         let wheels = self.model.wheels.len();
-        let reach = self.static_influence.reach();
+        let reach = self.static_reach();
+        let spacing = self.track.spacing_m();
+        let offset = self.track.sleeper_offset_m();
         BeamState {
             vehicle: VehicleState::at_rest(&self.model, &self.static_vehicle),
             contact: vec![0.0; wheels],
@@ -225,7 +281,28 @@ impl BeamPass {
             zr: levels(&self.static_rail_at_sleepers()),
             static_buffer: vec![0.0; bays + 2 * reach + 4],
             spectrum: self.transform.spectrum(modes),
+            ground_track: (0..course.ground_count)
+                .map(|n| {
+                    let index = course.first_ground + n as i64;
+                    self.layout.index_at(offset + index as f64 * spacing)
+                })
+                .collect(),
+            seats: self
+                .layout
+                .tracks()
+                .iter()
+                .map(|track| SeatStep::new(&track.seat, self.dt_s))
+                .collect(),
         }
+    }
+
+    /// Sleepers on each side of an axle that the static lines reach (the widest line's).
+    fn static_reach(&self) -> usize {
+        self.static_lines
+            .iter()
+            .map(|l| l.reach())
+            .max()
+            .unwrap_or(0)
     }
 
     /// Hertz contact forces from the rail displacement under each wheel, the track
@@ -341,22 +418,12 @@ impl BeamPass {
     /// backward velocities), displacements at n + 1 by central difference. The rail velocity at
     /// a moving sleeper is the backward difference of z_r following it, ∂z_r/∂t - v ∂z_r/∂s.
     fn seat_forces(&self, state: &mut BeamState, window: &Window, dt: f64, summary: &mut Summary) {
-        let seat = &self.seat;
-        let has_ballast = seat.ballast_mass_kg > 0.0;
-        let (kp, cp) = (seat.pad_stiffness_n_per_m, seat.pad_damping_n_s_per_m);
-        let (kb, cb) = (
-            seat.ballast_stiffness_n_per_m,
-            seat.ballast_damping_n_s_per_m,
-        );
-        let sleeper_step = dt * dt / seat.sleeper_mass_kg;
-        let ballast_step = if has_ballast {
-            dt * dt / seat.ballast_mass_kg
-        } else {
-            0.0
-        };
+        let has_ballast = self.seat.ballast_mass_kg > 0.0;
         let inverse_2dt = 1.0 / (2.0 * dt);
         let count = window.count;
         let range = window.base..window.base + count;
+        let seats = &state.seats[..];
+        let track = &state.ground_track[range.clone()];
         let [zs_now, zs_previous, zs_older, zs_next] = &mut state.zs;
         let (zs_now, zs_previous, zs_older, zs_next) = (
             &zs_now[range.clone()],
@@ -384,39 +451,53 @@ impl BeamPass {
             (3.0 * zb_now[n] - 4.0 * zb_previous[n] + zb_older[n]) * inverse_2dt
         };
         for n in 0..count {
+            // Each sleeper's seat is its own track's (`TrackLayout`).
+            let seat = &seats[track[n]];
             let rail_now = rail_z[n];
             zr_now[n] = rail_now;
             let rail_dz = (3.0 * rail_now - 4.0 * zr_previous[n] + zr_older[n]) * inverse_2dt;
             let sleeper_z = zs_now[n];
             let sleeper_dz = (3.0 * sleeper_z - 4.0 * zs_previous[n] + zs_older[n]) * inverse_2dt;
-            let pad = kp * (rail_now - sleeper_z) + cp * (rail_dz - sleeper_dz);
+            let pad = seat.kp * (rail_now - sleeper_z) + seat.cp * (rail_dz - sleeper_dz);
             let (ballast_z, ballast_dz) = if has_ballast {
                 (zb_now[n], ballast_velocity(n))
             } else {
                 (0.0, 0.0)
             };
-            let ballast = kb * (sleeper_z - ballast_z) + cb * (sleeper_dz - ballast_dz);
+            let ballast = seat.kb * (sleeper_z - ballast_z) + seat.cb * (sleeper_dz - ballast_dz);
             pad_force[n] = pad;
             ballast_force[n] = ballast;
-            zs_next[n] = 2.0 * sleeper_z - zs_previous[n] + sleeper_step * (pad - ballast);
+            zs_next[n] = 2.0 * sleeper_z - zs_previous[n] + seat.sleeper_step * (pad - ballast);
             if has_ballast {
-                // Neighbours outside the window are held at zero.
-                let (left, left_dz) = if n > 0 {
-                    (zb_now[n - 1], ballast_velocity(n - 1))
+                // Neighbours outside the window are held at zero (through the seat's own
+                // spring); a spring between two seats is the mean of theirs.
+                let (left, left_dz, kl, cl) = if n > 0 {
+                    let other = &seats[track[n - 1]];
+                    (
+                        zb_now[n - 1],
+                        ballast_velocity(n - 1),
+                        mean(other.kw, seat.kw),
+                        mean(other.cw, seat.cw),
+                    )
                 } else {
-                    (0.0, 0.0)
+                    (0.0, 0.0, seat.kw, seat.cw)
                 };
-                let (right, right_dz) = if n + 1 < count {
-                    (zb_now[n + 1], ballast_velocity(n + 1))
+                let (right, right_dz, kr, cr) = if n + 1 < count {
+                    let other = &seats[track[n + 1]];
+                    (
+                        zb_now[n + 1],
+                        ballast_velocity(n + 1),
+                        mean(seat.kw, other.kw),
+                        mean(seat.cw, other.cw),
+                    )
                 } else {
-                    (0.0, 0.0)
+                    (0.0, 0.0, seat.kw, seat.cw)
                 };
-                let shear = seat.shear_stiffness_n_per_m * (2.0 * ballast_z - left - right)
-                    + seat.shear_damping_n_s_per_m * (2.0 * ballast_dz - left_dz - right_dz);
-                let ground = seat.subgrade_stiffness_n_per_m * ballast_z
-                    + seat.subgrade_damping_n_s_per_m * ballast_dz;
-                zb_next[n] =
-                    2.0 * ballast_z - zb_previous[n] + ballast_step * (ballast - ground - shear);
+                let shear = coupling(kl, kr, ballast_z, left, right)
+                    + coupling(cl, cr, ballast_dz, left_dz, right_dz);
+                let ground = seat.kf * ballast_z + seat.cf * ballast_dz;
+                zb_next[n] = 2.0 * ballast_z - zb_previous[n]
+                    + seat.ballast_step * (ballast - ground - shear);
             }
             summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(ballast);
         }
@@ -442,17 +523,19 @@ impl BeamPass {
     }
 
     /// Per-axle peaks of the window sleepers against their static reference: the influence
-    /// line of each axle's static load, each sleeper assigned to its nearest axle.
+    /// line of each axle's static load (the line of the track under the axle), each sleeper
+    /// assigned to its nearest axle.
     fn record_sleepers(&self, state: &mut BeamState, window: &Window, sleepers: &mut SleeperLoads) {
         let spacing = self.track.spacing_m();
         let offset = self.track.sleeper_offset_m();
-        let reach = self.static_influence.reach() as i64;
+        let reach = self.static_reach() as i64;
         let buffer_low = window.low - reach - 1;
         let slots = state.static_buffer.len();
         let buffer = &mut state.static_buffer;
         buffer.iter_mut().for_each(|value| *value = 0.0);
         for (&x, &reference) in state.axle_x.iter().zip(&self.static_loads) {
-            self.static_influence.for_each(x, |index, weight| {
+            let line = &self.static_lines[self.layout.index_at(x)];
+            line.for_each(x, |index, weight| {
                 let slot = index - buffer_low;
                 if slot >= 0 && (slot as usize) < slots {
                     buffer[slot as usize] += weight * reference;
