@@ -115,7 +115,7 @@ mod tests {
         let split = cycles(short(
             "\nkm_post_start = 10.0\nkm_post_direction = \"decreasing\"",
             "[[route.segment]]\nstart_m = 0\nend_m = 150\nname = \"bridge\"\n\
-             [[route.segment]]\nstart_m = 150\nend_m = 400\n",
+             [[route.segment]]\nstart_m = 150\nend_m = 400\ntrack = \"hunt-standard\"\n",
         ));
         assert!(plain.get("segment").is_none() && plain.get("start_km").is_none());
         for (name, column) in plain.names().iter().zip(plain.columns()) {
@@ -136,6 +136,42 @@ mod tests {
             let start_m = 200.0 * section[row] as f64;
             assert!((start_km[row] - (10.0 - 1e-3 * start_m)).abs() < 1e-12);
             assert!((end_km[row] - (10.0 - 1e-3 * (start_m + 200.0))).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_segment_on_another_track_changes_its_forces_and_one_of_another_rail_is_refused() {
+        let segments = |track: &str| {
+            format!(
+                "[[route.segment]]\nstart_m = 0\nend_m = 200\n\
+                 [[route.segment]]\nstart_m = 200\nend_m = 400\nname = \"soft\"\ntrack = \"{track}\"\n"
+            )
+        };
+        let Err(error) = plan(short("", &segments("xiao-ballasted")), "short.toml") else {
+            panic!("a change of rail is refused")
+        };
+        let error = error.to_string();
+        assert!(
+            error.contains("short.toml: route.segments:")
+                && error.contains("'soft' (track 'xiao-ballasted')")
+                && error.contains("the rail differs"),
+            "{error}"
+        );
+        let plain = cycles(short("", ""));
+        let soft = cycles(short("", &segments("hunt-soft-pads")));
+        let (section, force) = (
+            plain.i64s("section").unwrap(),
+            plain.f64s("peak_ballast_force_kn").unwrap(),
+        );
+        let soft_force = soft.f64s("peak_ballast_force_kn").unwrap();
+        let cycle = plain.i64s("cycle").unwrap();
+        // Cycle 0 (the initial geometry): the sections on soft pads carry less than on the
+        // standard pads (the load spreads over more sleepers); the first section's sleepers lie
+        // before the soft segment, and away from its start (the vehicle has not reached it).
+        for row in (0..plain.rows()).filter(|&r| cycle[r] == 0) {
+            if section[row] == 1 {
+                assert!(soft_force[row] < 0.97 * force[row], "row {row}");
+            }
         }
     }
 }
