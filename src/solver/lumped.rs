@@ -16,9 +16,10 @@ use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tange
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    Histories, Integrator, Options, PassResult, SleeperLoads, StepSizes, Summary, check_contacts,
-    check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue, pass_extent,
-    profile_step_bound, sleeper_grid, step_count, step_size, track_acceleration_between,
+    Histories, Integrator, Options, PassResult, SleeperLoads, StepSizes, Summary, TrackLayout,
+    check_contacts, check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue,
+    pass_extent, profile_step_bound, sleeper_grid, step_count, step_size,
+    track_acceleration_between,
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
@@ -65,7 +66,6 @@ pub struct LumpedPass {
     model: RailModel,
     track: Track,
     lumped: LumpedTrack,
-    influence: InfluenceLine,
     speed_m_s: f64,
     dt_s: f64,
     /// Fast integrator (step by accuracy, defects resolved) or the reference.
@@ -84,9 +84,92 @@ pub struct LumpedPass {
     static_track: Vec<f64>,
     static_loads: Vec<f64>,
     record_histories: bool,
+    /// The tracks along the pass; `lumped` is its base track's.
+    along: Along,
+}
+
+/// The lumped track and the sleeper influence line of each track of a layout: a wheel takes
+/// the track at its position (Hunt's equivalent track of that track, App. I) and spreads its
+/// track force with that track's line.
+#[derive(Debug, Clone)]
+struct Along {
+    layout: TrackLayout,
+    lumped: Vec<LumpedTrack>,
+    lines: Vec<InfluenceLine>,
+}
+
+impl Along {
+    fn new(layout: &TrackLayout) -> Along {
+        Along {
+            layout: layout.clone(),
+            lumped: layout.tracks().iter().map(Track::lumped).collect(),
+            lines: layout.tracks().iter().map(influence_line).collect(),
+        }
+    }
+
+    /// Sleepers on each side of a wheel that the widest line reaches.
+    fn reach(&self) -> usize {
+        self.lines
+            .iter()
+            .map(InfluenceLine::reach)
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// The static Hetényi line of `track`'s pad-ballast series foundation.
+fn influence_line(track: &Track) -> InfluenceLine {
+    InfluenceLine::hetenyi(
+        track.series_foundation_n_per_m2(),
+        track.data.rail.bending_stiffness_n_m2,
+        track.spacing_m(),
+        track.sleeper_offset_m(),
+    )
 }
 
 impl LumpedPass {
+    /// [`LumpedPass::new`] on the base track of `layout`, each wheel then taking the track at
+    /// its position; the step is the smallest any of its tracks needs (the coarse step too),
+    /// the ring-down the longest.
+    pub fn on_layout(
+        model: RailModel,
+        layout: &TrackLayout,
+        speed_m_s: f64,
+        profile_dx_m: f64,
+        options: &Options,
+    ) -> Result<LumpedPass> {
+        let mut pass = LumpedPass::new(
+            model.clone(),
+            layout.base(),
+            speed_m_s,
+            profile_dx_m,
+            options,
+        )?;
+        if layout.is_uniform() {
+            return Ok(pass);
+        }
+        for track in &layout.tracks()[1..] {
+            let other = LumpedPass::new(model.clone(), track, speed_m_s, profile_dx_m, options)?;
+            pass.dt_s = pass.dt_s.min(other.dt_s);
+            pass.coarse_limit_s = pass.coarse_limit_s.min(other.coarse_limit_s);
+            pass.ring_down_s = pass.ring_down_s.max(other.ring_down_s);
+        }
+        pass.along = Along::new(layout);
+        Ok(pass)
+    }
+
+    /// The lumped track under a wheel at `x_m`.
+    #[inline]
+    fn lumped_at(&self, x_m: f64) -> &LumpedTrack {
+        &self.along.lumped[self.along.layout.index_at(x_m)]
+    }
+
+    /// The sleeper influence line of the track under a wheel at `x_m`.
+    #[inline]
+    fn line_at(&self, x_m: f64) -> &InfluenceLine {
+        &self.along.lines[self.along.layout.index_at(x_m)]
+    }
+
     /// Static state, influence line and step for `model` on `track` at `speed_m_s`.
     pub fn new(
         model: RailModel,
@@ -128,20 +211,14 @@ impl LumpedPass {
             options.dt_s,
             &context,
         )?;
-        let influence = InfluenceLine::hetenyi(
-            track.series_foundation_n_per_m2(),
-            track.data.rail.bending_stiffness_n_m2,
-            track.spacing_m(),
-            track.sleeper_offset_m(),
-        );
         Ok(LumpedPass {
+            along: Along::new(&TrackLayout::uniform(track.clone())),
             static_vehicle: state.as_slice()[..n].to_vec(),
             static_track: state.as_slice()[n..].to_vec(),
             static_loads: loads,
             model,
             track: track.clone(),
             lumped,
-            influence,
             speed_m_s,
             dt_s,
             integrator: options.integrator,
@@ -317,7 +394,7 @@ impl LumpedPass {
     /// The static state with every buffer of the time loop allocated.
     fn initial_state(&self) -> LumpedState {
         let wheels = self.model.wheels.len();
-        let reach = self.influence.reach() as i64;
+        let reach = self.along.reach() as i64;
         let span = ((self.model.length_m() / self.track.spacing_m()).ceil() as i64 + 2 * reach + 4)
             as usize;
         LumpedState {
@@ -351,9 +428,10 @@ impl LumpedPass {
         summary: &mut Summary,
     ) {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
-        let track = &self.lumped;
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
+            let track = self.lumped_at(x);
+            state.dampers[j].set_damping(track.damping_n_s_per_m);
             let y = state.y[j];
             let p = hertz_force_n(state.vehicle.current[wheel.dof] - y, g);
             state.axle_x[j] = x;
@@ -383,7 +461,7 @@ impl LumpedPass {
     ) {
         let spacing = self.track.spacing_m();
         let offset = self.track.sleeper_offset_m();
-        let reach = self.influence.reach() as i64;
+        let reach = self.along.reach() as i64;
         let LumpedState {
             axle_x,
             contact,
@@ -400,7 +478,7 @@ impl LumpedPass {
             .zip(track_force.iter())
             .zip(&self.static_loads)
         {
-            let rows = self.influence.rows(x);
+            let rows = self.line_at(x).rows(x);
             let start = (rows.first - low) as usize;
             let end = start + rows.low.len();
             for ((dynamic, fixed), (&a, &b)) in dynamic_buffer[start..end]
@@ -443,17 +521,18 @@ impl LumpedPass {
                 compression_difference_m: compression_previous - 2.0 * compression,
                 track_difference_m: y_previous - 2.0 * y,
                 track_previous_m: y_previous,
-                damper_force_n: state.track_force[j] - self.lumped.stiffness_n_per_m * y,
+                damper_force_n: state.track_force[j]
+                    - self.lumped_at(state.axle_x[j]).stiffness_n_per_m * y,
             };
         }
     }
 
     /// The coarse step's implicit correction of each wheel and its track mass (the explicit
     /// central differences have run): [`implicit_contact_step`] with this wheel's mass, the
-    /// lumped track and the terms kept before the step.
+    /// lumped track under it and the terms kept before the step.
     fn implicit_contact(&self, state: &mut LumpedState, steps: StepSizes) {
-        let track = &self.lumped;
         for (j, wheel) in self.model.wheels.iter().enumerate() {
+            let track = self.lumped_at(state.axle_x[j]);
             let (z, y) = implicit_contact_step(
                 ContactSubsystem {
                     wheel_mass_kg: self.model.dofs[wheel.dof].inertia,
@@ -471,10 +550,11 @@ impl LumpedPass {
         }
     }
 
-    /// Central difference of the lumped track masses: M_t ÿ = P - F.
+    /// Central difference of the lumped track masses: M_t ÿ = P - F (M_t of the track under
+    /// each wheel).
     fn advance_track(&self, state: &mut LumpedState, steps: StepSizes) {
-        let mass = self.lumped.mass_kg;
         for j in 0..state.y.len() {
+            let mass = self.lumped_at(state.axle_x[j]).mass_kg;
             let next = steps.central_difference(
                 state.y[j],
                 state.y_previous[j],
