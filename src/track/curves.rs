@@ -35,6 +35,7 @@ pub struct Curve {
     /// Clothoid length at the curve's entry and at its exit (m): curvature and cant rise from
     /// zero over the entry and fall back over the exit.
     pub entry_m: f64,
+    /// Clothoid length at the exit (m).
     pub exit_m: f64,
 }
 
@@ -138,8 +139,11 @@ impl CurvePoint {
 /// A curve over route positions `start_m .. end_m`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurvedStretch {
+    /// Start of the entry clothoid (m along the route).
     pub start_m: f64,
+    /// End of the exit clothoid (m along the route).
     pub end_m: f64,
+    /// Its curvature, cant and transitions.
     pub curve: Curve,
 }
 

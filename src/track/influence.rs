@@ -105,7 +105,9 @@ impl InfluenceLine {
 pub struct InfluenceRows<'a> {
     /// Index of the sleeper of the first weight.
     pub first: i64,
+    /// The tabulated weights at the grid point below the position.
     pub low: &'a [f64],
+    /// The tabulated weights at the grid point above (interpolated with `low`).
     pub high: &'a [f64],
     t: f64,
 }

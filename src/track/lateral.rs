@@ -110,6 +110,7 @@ impl LateralTrackData {
 /// The lumped lateral track under one wheelset.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LateralTrack {
+    /// The file's lateral values.
     pub data: LateralTrackData,
     /// β_l = (k_b/(4 EI_l))^(1/4) of the track beam (1/m).
     pub beta_per_m: f64,
@@ -125,6 +126,7 @@ pub struct LateralTrack {
     pub influence: InfluenceLine,
     /// Sleeper spacing and the position of sleeper 0 (m).
     pub spacing_m: f64,
+    /// Position of sleeper 0 (m).
     pub offset_m: f64,
 }
 

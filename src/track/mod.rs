@@ -8,6 +8,8 @@
 //! Vertical values are per rail. Owns track data and closed-form track mechanics; depends only on
 //! `error`. Knows nothing of vehicles, solvers or settlement; never prints.
 
+#![warn(missing_docs)]
+
 pub mod curves;
 pub mod influence;
 pub mod lateral;
@@ -72,8 +74,11 @@ pub struct Rail {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Sleepers {
+    /// Sleeper spacing (m).
     pub spacing_m: f64,
+    /// Sleeper mass per rail smeared per metre of track (kg/m); or
     pub mass_kg_per_m: Option<f64>,
+    /// sleeper mass per rail seat (kg), half a sleeper.
     pub mass_kg_per_rail_seat: Option<f64>,
     /// Position of sleeper 0 (m); sleeper i is at offset + i spacing.
     #[serde(default)]
@@ -84,9 +89,13 @@ pub struct Sleepers {
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Layer {
+    /// Smeared stiffness per metre of rail (N/m²).
     pub stiffness_n_per_m2: Option<f64>,
+    /// Smeared damping per metre of rail (N s/m²).
     pub damping_n_s_per_m2: Option<f64>,
+    /// Stiffness per rail seat (N/m).
     pub stiffness_n_per_m: Option<f64>,
+    /// Damping per rail seat (N s/m).
     pub damping_n_s_per_m: Option<f64>,
     /// Pads only: rail tied rigidly to the sleeper.
     #[serde(default)]
@@ -95,6 +104,7 @@ pub struct Layer {
     pub mass_kg: Option<f64>,
     /// Ballast only: shear coupling to the neighbouring ballast mass (N/m, N s/m).
     pub shear_stiffness_n_per_m: Option<f64>,
+    /// Ballast only: damping of that shear coupling (N s/m).
     pub shear_damping_n_s_per_m: Option<f64>,
 }
 
@@ -102,15 +112,24 @@ pub struct Layer {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackData {
+    /// Stable name (built-in tracks are loaded by it).
     pub name: String,
+    /// One line on what the track is.
     #[serde(default)]
     pub description: String,
+    /// Where its values come from.
     pub source: String,
+    /// Confidence markers of the values (H/M/L with reasons, docs/README.md).
     pub confidence: String,
+    /// The rail (per rail).
     pub rail: Rail,
+    /// Sleeper spacing and mass.
     pub sleepers: Sleepers,
+    /// Rail pad (between rail and sleeper).
     pub pad: Layer,
+    /// Ballast (between sleeper and ground or subgrade).
     pub ballast: Layer,
+    /// Subgrade below a Zhai ballast mass; none = the ballast rests on rigid ground.
     pub subgrade: Option<Layer>,
     /// Lateral track (Hunt §2.8 values when absent).
     pub lateral: Option<lateral::LateralTrackData>,
@@ -119,23 +138,34 @@ pub struct TrackData {
 /// Per-rail-seat values of the discrete support (docs/track-models.md §7).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Seat {
+    /// Pad stiffness per rail seat (N/m).
     pub pad_stiffness_n_per_m: f64,
+    /// Pad damping per rail seat (N s/m).
     pub pad_damping_n_s_per_m: f64,
+    /// Sleeper mass per rail seat (kg).
     pub sleeper_mass_kg: f64,
+    /// Ballast stiffness per rail seat (N/m).
     pub ballast_stiffness_n_per_m: f64,
+    /// Ballast damping per rail seat (N s/m).
     pub ballast_damping_n_s_per_m: f64,
     /// Zhai ballast mass (kg); 0 means the ballast spring goes straight to rigid ground.
     pub ballast_mass_kg: f64,
+    /// Shear stiffness between neighbouring ballast masses (N/m).
     pub shear_stiffness_n_per_m: f64,
+    /// Shear damping between neighbouring ballast masses (N s/m).
     pub shear_damping_n_s_per_m: f64,
+    /// Subgrade stiffness under a ballast mass (N/m).
     pub subgrade_stiffness_n_per_m: f64,
+    /// Subgrade damping under a ballast mass (N s/m).
     pub subgrade_damping_n_s_per_m: f64,
 }
 
 /// A validated track: the file's data plus the derived rail-seat values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
+    /// The file's values.
     pub data: TrackData,
+    /// The rail-seat values derived from them.
     pub seat: Seat,
     /// True when the pad is a rigid tie (lumped model uses the k_p -> infinity limit).
     pub rigid_pad: bool,
@@ -332,6 +362,7 @@ impl Track {
         })
     }
 
+    /// The track's name.
     pub fn name(&self) -> &str {
         &self.data.name
     }

@@ -6,6 +6,8 @@
 //! linearised modal analysis. May depend on `track` (modal analysis on a lumped track) and
 //! `error`; knows nothing of solvers, settlement or printing.
 
+#![warn(missing_docs)]
+
 pub mod lateral;
 pub mod model;
 pub mod modes;
@@ -108,13 +110,16 @@ pub struct SuspensionData {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Vehicle {
+    /// Stable name (built-in vehicles are loaded by it).
     pub name: String,
+    /// One line on what the vehicle is.
     #[serde(default)]
     pub description: String,
     /// Where the numbers come from.
     pub source: String,
     /// Confidence markers of the values (H/M/L with reasons).
     pub confidence: String,
+    /// Its layout: bogie vehicle, two-axle vehicle or wheelset only.
     pub kind: Kind,
     /// Car body mass (kg), bogie and two-axle kinds.
     pub body_mass_kg: Option<f64>,

@@ -17,16 +17,22 @@ use super::{GRAVITY_M_PER_S2, Kind, SuspensionData, Vehicle};
 /// What a degree of freedom is (used to name modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DofKind {
+    /// Car body vertical displacement.
     BodyBounce,
+    /// Car body pitch.
     BodyPitch,
+    /// Bogie frame vertical displacement.
     BogieBounce,
+    /// Bogie frame pitch.
     BogiePitch,
+    /// Wheelset vertical displacement.
     Wheelset,
 }
 
 /// One degree of freedom of the per-rail model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dof {
+    /// What it is.
     pub kind: DofKind,
     /// Mass (kg) or pitch inertia (kg m²), per rail.
     pub inertia: f64,
@@ -38,6 +44,7 @@ pub struct Dof {
 /// Viscous damper with optional series stiffness (Hunt Fig 3.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Viscous {
+    /// Damping coefficient (N s/m).
     pub damping_n_s_per_m: f64,
     /// Series stiffness (N/m); infinite for a rigid connection.
     pub series_stiffness_n_per_m: f64,
@@ -47,7 +54,9 @@ pub struct Viscous {
 /// spring (Hunt Fig 3.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction {
+    /// Coulomb limit of the slider (N).
     pub limit_n: f64,
+    /// The stiff spring in series with it (N/m).
     pub series_stiffness_n_per_m: f64,
 }
 
@@ -57,8 +66,11 @@ pub struct Friction {
 pub struct Suspension {
     /// (DOF index, coefficient) pairs: x = sum(c z).
     pub coupling: Vec<(usize, f64)>,
+    /// The linear spring (N/m).
     pub stiffness_n_per_m: f64,
+    /// The viscous damper in parallel, if any.
     pub viscous: Option<Viscous>,
+    /// The friction damper in parallel, if any.
     pub friction: Option<Friction>,
 }
 
@@ -74,8 +86,11 @@ pub struct Wheel {
 /// The assembled per-rail vehicle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RailModel {
+    /// The vehicle's name.
     pub name: String,
+    /// Degrees of freedom, body first.
     pub dofs: Vec<Dof>,
+    /// Suspension elements.
     pub elements: Vec<Suspension>,
     /// Wheels from the front.
     pub wheels: Vec<Wheel>,

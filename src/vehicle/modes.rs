@@ -14,14 +14,18 @@ use crate::track::LumpedTrack;
 /// Friction-damper state for the linearisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrictionState {
+    /// Friction dampers stuck: their series springs act.
     Locked,
+    /// Friction dampers sliding: they carry no stiffness.
     Sliding,
 }
 
 /// One natural mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mode {
+    /// What moves most (e.g. "body bounce").
     pub name: &'static str,
+    /// Undamped natural frequency (Hz).
     pub frequency_hz: f64,
 }
 
