@@ -30,7 +30,9 @@ pub enum Channel {
 /// In the curvature it is the impulse `angle_rad * delta(x - x_m)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Kink {
+    /// Position (m).
     pub x_m: f64,
+    /// Slope jump (rad), right minus left.
     pub angle_rad: f64,
 }
 
@@ -42,24 +44,34 @@ pub enum Defect {
     /// total angle alpha. r(xi) = -d (1 - |xi|/l)^2 with depth d = alpha l / 4.
     /// Reading alpha as the total angle is the [M] choice of docs/irregularities.md §10.1.
     DippedWeld {
+        /// Weld position (m).
         at_m: f64,
+        /// Total kink angle alpha at the weld (rad).
         angle_rad: f64,
+        /// Approach length l on each side (m).
         length_m: f64,
     },
     /// Xiao et al. (2010) eq. 35, compound weld irregularity (CWI): a 1 m long wave of depth
     /// `long_depth_m` with a short 1-cos wave of base `wavelength_m` and depth `depth_m` on top,
     /// the long wave frozen at its junction value under the short wave. Positive = convex.
     XiaoCompound {
+        /// Weld position (m).
         at_m: f64,
+        /// Base of the short wave (m).
         wavelength_m: f64,
+        /// Depth of the short wave (m).
         depth_m: f64,
+        /// Depth of the 1 m long wave (m).
         long_depth_m: f64,
     },
     /// Xiao et al. (2010) single weld irregularity (SWI): one 1-cos bump of base `wavelength_m`
     /// and height `depth_m` centred on the weld (positive convex, negative a dip).
     XiaoSingle {
+        /// Weld position (m).
         at_m: f64,
+        /// Base of the bump (m).
         wavelength_m: f64,
+        /// Height of the bump (m; negative for a dip).
         depth_m: f64,
     },
     /// Xiao et al. (2010) eq. 36, step irregularity (TSI) of height `height_m` over `length_m`.
@@ -67,23 +79,33 @@ pub enum Defect {
     /// full length, centred on the weld [M]. `printed = true`: eq. 36 as printed, rising over
     /// only l/2 and ending in a kink at the weld. The step persists beyond the ramp.
     XiaoStep {
+        /// Weld position (m).
         at_m: f64,
+        /// Ramp length (m).
         length_m: f64,
+        /// Step height (m).
         height_m: f64,
+        /// Eq. 36 as printed instead of the smooth ramp.
         printed: bool,
     },
     /// Cusp-type dipped joint after Kabo, Nielsen & Ekberg (2006):
     /// r(xi) = -d [1 - sin(pi |xi| / w)] for |xi| <= w/2, kink 2 pi d / w at the joint.
     Cusp {
+        /// Joint position (m).
         at_m: f64,
+        /// Depth d at the joint (m).
         depth_m: f64,
+        /// Total width w (m).
         width_m: f64,
     },
     /// Lateral kink (Hunt §4.8): alignment y = alpha (x - x_k) after the kink. With
     /// `return_after_m`, a second kink of -alpha that distance further on ("kink and return").
     LateralKink {
+        /// Kink position (m).
         at_m: f64,
+        /// Change of direction alpha (rad).
         angle_rad: f64,
+        /// Distance to the returning kink (m); none for a single kink.
         return_after_m: Option<f64>,
     },
 }
@@ -91,8 +113,11 @@ pub enum Defect {
 /// Value, slope and regular curvature of a shape at one point.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Local {
+    /// Value (m).
     pub value: f64,
+    /// Slope (rad).
     pub slope: f64,
+    /// Regular curvature (1/m), kinks excluded.
     pub curvature: f64,
 }
 
@@ -355,6 +380,7 @@ pub struct PeriodicDefects {
     pub first_m: f64,
     /// Mean and standard deviation of the kink angle (normal, truncated at zero by redrawing).
     pub angle_mean_rad: f64,
+    /// Standard deviation of the kink angle (rad).
     pub angle_sd_rad: f64,
     /// Approach length each side (weld) or total width (joint).
     pub length_m: f64,
@@ -371,7 +397,9 @@ pub const MAX_OFFSET_M: f64 = 1e6;
 /// sizes are drawn from the realisation's random stream.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DefectSpec {
+    /// One defect as given.
     Single(Defect),
+    /// Welds or joints at regular spacing with drawn angles.
     Periodic(PeriodicDefects),
 }
 

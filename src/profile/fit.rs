@@ -130,17 +130,24 @@ impl Family {
 /// One fitted parameter with its standard error.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
+    /// The family's parameter name (as in its TOML form).
     pub name: &'static str,
+    /// Fitted value, in the parameter's unit.
     pub value: f64,
+    /// Its standard error from the fit's covariance.
     pub standard_error: f64,
 }
 
 /// The outcome of a fit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitResult {
+    /// The family fitted.
     pub family: Family,
+    /// The fitted spectrum.
     pub psd: Psd,
+    /// Its free parameters with their standard errors.
     pub parameters: Vec<Parameter>,
+    /// The wavelength band fitted over.
     pub band: Band,
     /// Number of log-spaced groups fitted.
     pub points: usize,
@@ -148,6 +155,7 @@ pub struct FitResult {
     pub rms_log10_residual: f64,
     /// Weighted coefficient of determination of ln(density).
     pub r_squared_log: f64,
+    /// Levenberg-Marquardt iterations taken.
     pub iterations: usize,
 }
 

@@ -22,8 +22,11 @@ pub struct Sample {
 /// A uniformly sampled channel read by overlapping parabolas.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampledChannel {
+    /// Position of the first sample (m).
     pub x0_m: f64,
+    /// Sample spacing (m).
     pub dx_m: f64,
+    /// The samples (m).
     pub values_m: Vec<f64>,
 }
 

@@ -5,6 +5,8 @@
 //! May depend on `psd` and `rng`; knows nothing of vehicles, tracks, settlement or files
 //! (measured profiles arrive here as columns read by `output`).
 
+#![warn(missing_docs)]
+
 pub mod defects;
 pub mod fit;
 pub mod geometry;
@@ -24,7 +26,9 @@ use crate::rng::{self, Label};
 /// each channel, in metres, and the analytic defects laid on top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
+    /// Position of the first sample (m).
     pub x0_m: f64,
+    /// Sample spacing (m).
     pub dx_m: f64,
     /// Vertical profile (rail-top elevation, up positive), without defects.
     pub vertical_m: Vec<f64>,
@@ -37,12 +41,19 @@ pub struct Profile {
 /// What to generate: length, spacing, band, the PSD of each channel (or none) and defects.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProfileSpec {
+    /// Length (m).
     pub length_m: f64,
+    /// Sample spacing (m).
     pub dx_m: f64,
+    /// Wavelength band of the random parts.
     pub band: Band,
+    /// PSD of the vertical profile; none = level.
     pub vertical: Option<Psd>,
+    /// PSD of the alignment; none = no lateral channel.
     pub lateral: Option<Psd>,
+    /// Defects laid on top.
     pub defects: Vec<DefectSpec>,
+    /// Fixed or Rayleigh-distributed harmonic amplitudes.
     pub amplitudes: Amplitudes,
 }
 

@@ -106,18 +106,26 @@ pub fn band_pass(values: &[f64], dx_m: f64, band: &Band) -> Vec<f64> {
 /// Isolated-defect limits on the D1 band-passed signal (mean to peak, m).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Limits {
+    /// Alert limit (m); none = not counted.
     pub alert_m: Option<f64>,
+    /// Intervention limit (m); none = not counted.
     pub intervention_m: Option<f64>,
 }
 
 /// Indices of one section of one channel (metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SectionQuality {
+    /// Section index from the profile's start.
     pub section: usize,
+    /// Start (m).
     pub start_m: f64,
+    /// End (m).
     pub end_m: f64,
+    /// SD of the D1 band (3-25 m) signal (m).
     pub sd_d1_m: f64,
+    /// SD of the D2 band (25-70 m) signal (m).
     pub sd_d2_m: f64,
+    /// Largest |D1| (mean to peak, m).
     pub max_abs_d1_m: f64,
     /// Excursions of |D1| beyond the alert limit (0 when no limit is given).
     pub alert_exceedances: usize,

@@ -15,9 +15,12 @@ use crate::error::{Error, Result};
 /// Segment window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Window {
+    /// Hann window (the default).
     #[default]
     Hann,
+    /// Hamming window.
     Hamming,
+    /// No taper.
     Rectangular,
 }
 
@@ -35,8 +38,11 @@ impl Window {
 /// Welch options: segment length in samples, fractional overlap in [0, 1), window.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WelchOptions {
+    /// Samples per segment.
     pub segment_samples: usize,
+    /// Fractional overlap of neighbouring segments, in [0, 1).
     pub overlap: f64,
+    /// Taper of each segment.
     pub window: Window,
 }
 
@@ -59,8 +65,11 @@ impl WelchOptions {
 /// the number of segments averaged.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
+    /// Spatial frequencies (cycles/m).
     pub cycles_per_m: Vec<f64>,
+    /// One-sided densities (m^2/(cycle/m)).
     pub density_m2_per_cycle_per_m: Vec<f64>,
+    /// Segments averaged.
     pub segments: usize,
 }
 
