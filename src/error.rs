@@ -1,8 +1,6 @@
 //! The crate's error type: every failure that reaches a user names what was wrong (file,
 //! field, value, allowed range) so that it can be fixed without reading the code.
 
-#![warn(missing_docs)]
-
 use std::path::PathBuf;
 
 /// One error type for the whole crate. Variants separate who has to act: the user

@@ -54,6 +54,8 @@
 //! # Ok::<(), trackdet::Error>(())
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod calibration;
 pub mod cli;
 pub mod deterioration;

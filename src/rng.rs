@@ -5,8 +5,6 @@
 //!
 //! Owns nothing else; depends on nothing in the crate.
 
-#![warn(missing_docs)]
-
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use sha2::{Digest, Sha256};

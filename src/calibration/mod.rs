@@ -14,8 +14,6 @@
 //! Owns the parameters, the history file and the calibration record's numbers; depends on
 //! `engine`, `scenario` and `output`. Never prints (progress goes to an [`Observer`]).
 
-#![warn(missing_docs)]
-
 pub mod abc;
 pub mod history;
 mod parameters;

@@ -23,6 +23,7 @@ use clap::{Parser, Subcommand};
 #[command(name = "trackdet", version, about, long_about)]
 pub struct Cli {
     #[command(subcommand)]
+    /// The command to run.
     pub command: Command,
 }
 

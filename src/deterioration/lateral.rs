@@ -46,6 +46,7 @@ pub const MAX_RATIO: f64 = 1.0;
 /// Settings of the lateral channel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LateralSettings {
+    /// The BR lateral law turning sleeper L/P into shift.
     pub law: BrLateral,
     /// Coefficient of variation of the per-sleeper lateral factor (lognormal, mean 1).
     pub cov: f64,
@@ -77,11 +78,14 @@ pub struct LateralRow {
     /// Mean and largest magnitude of the sleepers' lateral shift, and the SD of the shifts
     /// (Hunt's §5.4 measure, m).
     pub mean_shift_m: f64,
+    /// SD of the sleepers' shifts in the section (m).
     pub sd_shift_m: f64,
+    /// Largest shift magnitude in the section (m).
     pub max_shift_m: f64,
     /// Largest lateral force of a wheelset on the track over the section's sleepers, and the
     /// largest |L/P| at a sleeper (N, -).
     pub peak_lateral_force_n: f64,
+    /// Largest |L/P| at a sleeper of the section.
     pub peak_ratio: f64,
 }
 

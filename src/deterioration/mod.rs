@@ -61,7 +61,9 @@ pub struct Traffic {
 /// Per-sleeper ballast variability: lognormal settlement factor, mean 1.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Variability {
+    /// Coefficient of variation of the factor (0 = uniform ballast).
     pub cov: f64,
+    /// Correlation length of the factor along the track (m).
     pub correlation_m: f64,
     /// Share of sleepers with an initial void (0 to 1).
     pub void_fraction: f64,
@@ -75,7 +77,9 @@ pub struct Variability {
 /// and route metres from the profile's first sample).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stretch {
+    /// Start (m).
     pub start_m: f64,
+    /// End (m).
     pub end_m: f64,
     /// Multiplier on the law's settlement on this stretch (replaces the route's).
     pub settlement_scale: f64,
@@ -88,16 +92,20 @@ pub struct Stretch {
 /// Settings of a deterioration run.
 #[derive(Debug, Clone)]
 pub struct Settings {
+    /// Force-update cycles to run.
     pub cycles: usize,
     /// Recompute forces every cycle (true) or once on the initial geometry (false).
     pub feedback: bool,
     /// Section length for quality indices and maintenance (m).
     pub section_m: f64,
+    /// The settlement law.
     pub law: Law,
     /// Route multiplier on every law's settlement (`route.ballast.settlement_scale`, 1 =
     /// the law as published): applied where each increment reaches the sleepers (`settle`).
     pub settlement_scale: f64,
+    /// Maintenance policy; none = the track is left alone.
     pub maintenance: Option<Policy>,
+    /// Per-sleeper ballast variability.
     pub variability: Variability,
     /// Calendar time per cycle (years), for time-based maintenance rules; 0 if unknown.
     pub years_per_cycle: f64,
@@ -122,19 +130,27 @@ pub struct Settings {
 /// Indices of one section after one cycle (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SectionRow {
+    /// The cycle it closes (0 = the initial geometry).
     pub cycle: usize,
     /// Axle passes and million gross tonnes so far.
     pub axles: f64,
+    /// Million gross tonnes so far.
     pub mgt: f64,
+    /// Years so far.
     pub years: f64,
+    /// Section index.
     pub section: usize,
+    /// The section's quality indices on the running surface.
     pub quality: SectionQuality,
     /// Mean and largest sleeper settlement in the section (m, down positive, net of tamping).
     pub mean_settlement_m: f64,
+    /// Largest sleeper settlement in the section (m).
     pub max_settlement_m: f64,
     /// Largest wheel/rail and ballast force per rail seat in the section during the cycle (N).
     pub peak_wheel_force_n: f64,
+    /// Largest ballast force per rail seat in the section during the cycle (N).
     pub peak_ballast_force_n: f64,
+    /// Whether the section was tamped or renewed in the cycle.
     pub tamped: bool,
     /// The alignment's indices, when the lateral channel runs.
     pub lateral: Option<LateralRow>,
@@ -143,19 +159,26 @@ pub struct SectionRow {
 /// The largest forces one vehicle type of the traffic put on one section in one cycle (N).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TypeRow {
+    /// The cycle.
     pub cycle: usize,
+    /// Section index.
     pub section: usize,
     /// Index into the traffic list.
     pub vehicle: usize,
+    /// Largest wheel/rail force (N).
     pub peak_wheel_force_n: f64,
+    /// Largest ballast force per rail seat (N).
     pub peak_ballast_force_n: f64,
 }
 
 /// The profile after a cycle (m on the route's grid).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
+    /// The cycle it closes.
     pub cycle: usize,
+    /// Running-surface level (m, up positive).
     pub vertical_m: Vec<f64>,
+    /// Settlement of the route's grid (m, down positive).
     pub settlement_m: Vec<f64>,
     /// Alignment (m, left positive); empty without the lateral channel.
     pub lateral_m: Vec<f64>,
@@ -164,15 +187,19 @@ pub struct Snapshot {
 /// Everything a run produces.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
+    /// Section indices per section and cycle.
     pub rows: Vec<SectionRow>,
+    /// Interventions and speed restrictions.
     pub events: Vec<Event>,
     /// Every section at every inspection (with maintenance).
     pub inspections: Vec<Inspection>,
+    /// Profiles kept (initial and final, or every cycle).
     pub snapshots: Vec<Snapshot>,
     /// Peak forces per vehicle type, section and cycle.
     pub type_rows: Vec<TypeRow>,
     /// Sleeper positions (m) and their final settlement (m, down positive).
     pub sleeper_x_m: Vec<f64>,
+    /// Final settlement of each sleeper (m, down positive).
     pub sleeper_settlement_m: Vec<f64>,
     /// Final lateral shift of each sleeper (m, left positive); empty without the lateral
     /// channel.

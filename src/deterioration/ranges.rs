@@ -9,7 +9,9 @@ use crate::error::{Error, Result};
 pub struct KeyRange {
     /// The parameter's name (and its key under `route.ballast`).
     pub key: &'static str,
+    /// Smallest allowed value.
     pub min: f64,
+    /// Largest allowed value.
     pub max: f64,
     /// Unit for messages (with a leading space), empty for a pure number.
     pub unit: &'static str,

@@ -57,19 +57,28 @@ pub const SCHEMA_VERSION: u32 = 3;
 /// One policy, resolved: vehicles loaded, volumes turned into vehicles per cycle.
 #[derive(Debug, Clone)]
 pub struct PolicyPlan {
+    /// The policy's name.
     pub name: String,
+    /// Its vehicles with speeds and volumes per cycle.
     pub traffic: Vec<Traffic>,
+    /// Force-update cycles over the horizon.
     pub cycles: usize,
+    /// Calendar length of a cycle (years).
     pub years_per_cycle: f64,
+    /// The deterioration run's settings.
     pub settings: Settings,
 }
 
 /// A scenario resolved into everything a realisation needs.
 #[derive(Debug, Clone)]
 pub struct Plan {
+    /// The scenario as validated.
     pub scenario: Scenario,
+    /// What each realisation's profile is drawn from.
     pub profile: ProfileSpec,
+    /// The track model and its layout.
     pub solver: Solver,
+    /// The policies, in scenario order.
     pub policies: Vec<PolicyPlan>,
     /// The segment and km-post columns of the per-section rows.
     pub route_columns: RouteColumns,
@@ -78,14 +87,18 @@ pub struct Plan {
 /// A (policy, realisation) pair.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Item {
+    /// Policy index.
     pub policy: usize,
+    /// Realisation index.
     pub realisation: u64,
 }
 
 /// A shard of the items: index K of N, 0 <= K < N.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Shard {
+    /// K, from 0.
     pub index: u64,
+    /// N, the number of shards.
     pub count: u64,
 }
 
@@ -243,10 +256,15 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
 /// terms (keys, mm), whether a scenario or the `deteriorate` flags give it.
 #[derive(Debug, Clone, Copy)]
 pub struct PolicyInputs<'a> {
+    /// Section length (m).
     pub section_m: f64,
+    /// The route's ballast keys.
     pub ballast: &'a Ballast,
+    /// Isolated-defect limits.
     pub limits: DefectLimits,
+    /// The settlement law.
     pub law: &'a Law,
+    /// The maintenance policy, if any.
     pub maintenance: Option<&'a MaintenancePolicy>,
     /// Evolve the alignment too (the lateral cov from `ballast.lateral_cov`).
     pub lateral: bool,
@@ -819,10 +837,15 @@ fn costs_table(
 /// The output rows of one item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ItemTables {
+    /// Rows of `cycles.parquet`.
     pub cycles: Table,
+    /// Rows of `events.parquet`.
     pub events: Table,
+    /// Rows of `inspections.parquet`.
     pub inspections: Table,
+    /// Rows of `costs.parquet`.
     pub costs: Table,
+    /// Rows of `spectra.parquet`.
     pub spectra: Table,
     /// What the item had to do to complete (`Outcome::warnings`): `policy`, `realisation`,
     /// `message`.

@@ -110,14 +110,21 @@ fn own_names() -> impl Iterator<Item = &'static str> {
 /// (the keys are a contract).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The binary's version.
     pub trackdet_version: String,
+    /// Version of the output schema.
     pub schema_version: u32,
+    /// The scenario's name.
     pub scenario_name: String,
+    /// SHA-256 of the effective scenario.
     pub scenario_hash: String,
     /// The effective scenario as TOML.
     pub scenario: String,
+    /// The base seed.
     pub seed: u64,
+    /// Realisations per policy.
     pub realisations: u64,
+    /// Policy names, in order.
     pub policies: Vec<String>,
     /// The shard a part holds; `null` for a whole run or a merge.
     pub shard: Option<Shard>,
@@ -143,7 +150,9 @@ pub struct Manifest {
 /// prefixed with its policy and realisation (`warnings.parquet` holds all of them).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Warnings {
+    /// Warnings in all.
     pub count: usize,
+    /// The first ones, in item order.
     pub first: Vec<String>,
 }
 
@@ -542,8 +551,11 @@ impl Checkpoint for WorkDir {
 /// What `run` is asked to do.
 #[derive(Debug, Clone)]
 pub struct RunRequest {
+    /// The resolved scenario.
     pub plan: Plan,
+    /// The run directory.
     pub out: PathBuf,
+    /// The shard to run; none = every item.
     pub shard: Option<Shard>,
     /// Worker threads (0 = all cores).
     pub threads: usize,
@@ -564,8 +576,11 @@ pub fn default_out(scenario: &Scenario, shard: Option<Shard>) -> PathBuf {
 /// What a finished run or merge wrote.
 #[derive(Debug, Clone)]
 pub struct Report {
+    /// The run directory.
     pub out: PathBuf,
+    /// Its manifest.
     pub manifest: Manifest,
+    /// The summary table (`summary.parquet`).
     pub summary: Table,
 }
 

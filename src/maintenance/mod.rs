@@ -13,7 +13,6 @@
 //!
 //! May depend on `settlement` (sleeper state); must not depend on `solver`, `profile`,
 //! `engine` or any I/O. No printing.
-#![warn(missing_docs)]
 
 mod costs;
 mod recovery;

@@ -4,7 +4,6 @@
 //! so a killed run never leaves a half-written file that looks finished.
 //!
 //! This is the only module that touches polars. It knows tables and files, not physics.
-#![warn(missing_docs)]
 
 mod loads;
 mod profiles;

@@ -6,7 +6,6 @@
 //! Reads and writes files only through `output` (never polars); renders nothing itself (that
 //! is `plot`); uses `engine::percentile` so every percentile matches `summary.parquet`. Does
 //! not depend on the physics (solver, settlement, deterioration) or on `cli`; never prints.
-#![warn(missing_docs)]
 
 pub mod bands;
 pub mod charts;

@@ -6,8 +6,6 @@
 //! Knows charts, not trackdet's tables: `planner` builds the `Chart`s. Depends on nothing in
 //! the crate but `error`; never touches files.
 
-#![warn(missing_docs)]
-
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

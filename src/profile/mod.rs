@@ -5,8 +5,6 @@
 //! May depend on `psd` and `rng`; knows nothing of vehicles, tracks, settlement or files
 //! (measured profiles arrive here as columns read by `output`).
 
-#![warn(missing_docs)]
-
 pub mod defects;
 pub mod fit;
 pub mod geometry;

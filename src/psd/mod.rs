@@ -6,8 +6,6 @@
 //! All densities are one-sided (variance = integral over positive wavenumbers only). Depends on
 //! nothing else in the crate but the error type; file reading is done by `output`.
 
-#![warn(missing_docs)]
-
 mod models;
 mod quadrature;
 mod units;

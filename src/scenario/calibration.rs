@@ -17,7 +17,9 @@ pub struct Calibration {
     pub policy: String,
     /// Particles per population, the tolerance quantile, generations completed.
     pub particles: u64,
+    /// The tolerance quantile.
     pub quantile: f64,
+    /// Generations completed.
     pub generations: u64,
     /// Particles in the final population (fewer than `particles` when the budget cut its
     /// generation short).
@@ -26,16 +28,21 @@ pub struct Calibration {
     pub tolerance_mm: f64,
     /// Forward realisations per particle, the budget of forward runs and what was used.
     pub realisations: u64,
+    /// The budget of forward runs.
     pub budget_runs: u64,
+    /// Forward runs used.
     pub forward_runs: u64,
+    /// The calibration's seed.
     pub seed: u64,
     /// The history file as given, and its SHA-256.
     pub history: String,
+    /// SHA-256 of the history file.
     pub history_sha256: String,
     /// Recorded interventions replayed instead of the policy's trigger (file and SHA-256).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub events: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// SHA-256 of the events file.
     pub events_sha256: Option<String>,
     /// The forecast at the fitted values against the record: RMS and mean of (forecast mean -
     /// recorded) section SD over the recorded points, mm; absent when that forecast could not
@@ -43,12 +50,16 @@ pub struct Calibration {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rmse_mm: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Mean of forecast minus record (mm).
     pub bias_mm: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Posterior of `route.ballast.settlement_scale`, when fitted.
     pub settlement_scale: Option<Posterior>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Posterior of `route.ballast.variability_cov`, when fitted.
     pub variability_cov: Option<Posterior>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Posterior of the policy's `memory_fraction`, when fitted.
     pub memory_fraction: Option<Posterior>,
 }
 
@@ -57,10 +68,15 @@ pub struct Calibration {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Posterior {
+    /// Weighted mean.
     pub mean: f64,
+    /// 5 % quantile.
     pub p05: f64,
+    /// 95 % quantile.
     pub p95: f64,
+    /// Lower end of the prior.
     pub prior_min: f64,
+    /// Upper end of the prior.
     pub prior_max: f64,
     /// "uniform" or "log-uniform".
     pub prior: String,

@@ -58,20 +58,29 @@ pub const EXAMPLES: &[(&str, &str)] = &[
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// Name (the default output directory is `out/NAME`).
     pub name: String,
     #[serde(default)]
+    /// One line on what the scenario studies.
     pub description: String,
+    /// Base seed of every random stream.
     pub seed: u64,
+    /// Random realisations per policy.
     pub realisations: u64,
+    /// Forecast horizon (years).
     pub horizon_years: f64,
+    /// When the geometry is updated.
     pub cycle: Cycle,
+    /// The route.
     pub route: Route,
+    /// The settlement law (`[settlement]`).
     pub settlement: Law,
     /// Evolve the alignment too (BR lateral law on the lateral solver); every vehicle needs
     /// lateral data (hunt-wagon-a, hunt-wagon-b).
     #[serde(default, skip_serializing_if = "is_false")]
     pub lateral: bool,
     #[serde(rename = "policy")]
+    /// The policies compared (`[[policy]]`).
     pub policies: Vec<PolicySpec>,
     /// Unit costs of maintenance (all optional; absent = 0).
     #[serde(default, skip_serializing_if = "is_default_costs")]
@@ -90,7 +99,9 @@ fn is_default_costs(costs: &Costs) -> bool {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cycle {
+    /// Cycle length in million gross tonnes; or
     pub mgt: Option<f64>,
+    /// cycle length in years.
     pub years: Option<f64>,
 }
 
@@ -98,13 +109,18 @@ pub struct Cycle {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Route {
+    /// Route length (m).
     pub length_m: f64,
     #[serde(default = "default_section_m")]
+    /// Section length for quality indices and maintenance (m).
     pub section_m: f64,
     #[serde(default = "default_dx_m")]
+    /// Profile sample spacing (m).
     pub dx_m: f64,
+    /// Built-in track name or track file.
     pub track: String,
     #[serde(default = "default_solver", with = "solver_key")]
+    /// Track model of the passes.
     pub solver: SolverKind,
     /// Time integrator of the passes; `reference` is today's scheme, kept to measure the fast
     /// path against (`trackdet run --integrator` overrides it). Not serialised at its default,
@@ -121,10 +137,13 @@ pub struct Route {
     /// Whether the posts increase or decrease along the route's metres.
     #[serde(default, skip_serializing_if = "is_increasing")]
     pub km_post_direction: KmDirection,
+    /// PSDs and band of the random profile.
     pub irregularity: Irregularity,
     #[serde(default)]
+    /// Defects (`[[route.defects]]`), parsed by `Scenario::defect_specs`.
     pub defects: Vec<toml::Table>,
     #[serde(default)]
+    /// Ballast variability, voids and the settlement multiplier.
     pub ballast: Ballast,
     /// Isolated-defect limits on |D1| for exceedance counts (columns appear when set).
     #[serde(default)]
@@ -149,7 +168,9 @@ pub const EXAMPLE_TABLES: &[(&str, &str)] = &[(
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DefectLimits {
+    /// Alert limit (mm).
     pub alert_mm: Option<f64>,
+    /// Intervention limit (mm).
     pub intervention_mm: Option<f64>,
 }
 
@@ -284,13 +305,16 @@ pub struct Ballast {
     )]
     pub settlement_scale: f64,
     #[serde(default)]
+    /// Coefficient of variation of the per-sleeper settlement factor.
     pub variability_cov: f64,
     #[serde(default = "default_correlation")]
+    /// Correlation length of that factor (m).
     pub correlation_m: f64,
     /// Share of sleepers with an initial void, and the void depth (mm).
     #[serde(default)]
     pub void_fraction: f64,
     #[serde(default = "default_void_depth")]
+    /// Depth of each initial void (mm).
     pub void_depth_mm: f64,
     /// Coefficient of variation of the per-sleeper lateral resistance factor (lateral runs;
     /// default `LateralSettings::DEFAULT_COV`, 0.2).
@@ -357,9 +381,12 @@ fn default_correlation() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PolicySpec {
+    /// Policy name.
     pub name: String,
     #[serde(default)]
+    /// Maintenance policy; none = the track is left alone.
     pub maintenance: Option<MaintenancePolicy>,
+    /// The vehicle mix.
     pub traffic: Vec<TrafficSpec>,
 }
 
@@ -367,9 +394,13 @@ pub struct PolicySpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrafficSpec {
+    /// Built-in vehicle name or vehicle file.
     pub vehicle: String,
+    /// Running speed (km/h).
     pub speed_kmh: f64,
+    /// Vehicles per year; or
     pub per_year: Option<f64>,
+    /// million gross tonnes per year.
     pub mgt_per_year: Option<f64>,
 }
 

@@ -22,9 +22,12 @@ use crate::track::curves::Curve;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentSpec {
+    /// Start along the route (m).
     pub start_m: f64,
+    /// End along the route (m).
     pub end_m: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Name for outputs; default its index.
     pub name: Option<String>,
     /// Built-in track name or track file (default the route's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -87,11 +90,17 @@ const JOIN_TOLERANCE_M: f64 = 1e-6;
 pub struct Segment {
     /// The segment's name, or its index (from 0) when unnamed: the `segment` output column.
     pub label: String,
+    /// Start along the route (m).
     pub start_m: f64,
+    /// End along the route (m).
     pub end_m: f64,
+    /// Built-in track name or track file.
     pub track: String,
+    /// Multiplier on the law's settlement.
     pub settlement_scale: f64,
+    /// Coefficient of variation of the per-sleeper settlement factor.
     pub variability_cov: f64,
+    /// Speed limit (km/h); none = the traffic's speeds.
     pub speed_limit_kmh: Option<f64>,
     /// The segment's curve (none: straight).
     pub curve: Option<Curve>,

@@ -31,8 +31,6 @@
 //! Plain Rust over values: no I/O, no printing. Must not depend on `solver`, `profile`,
 //! `vehicle` or `track`; it takes the peak forces as numbers.
 
-#![warn(missing_docs)]
-
 mod guerin;
 mod lateral;
 mod li_selig;

@@ -103,11 +103,14 @@ fn elliptic_integrals(e: f64) -> (f64, f64) {
 /// Contact Mechanics §4.2: B/A = ((a/b)² E − K)/(K − E) with e² = 1 − (b/a)² for a >= b).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ellipse {
+    /// a1: rolling-direction semi-axis per N^(1/3) (m N^-1/3).
     pub a_per_n_1_3: f64,
+    /// b1: lateral semi-axis per N^(1/3) (m N^-1/3).
     pub b_per_n_1_3: f64,
 }
 
 impl Ellipse {
+    /// The ellipse for curvature sums A (rolling) and B (lateral) (1/m).
     pub fn new(curvature_rolling_per_m: f64, curvature_lateral_per_m: f64) -> Ellipse {
         let (small, large) = if curvature_rolling_per_m <= curvature_lateral_per_m {
             (curvature_rolling_per_m, curvature_lateral_per_m)
@@ -162,8 +165,11 @@ pub struct Creep {
 /// positive) and the spin moment about the contact normal.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CreepForce {
+    /// Longitudinal creep force (N, forward positive).
     pub longitudinal_n: f64,
+    /// Lateral creep force (N, left positive).
     pub lateral_n: f64,
+    /// Spin moment about the contact normal (N m).
     pub spin_moment_n_m: f64,
     /// Tangential force over μN after saturation (1 = full sliding).
     pub utilisation: f64,
@@ -237,9 +243,11 @@ pub fn saturation(magnitude: f64, limit: f64) -> f64 {
 pub struct ContactPoint {
     /// Rolling radius minus r_0, left and right (m).
     pub radius_change_left_m: f64,
+    /// Rolling radius minus r_0 on the right wheel (m).
     pub radius_change_right_m: f64,
     /// Contact angle magnitude at the tread relative to the axle, left and right (rad).
     pub angle_left_rad: f64,
+    /// Contact angle magnitude on the right wheel (rad).
     pub angle_right_rad: f64,
     /// Wheelset roll from the radius difference, (r_L − r_R)/(2 l_0) (rad, left up): the
     /// contact normals lean by angle ± roll relative to the track, which gives the
@@ -247,6 +255,7 @@ pub struct ContactPoint {
     pub roll_rad: f64,
     /// Flange penetration past the clearance (m, >= 0), left and right.
     pub flange_left_m: f64,
+    /// Flange penetration on the right (m).
     pub flange_right_m: f64,
 }
 
@@ -256,12 +265,16 @@ pub struct ContactPoint {
 /// acts along the flange's steep contact angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConedTread {
+    /// Equivalent conicity λ.
     pub conicity: f64,
+    /// Flangeway clearance (m).
     pub clearance_m: f64,
+    /// Half the distance between the contact points l_0 (m).
     pub semi_gauge_m: f64,
 }
 
 impl ConedTread {
+    /// The tread of a vehicle's lateral data.
     pub fn new(data: &LateralData) -> ConedTread {
         ConedTread {
             conicity: data.conicity,
@@ -270,6 +283,7 @@ impl ConedTread {
         }
     }
 
+    /// Contact geometry at lateral offset `offset_m` (m, left positive).
     pub fn at(&self, offset_m: f64) -> ContactPoint {
         let angle = self.conicity.atan();
         ContactPoint {

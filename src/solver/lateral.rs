@@ -107,6 +107,7 @@ impl WheelLoads {
 /// Time histories of a lateral pass, per wheelset from the front.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LateralHistories {
+    /// Time of each step (s).
     pub t_s: Vec<f64>,
     /// Front-axle position (m).
     pub x_m: Vec<f64>,
@@ -114,6 +115,7 @@ pub struct LateralHistories {
     pub lateral_force_n: Vec<Vec<f64>>,
     /// Lateral force of the left and right wheel on its rail (N, left positive).
     pub left_force_n: Vec<Vec<f64>>,
+    /// The right wheel's.
     pub right_force_n: Vec<Vec<f64>>,
     /// Wheelset lateral displacement relative to the rails (m, left positive).
     pub offset_m: Vec<Vec<f64>>,
@@ -124,8 +126,11 @@ pub struct LateralHistories {
 /// Lateral sleeper loads of a pass, per sleeper and wheelset (row-major sleeper × axle).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LateralSleeperLoads {
+    /// Sleeper positions (m).
     pub x_m: Vec<f64>,
+    /// Index of the first sleeper in the track's grid.
     pub first_index: i64,
+    /// Wheelsets of the vehicle.
     pub axles: usize,
     /// Lateral sleeper force at its peak magnitude from each axle, taken while the axle is
     /// within the positive lobe of the lateral influence line, 3π/(4β) (N, signed).
@@ -161,9 +166,13 @@ pub struct LateralResult {
     pub wheel_unloaded: bool,
     /// Largest creep-force utilisation F/(μN) of any wheel (1 = sliding).
     pub peak_utilisation: f64,
+    /// Time histories, when recorded.
     pub histories: Option<LateralHistories>,
+    /// Per-sleeper lateral loads.
     pub sleepers: LateralSleeperLoads,
+    /// Time step (s).
     pub dt_s: f64,
+    /// Steps taken.
     pub steps: usize,
 }
 
@@ -230,6 +239,7 @@ struct Curving {
 /// toward its outside.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SteadyCurving {
+    /// Curvature, cant and speed it was solved for.
     pub point: CurvePoint,
     /// Lateral force of each wheelset on the track, toward the outer rail (N), from the front.
     pub lateral_force_n: Vec<f64>,
@@ -1019,14 +1029,17 @@ impl LateralPass {
             * (self.data.wheel_radius_m * self.data.semi_gauge_m / self.data.conicity).sqrt()
     }
 
+    /// Running speed (m/s).
     pub fn speed_m_s(&self) -> f64 {
         self.speed_m_s
     }
 
+    /// The vehicle's name.
     pub fn vehicle_name(&self) -> &str {
         &self.name
     }
 
+    /// The lumped lateral track.
     pub fn track(&self) -> &LateralTrack {
         &self.track
     }

@@ -9,6 +9,7 @@ use super::lateral::LateralPass;
 /// One complex mode pair.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LateralMode {
+    /// What moves most.
     pub name: String,
     /// Damped natural frequency (Hz).
     pub frequency_hz: f64,

@@ -37,8 +37,11 @@ pub struct TrackLayout {
 /// (a segment's name or index).
 #[derive(Debug, Clone)]
 pub struct Piece {
+    /// Start along the route (m).
     pub start_m: f64,
+    /// Its track.
     pub track: Track,
+    /// Label for messages.
     pub label: String,
 }
 

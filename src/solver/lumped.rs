@@ -238,6 +238,7 @@ impl LumpedPass {
         }
     }
 
+    /// The time step (s).
     pub fn dt_s(&self) -> f64 {
         self.dt_s
     }

@@ -31,14 +31,18 @@ pub use layout::{Piece, TrackLayout};
 /// Which track model a pass uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolverKind {
+    /// Hunt's equivalent lumped track under each wheel.
     Lumped,
+    /// Discretely supported rail on pads, sleepers and ballast.
     Beam,
 }
 
 /// Beam theory for the rail of the `beam` solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum BeamTheory {
+    /// Timoshenko beam (shear and rotary inertia).
     Timoshenko,
+    /// Euler-Bernoulli beam.
     Euler,
 }
 
@@ -48,7 +52,9 @@ pub enum BeamTheory {
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
     #[default]
+    /// The fast path: the step set by accuracy.
     Fast,
+    /// Today's scheme and step rule, kept as the reference.
     Reference,
 }
 
@@ -90,9 +96,11 @@ impl Default for Options {
 /// A track model with its settings; `pass` runs a vehicle over a geometry.
 #[derive(Debug, Clone)]
 pub struct Solver {
+    /// Which track model.
     pub kind: SolverKind,
     /// The track of the pass statics: the layout's first (`layout.base()`).
     pub track: Track,
+    /// Its settings.
     pub options: Options,
     /// The tracks along the pass (uniform: `track` everywhere).
     pub layout: TrackLayout,
@@ -101,6 +109,7 @@ pub struct Solver {
 /// Per-wheel force histories of a pass.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Histories {
+    /// Time of each step (s).
     pub t_s: Vec<f64>,
     /// Front-axle position (m).
     pub x_m: Vec<f64>,
@@ -115,12 +124,15 @@ pub struct Summary {
     pub static_wheel_force_n: Vec<f64>,
     /// Peak and minimum wheel/rail force of each wheel from the front (N).
     pub peak_wheel_force_n: Vec<f64>,
+    /// Minimum wheel/rail force of each wheel (N).
     pub min_wheel_force_n: Vec<f64>,
     /// True if any wheel lost contact (force zero) in any step.
     pub contact_loss: bool,
     /// Largest sleeper/ballast force per rail seat over the run (N).
     pub peak_ballast_force_n: f64,
+    /// Time step (s).
     pub dt_s: f64,
+    /// Steps taken.
     pub steps: usize,
     /// How often the automatic step was halved after a divergence (0: the first try ran).
     pub step_halvings: u32,
@@ -184,6 +196,7 @@ pub struct SleeperLoads {
     pub x_m: Vec<f64>,
     /// Index of the first sleeper in the track's grid (sleeper i is at offset + i spacing).
     pub first_index: i64,
+    /// Axles of the vehicle (entries per sleeper in the per-axle arrays).
     pub axles: usize,
     /// Peak rail-seat (pad) force while each axle passes.
     pub peak_rail_seat_n: Vec<f64>,
@@ -203,11 +216,14 @@ pub struct SleeperLoads {
 /// Everything a pass produces.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PassResult {
+    /// The pass summary.
     pub summary: Summary,
     /// Distance of each wheel behind the front axle (m), from the front: wheel j is at
     /// `histories.x_m - wheel_offsets_m[j]`.
     pub wheel_offsets_m: Vec<f64>,
+    /// Per-wheel histories, when recorded.
     pub histories: Option<Histories>,
+    /// Per-sleeper loads.
     pub sleepers: SleeperLoads,
 }
 
@@ -303,6 +319,7 @@ impl Prepared {
 }
 
 impl Solver {
+    /// A solver of `kind` on one track everywhere.
     pub fn new(kind: SolverKind, track: Track, options: Options) -> Solver {
         Solver::on_layout(kind, TrackLayout::uniform(track), options)
     }

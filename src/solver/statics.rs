@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 /// The compression of one contact: δ = Σ coefficient × u over `terms` (wheel +1, rail -shape).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactMap {
+    /// (DOF index, coefficient) pairs.
     pub terms: Vec<(usize, f64)>,
 }
 

@@ -18,7 +18,9 @@ struct ElementState {
 /// Vehicle displacements (track-following coordinates, down positive) and element memory.
 #[derive(Debug, Clone)]
 pub struct VehicleState {
+    /// DOF values at the current instant.
     pub current: Vec<f64>,
+    /// DOF values at the previous instant.
     pub previous: Vec<f64>,
     next: Vec<f64>,
     force: Vec<f64>,

@@ -8,8 +8,6 @@
 //! Vertical values are per rail. Owns track data and closed-form track mechanics; depends only on
 //! `error`. Knows nothing of vehicles, solvers or settlement; never prints.
 
-#![warn(missing_docs)]
-
 pub mod curves;
 pub mod influence;
 pub mod lateral;

@@ -6,8 +6,6 @@
 //! linearised modal analysis. May depend on `track` (modal analysis on a lumped track) and
 //! `error`; knows nothing of solvers, settlement or printing.
 
-#![warn(missing_docs)]
-
 pub mod lateral;
 pub mod model;
 pub mod modes;

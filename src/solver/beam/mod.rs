@@ -296,6 +296,7 @@ impl BeamPass {
         )
     }
 
+    /// The time step (s).
     pub fn dt_s(&self) -> f64 {
         self.dt_s
     }
