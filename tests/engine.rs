@@ -306,3 +306,99 @@ fn a_monthly_clock_runs_the_default_to_its_horizon_with_tamper_sized_lifts() {
         .fold(0.0, f64::max);
     assert!(largest < 60.0, "largest lift {largest} mm");
 }
+
+/// A measured initial profile (`route.initial_profile`) is every realisation's geometry at
+/// cycle 0: its section SDs are the ones `analyse` reads from the file, in each realisation,
+/// while the ballast variability stays random; a changed file no longer matches the recorded
+/// hash, and a missing one names the key.
+#[test]
+fn a_measured_initial_profile_is_reproduced_at_cycle_0() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut csv = String::from("x_m,vertical_mm\n");
+    for k in 0..=2000 {
+        let x = 0.1 * k as f64;
+        let z = 2.0 * (2.0 * std::f64::consts::PI * x / 17.0).sin()
+            + 1.0 * (2.0 * std::f64::consts::PI * x / 7.3).cos();
+        csv.push_str(&format!("{x:.1},{z:.6}\n"));
+    }
+    std::fs::write(dir.path().join("measured.csv"), &csv).unwrap();
+    let scenario = "name = \"measured\"\nseed = 3\nrealisations = 2\nhorizon_years = 2\n\
+         cycle = { years = 1.0 }\n[route]\nlength_m = 200\nsection_m = 50\ndx_m = 0.1\n\
+         track = \"hunt-standard\"\nsolver = \"lumped\"\ninitial_profile = \"measured.csv\"\n\
+         [route.irregularity]\nvertical_psd = \"hunt-vertical\"\nband_m = [1.0, 70.0]\n\
+         [route.ballast]\nvariability_cov = 0.1\n[settlement]\nlaw = \"shenton\"\n\
+         sleeper_factor = 1.1\n[[policy]]\nname = \"freight\"\n\
+         traffic = [{ vehicle = \"hunt-freight-25t\", speed_kmh = 96, mgt_per_year = 20.0 }]\n";
+    let path = dir.path().join("s.toml");
+    std::fs::write(&path, scenario).unwrap();
+    let out = dir.path().join("out");
+    ok(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let sections = dir.path().join("sections.csv");
+    ok(&[
+        "analyse",
+        dir.path().join("measured.csv").to_str().unwrap(),
+        "--section-m",
+        "50",
+        "--out",
+        sections.to_str().unwrap(),
+    ]);
+    let measured = trackdet::output::read_table(&sections).unwrap();
+    let expected = measured.f64s("sd_d1_mm").unwrap();
+    assert_eq!(expected.len(), 4);
+    let cycles = trackdet::output::read_table(&out.join("cycles.parquet")).unwrap();
+    let (cycle, sd) = (
+        cycles.i64s("cycle").unwrap(),
+        cycles.f64s("sd_d1_mm").unwrap(),
+    );
+    let realisation = cycles.i64s("realisation").unwrap();
+    let section = cycles.i64s("section").unwrap();
+    let mut checked = 0;
+    for i in 0..cycle.len() {
+        if cycle[i] == 0 {
+            let want = expected[section[i] as usize];
+            assert!((sd[i] - want).abs() < 1e-9 * want, "{} vs {want}", sd[i]);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 8);
+    // The realisations differ after the first cycle (their ballast is drawn).
+    let after: Vec<(i64, f64)> = (0..cycle.len())
+        .filter(|&i| cycle[i] == 1 && section[i] == 0)
+        .map(|i| (realisation[i], sd[i]))
+        .collect();
+    assert_eq!(after.len(), 2);
+    assert_ne!(after[0].1, after[1].1);
+    let manifest = manifest(&out);
+    assert!(
+        manifest["scenario"]
+            .as_str()
+            .unwrap()
+            .contains("initial_profile_sha256"),
+        "{manifest}"
+    );
+    // A changed file against the recorded hash; a missing file names the key.
+    let recorded = manifest["scenario"].as_str().unwrap().to_string();
+    std::fs::write(
+        dir.path().join("measured.csv"),
+        csv.replace("0.0,", "0.0,0"),
+    )
+    .unwrap();
+    std::fs::write(&path, &recorded).unwrap();
+    let (success, _, stderr) = common::captured(&["scenario", "check", path.to_str().unwrap()]);
+    assert!(
+        !success && stderr.contains("initial_profile_sha256"),
+        "{stderr}"
+    );
+    std::fs::write(&path, scenario.replace("measured.csv", "nowhere.csv")).unwrap();
+    let (success, _, stderr) = common::captured(&["scenario", "check", path.to_str().unwrap()]);
+    assert!(
+        !success && stderr.contains("route.initial_profile") && stderr.contains("nowhere.csv"),
+        "{stderr}"
+    );
+}

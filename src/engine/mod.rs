@@ -22,6 +22,7 @@
 //! Depends on `scenario`, `deterioration` and below, and on `output` for tables; never prints
 //! (progress goes to an `Observer`). The run directory, its manifest and checkpoint: `rundir`.
 
+pub mod measured;
 mod route;
 pub mod rundir;
 mod summary;
@@ -82,6 +83,8 @@ pub struct Plan {
     pub policies: Vec<PolicyPlan>,
     /// The segment and km-post columns of the per-section rows.
     pub route_columns: RouteColumns,
+    /// The measured initial geometry (`route.initial_profile`), laid over each draw.
+    pub measured: Option<measured::Measured>,
 }
 
 /// A (policy, realisation) pair.
@@ -179,6 +182,7 @@ pub fn plan(scenario: Scenario, file: &str) -> Result<Plan> {
     }
     Ok(Plan {
         route_columns: RouteColumns::new(&scenario)?,
+        measured: measured::Measured::load(&scenario, file)?,
         scenario,
         profile,
         solver,
@@ -451,7 +455,10 @@ impl Plan {
         let policy = &self.policies[item.policy];
         let seed = self.scenario.seed;
         let prefix = self.route_prefix(item.realisation);
-        let profile = profile::generate(&self.profile, seed, &prefix)?;
+        let mut profile = profile::generate(&self.profile, seed, &prefix)?;
+        if let Some(measured) = &self.measured {
+            measured.apply(&mut profile);
+        }
         let mut ballast_path = prefix.clone();
         ballast_path.push(Label::Text("ballast"));
         let mut ballast = rng::stream(seed, &ballast_path);

@@ -131,6 +131,16 @@ pub struct Route {
     /// the scenario is loaded, so the effective scenario carries the rows.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub segments: Option<String>,
+    /// Measured initial geometry: a profile file as `analyse` reads it (`x_m`, `vertical_mm`,
+    /// optional `lateral_mm`; CSV or Parquet, relative to the scenario file). Every realisation
+    /// starts from it where it covers the route (`engine::measured`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_profile: Option<String>,
+    /// SHA-256 of `initial_profile`'s file, written when the scenario is loaded, so the
+    /// scenario's hash (and a resumed or merged run) follows the file's content; a given value
+    /// must match the file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_profile_sha256: Option<String>,
     /// Kilometre post at the route's 0 m (km): outputs carry `start_km`/`end_km` beside metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub km_post_start: Option<f64>,
@@ -429,6 +439,40 @@ fn check_range(
     Ok(())
 }
 
+/// Writes the SHA-256 of the route's `initial_profile` file into `initial_profile_sha256`
+/// (checking a given one). A file that cannot be read is an error unless the hash is already
+/// recorded (the effective scenario of a finished run, read away from its inputs).
+fn record_initial_profile(route: &mut Route, file: &str) -> Result<()> {
+    let Some(name) = &route.initial_profile else {
+        return Ok(());
+    };
+    let path = std::path::Path::new(file)
+        .parent()
+        .unwrap_or(std::path::Path::new(""))
+        .join(name);
+    let bytes = match std::fs::read(&path) {
+        Ok(bytes) => bytes,
+        Err(_) if route.initial_profile_sha256.is_some() => return Ok(()),
+        Err(e) => {
+            return Err(Error::input(format!(
+                "{file}: route.initial_profile: {}: {e}",
+                path.display()
+            )));
+        }
+    };
+    let hash = crate::output::hex(&Sha256::digest(&bytes));
+    match &route.initial_profile_sha256 {
+        Some(given) if *given != hash => Err(Error::input(format!(
+            "{file}: route.initial_profile_sha256: {given} does not match {} (SHA-256 {hash}):              the file changed since the scenario recorded it",
+            path.display()
+        ))),
+        _ => {
+            route.initial_profile_sha256 = Some(hash);
+            Ok(())
+        }
+    }
+}
+
 impl Scenario {
     /// Parses and validates scenario TOML; `file` names its source in messages.
     pub fn from_toml(text: &str, file: &str) -> Result<Scenario> {
@@ -440,6 +484,7 @@ impl Scenario {
         let mut scenario: Scenario =
             toml::from_str(text).map_err(|e| Error::input(format!("{file}: {e}")))?;
         segments::inline_file(&mut scenario.route, file, embedded)?;
+        record_initial_profile(&mut scenario.route, file)?;
         scenario.validate(file)?;
         Ok(scenario)
     }
