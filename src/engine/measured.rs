@@ -113,7 +113,7 @@ mod tests {
     #[test]
     fn the_record_replaces_the_draw_and_the_draw_meets_it_beyond_its_ends() {
         let dx = 0.5;
-        let mut drawn = vec![1.0; 401]; // 0 .. 200 m
+        let mut drawn = vec![2.0; 401]; // 0 .. 200 m
         let measured: Vec<f64> = (0..101).map(|k| 0.01 * k as f64).collect(); // 75 .. 125 m
         splice(&mut drawn, 0.0, dx, &measured, 75.0);
         for k in 0..101 {
@@ -123,8 +123,8 @@ mod tests {
         let fade = (JOIN_M / dx) as usize;
         assert!((drawn[149] - measured[0]).abs() < 1e-12);
         assert!((drawn[251] - measured[100]).abs() < 1e-12);
-        assert_eq!(drawn[149 - fade], 1.0);
-        assert_eq!(drawn[251 + fade], 1.0);
-        assert!(drawn[251 + fade / 2] > measured[100] && drawn[251 + fade / 2] < 1.0);
+        assert_eq!(drawn[149 - fade], 2.0);
+        assert_eq!(drawn[251 + fade], 2.0);
+        assert!(drawn[251 + fade / 2] > measured[100] && drawn[251 + fade / 2] < 2.0);
     }
 }
