@@ -657,7 +657,7 @@ impl LateralPass {
             let (alignment, wheel) = self.inputs(geometry, loads, front);
             let curving = self.curves.as_ref().map(|l| self.curving_at(l, front));
             let a = self.accelerations(&q, &u, &alignment, &wheel, curving.as_ref(), &mut forces);
-            self.check_finite(&a, &q, &forces, front)?;
+            self.check_finite(&a, &q, &forces, Some(front))?;
             let wheel = self.normal_loads(&wheel, curving.as_ref());
             self.record_step(&forces, &q, &u, &wheel, front, &mut sleepers, &mut result);
             if let Some(h) = histories.as_mut() {
@@ -775,7 +775,7 @@ impl LateralPass {
         let mut mean = Settled::default();
         for step in 0..steps {
             let a = self.accelerations(&q, &u, &alignment, &wheel, Some(curving), &mut forces);
-            self.check_finite(&a, &q, &forces, f64::NAN)?;
+            self.check_finite(&a, &q, &forces, None)?;
             let still = u.iter().all(|v| v.abs() < TOLERANCE);
             calm = if still { calm + 1 } else { 0 };
             if calm >= calm_steps {
@@ -843,8 +843,14 @@ impl LateralPass {
         a: &[f64; DOFS],
         q: &[f64; DOFS],
         forces: &[WheelsetForces; AXLES],
-        front_m: f64,
+        front_m: Option<f64>,
     ) -> Result<()> {
+        // A pass names where its front axle was; the steady-curving solve has no position.
+        // Built only for a message: this check runs at every step.
+        let place = || match front_m {
+            Some(x) => format!("front axle at x = {x:.2} m"),
+            None => "in the steady-curving solve".to_string(),
+        };
         const NAMES: [&str; DOFS] = [
             "wheelset 1 lateral",
             "wheelset 1 yaw",
@@ -857,21 +863,23 @@ impl LateralPass {
         ];
         if let Some(k) = (0..DOFS).find(|&k| !(a[k].is_finite() && q[k].is_finite())) {
             return Err(Error::Numerics(format!(
-                "lateral pass diverged: vehicle {}, {:.1} km/h, front axle at x = {front_m:.2} \
-                 m, {} not finite (displacement {:e}); reduce the lateral time step dt_s or check the vehicle data",
+                "lateral pass diverged: vehicle {}, {:.1} km/h, {}, {} not finite \
+                 (displacement {:e}); reduce the lateral time step dt_s or check the vehicle data",
                 self.name,
                 self.speed_m_s * 3.6,
+                place(),
                 NAMES[k],
                 q[k]
             )));
         }
         if let Some(axle) = (0..AXLES).find(|&axle| forces[axle].offset_m.abs() > 0.1) {
             return Err(Error::Numerics(format!(
-                "lateral pass: vehicle {}, {:.1} km/h, front axle at x = {front_m:.2} m: \
+                "lateral pass: vehicle {}, {:.1} km/h, {}: \
                  wheelset {} is {:.0} mm off the rails (flangeway {:.0} mm); the alignment is \
                  beyond what the model can run (derailment is not modelled)",
                 self.name,
                 self.speed_m_s * 3.6,
+                place(),
                 axle + 1,
                 forces[axle].offset_m * 1e3,
                 self.data.flangeway_clearance_m * 1e3
