@@ -350,12 +350,7 @@ impl Care {
                 tamped,
             );
         }
-        let conditions = if point.inspect {
-            self.next += 1;
-            Some(self.conditions(profile, vertical, lateral.as_deref())?)
-        } else {
-            None
-        };
+        let conditions = self.measure(point, profile, vertical, lateral.as_deref())?;
         let (cycle, years) = (point.cycle as u64, point.years);
         for section in 0..sleepers.spans.len() {
             let length_m = self.length_m(section);
@@ -520,6 +515,22 @@ impl Care {
         }
     }
 
+    /// At an inspection (which advances the clock), what the recording car measures; `None`
+    /// at other points.
+    fn measure(
+        &mut self,
+        point: Point,
+        profile: &Profile,
+        vertical: &[f64],
+        lateral: Option<&LateralChannel>,
+    ) -> Result<Option<Vec<SectionCondition>>> {
+        if !point.inspect {
+            return Ok(None);
+        }
+        self.next += 1;
+        Ok(Some(self.conditions(profile, vertical, lateral)?))
+    }
+
     /// What the recording car measures per section: the outputs' indices on the loaded
     /// surface (D1) and, with the lateral channel, the alignment SD.
     fn conditions(
@@ -637,12 +648,7 @@ impl Care {
         mut lateral: Option<&mut LateralChannel>,
         tamped: &mut [bool],
     ) -> Result<Change> {
-        let conditions = if point.inspect {
-            self.next += 1;
-            Some(self.conditions(profile, vertical, lateral.as_deref())?)
-        } else {
-            None
-        };
+        let conditions = self.measure(point, profile, vertical, lateral.as_deref())?;
         let mut actions = vec![Action::Nothing; sleepers.spans.len()];
         while let Some(work) = self
             .replay
