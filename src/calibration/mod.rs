@@ -109,13 +109,16 @@ impl Events {
         let name = &scenario.policies[policy].name;
         let Some(maintenance) = &scenario.policies[policy].maintenance else {
             return Err(Error::input(format!(
-                "{}: replaying recorded work needs policy '{name}' to have a [policy.maintenance]                  (its recovery model gives the SD after each tamping)",
+                "{}: replaying recorded work needs policy '{name}' to have a [policy.maintenance] \
+                 (its recovery model gives the SD after each tamping)",
                 self.file
             )));
         };
         match self.work.iter().position(|w| w.action == Action::Renew) {
             Some(row) if !maintenance.renews() => Err(Error::input(format!(
-                "{}: row {}, column kind: a renewal needs policy '{name}' to have                  maintenance.renewal = {{ kind = \"renew\", sd_after_mm = ... }} (the SD after                  renewal)",
+                "{}: row {}, column kind: a renewal needs policy '{name}' to have \
+                 maintenance.renewal = {{ kind = \"renew\", sd_after_mm = ... }} (the SD after \
+                 renewal)",
                 self.file,
                 row + 1
             ))),
@@ -153,7 +156,12 @@ pub fn particles(evaluations: usize) -> usize {
 pub fn calibrate(request: &Request, observer: &dyn Observer) -> Result<Calibrated> {
     let r = request.realisations.max(1);
     for parameter in &request.parameters {
-        parameter.check(&request.scenario, request.policy, &request.file)?;
+        parameter.check(
+            &request.scenario,
+            request.policy,
+            &request.file,
+            request.events.as_ref(),
+        )?;
     }
     // The forecast at the fitted values takes one candidate's runs.
     let evaluations = (request.budget_runs / r).saturating_sub(1) as usize;
@@ -240,6 +248,8 @@ pub fn calibrate(request: &Request, observer: &dyn Observer) -> Result<Calibrate
         settlement_scale: posterior(Parameter::SettlementScale),
         variability_cov: posterior(Parameter::VariabilityCov),
         memory_fraction: posterior(Parameter::MemoryFraction),
+        recovery_intercept_mm: posterior(Parameter::RecoveryInterceptMm),
+        recovery_slope: posterior(Parameter::RecoverySlope),
     });
     Ok(Calibrated {
         scenario: fitted,

@@ -31,7 +31,9 @@ pub struct CalibrateArgs {
     pub policy: Option<String>,
     /// Parameters to fit, comma-separated: settlement_scale (route.ballast.settlement_scale,
     /// prior log-uniform 0.1 to 10), variability_cov (route.ballast.variability_cov, uniform 0 to
-    /// 0.5), memory_fraction (the policy's maintenance.memory_fraction, uniform 0 to 1).
+    /// 0.5), memory_fraction (the policy's maintenance.memory_fraction, uniform 0 to 1),
+    /// recovery_intercept_mm and recovery_slope (the policy's maintenance.recovery.intercept_mm,
+    /// mm, uniform -1 to 1, and .slope, uniform 0.05 to 0.95; they need tampings in the record).
     #[arg(long, value_name = "NAME[,NAME...]")]
     pub parameters: String,
     /// Where to write the fitted scenario (TOML, with its [calibration] table).
@@ -155,12 +157,7 @@ fn report(
         record.forward_runs,
         record.budget_runs
     );
-    let posteriors = [
-        ("settlement_scale", &record.settlement_scale),
-        ("variability_cov", &record.variability_cov),
-        ("memory_fraction", &record.memory_fraction),
-    ];
-    for (name, posterior) in posteriors {
+    for (name, posterior) in record.posteriors() {
         if let Some(p) = posterior {
             text.push_str(&format!(
                 "\n  {name}: mean {:.4}, 90 % interval {:.4} to {:.4} (prior {} {} to {})",

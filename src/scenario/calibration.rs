@@ -61,6 +61,12 @@ pub struct Calibration {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     /// Posterior of the policy's `memory_fraction`, when fitted.
     pub memory_fraction: Option<Posterior>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Posterior of the policy's `maintenance.recovery.intercept_mm`, when fitted.
+    pub recovery_intercept_mm: Option<Posterior>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Posterior of the policy's `maintenance.recovery.slope`, when fitted.
+    pub recovery_slope: Option<Posterior>,
 }
 
 /// The posterior of one parameter: weighted mean and 5 % / 95 % quantiles of the final
@@ -83,6 +89,17 @@ pub struct Posterior {
 }
 
 impl Calibration {
+    /// Each calibratable parameter's name (as `--parameters` spells it) and its posterior.
+    pub fn posteriors(&self) -> [(&'static str, &Option<Posterior>); 5] {
+        [
+            ("settlement_scale", &self.settlement_scale),
+            ("variability_cov", &self.variability_cov),
+            ("memory_fraction", &self.memory_fraction),
+            ("recovery_intercept_mm", &self.recovery_intercept_mm),
+            ("recovery_slope", &self.recovery_slope),
+        ]
+    }
+
     /// Checks the record is consistent (finite numbers, p05 <= p95), naming `calibration.<key>`.
     pub fn validate(&self, file: &str) -> Result<()> {
         for (key, value) in [
@@ -96,11 +113,7 @@ impl Calibration {
                 )));
             }
         }
-        for (name, posterior) in [
-            ("settlement_scale", &self.settlement_scale),
-            ("variability_cov", &self.variability_cov),
-            ("memory_fraction", &self.memory_fraction),
-        ] {
+        for (name, posterior) in self.posteriors() {
             if let Some(p) = posterior
                 && !(p.p05.is_finite() && p.mean.is_finite() && p.p95.is_finite() && p.p05 <= p.p95)
             {
