@@ -1,4 +1,5 @@
-//! `trackdet deteriorate` end to end: output contract and the behaviour at a dipped weld.
+//! `trackdet deteriorate` end to end: output contract, the behaviour at a dipped weld, and one
+//! curve over the profile (`--curve-radius-m`, `--cant-mm`, `--transition-m`).
 
 use trackdet::output::{Column, read_table};
 
@@ -151,6 +152,123 @@ fn bad_law_or_traffic_is_a_clear_error() {
         assert!(
             stderr.contains(needle) && !stderr.contains("panicked"),
             "{stderr}"
+        );
+    }
+}
+
+/// `deteriorate` on a flat 100 m profile run by wagon A at 64 km/h with the alignment
+/// channel, plus `extra` flags; returns the last cycle's rows of `column`, per section.
+fn lateral_run(dir: &std::path::Path, name: &str, extra: &[&str], columns: &[&str]) -> Vec<f64> {
+    let out = dir.join(name);
+    let mut args = vec![
+        "deteriorate",
+        "--psd",
+        "none",
+        "--length-m",
+        "100",
+        "--track",
+        "hunt-standard",
+        "--traffic",
+        "hunt-wagon-a@64:40000",
+        "--cycles",
+        "1",
+        "--section-m",
+        "50",
+        "--lateral",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    common::ok(&args);
+    let cycles = read_table(&out.join("cycles.parquet")).unwrap();
+    let cycle = cycles.i64s("cycle").unwrap();
+    columns
+        .iter()
+        .map(|column| {
+            let values = cycles.f64s(column).unwrap();
+            let last: Vec<f64> = (0..cycles.rows())
+                .filter(|&r| cycle[r] == 1)
+                .map(|r| values[r])
+                .collect();
+            last.iter().sum::<f64>() / last.len() as f64
+        })
+        .collect()
+}
+
+#[test]
+fn deteriorate_on_a_curve_loads_the_track_outward_and_the_outer_rail() {
+    let dir = tempfile::tempdir().unwrap();
+    let columns = [
+        "peak_lateral_force_kn",
+        "mean_lateral_shift_mm",
+        "mean_settlement_mm",
+    ];
+    let straight = lateral_run(dir.path(), "straight", &[], &columns);
+    let curve = ["--curve-radius-m", "-400", "--cant-mm", "20"];
+    let curved = lateral_run(dir.path(), "curved", &curve, &columns);
+    // 64 km/h on R 400 m with 20 mm of cant: 0.66 m/s² uncompensated, about 23 kN on the
+    // wagon's two wheelsets; the flat straight has no lateral force and no shift.
+    assert!(
+        straight[0] < 0.5 && straight[1] < 1e-9,
+        "straight {straight:?}"
+    );
+    assert!(curved[0] > 8.0 && curved[1] > 1e-3, "curved {curved:?}");
+    // The vertical side settles the outer rail, which carries the load transfer.
+    assert!(
+        curved[2] > 1.03 * straight[2],
+        "curved {curved:?}, straight {straight:?}"
+    );
+}
+
+#[test]
+fn deteriorate_refuses_bad_curves_by_flag_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    for (args, needles) in [
+        (
+            vec!["--lateral", "--curve-radius-m", "100"],
+            ["--curve-radius-m", "150 m"],
+        ),
+        (
+            vec!["--lateral", "--curve-radius-m", "400", "--cant-mm", "250"],
+            ["--cant-mm", "200"],
+        ),
+        (
+            vec![
+                "--lateral",
+                "--curve-radius-m",
+                "400",
+                "--transition-m",
+                "500",
+            ],
+            ["--transition-m", "fit in the curve"],
+        ),
+        // A curve acts through the lateral channel.
+        (
+            vec!["--curve-radius-m", "400"],
+            ["--lateral", "curve-radius-m"],
+        ),
+    ] {
+        let mut all = vec![
+            "deteriorate",
+            "--psd",
+            "none",
+            "--length-m",
+            "100",
+            "--track",
+            "hunt-standard",
+            "--traffic",
+            "hunt-wagon-a@64:100",
+            "--out",
+            out,
+        ];
+        all.extend(args);
+        let result = trackdet(&all);
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(2), "{stderr}");
+        assert!(
+            needles.iter().all(|n| stderr.contains(n)) && !stderr.contains("panicked"),
+            "{needles:?}: {stderr}"
         );
     }
 }

@@ -1,8 +1,10 @@
 //! Integration tests of curving (issue 18): Hunt's steady-curving force balance against closed
 //! forms (balancing speed, the uncompensated lateral acceleration carried by the wheelsets, the
-//! pure-rolling offset of a free coned wheelset, leading against trailing wheelset), the
-//! curved pass, and the `pass --lateral --curve-radius-m` command line.
+//! pure-rolling offset of a free coned wheelset, leading against trailing wheelset, the load
+//! transfer against the closed form the vertical side uses), the curved pass, and the
+//! `pass --lateral --curve-radius-m` command line.
 
+use trackdet::solver::curve_loads::CurveLoads;
 use trackdet::solver::lateral::{LateralPass, SteadyCurving};
 use trackdet::track::Track;
 use trackdet::track::curves::{Curve, CurvePoint, Layout};
@@ -94,6 +96,36 @@ fn with_cant_deficiency_the_wheelsets_carry_the_mass_times_the_uncompensated_acc
                     "{name}: lead {lead} N, trail {trail} N"
                 );
             }
+        }
+    }
+}
+
+#[test]
+fn the_steady_load_transfer_is_the_closed_form_the_vertical_side_uses() {
+    // One path for the loads in a curve: in steady curving the suspension carries the body's
+    // uncompensated force, so the mean transfer of the two wheelsets is
+    // (m_b/2 h_cg + m_w r_0) a_q / (2 l_0), the loaded rail's ΔQ of the vertical side.
+    for name in ["hunt-wagon-a", "hunt-wagon-b"] {
+        let vehicle = Vehicle::load(name).unwrap();
+        let data = vehicle.lateral.clone().unwrap();
+        let (m_b, m_w) = (vehicle.body_mass_kg.unwrap(), vehicle.wheelset_mass_kg);
+        for (radius, cant_mm, speed_kmh) in [(600.0, 50.0, 80.0), (-400.0, 150.0, 40.0)] {
+            let point = curve(radius, cant_mm);
+            let result = steady(name, speed_kmh / 3.6, point);
+            let expected = (0.5 * m_b * data.body_cg_height_m + m_w * data.wheel_radius_m)
+                * result.uncompensated_m_s2
+                / (2.0 * data.semi_gauge_m);
+            let closed = CurveLoads::new(&vehicle, speed_kmh / 3.6)
+                .unwrap()
+                .transfer_to_outer_n(&point);
+            assert!((closed - expected).abs() < 1e-9 * expected.abs());
+            let mean = 0.5 * result.load_transfer_n.iter().sum::<f64>();
+            assert!(expected.abs() > 1e3, "{expected}");
+            assert!(
+                (mean - expected).abs() < 1e-3 * expected.abs(),
+                "{name} R {radius}: steady transfer {:?} N, closed form {expected} N",
+                result.load_transfer_n
+            );
         }
     }
 }
@@ -224,6 +256,27 @@ fn pass_reports_cant_deficiency_and_steady_curving() {
         "{json}"
     );
     assert_eq!(json["angle_of_attack_mrad"].as_array().unwrap().len(), 2);
+    // The outer rail carries ΔQ = (m_b/2 h_cg + m_w r_0) a_q / (2 l_0) more than the inner one
+    // and both together 2 n Q_0 (wagon B: 30 t body at 1.55 m, 2.39 t wheelsets, r_0 0.375 m).
+    let wheels: Vec<f64> = json["quasi_static_wheel_kn"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let transfer_kn = (15.0 * 1.55 + 2.39 * 0.375) * a_q / (2.0 * 0.76);
+    assert!(
+        (0.5 * (wheels[0] - wheels[1]) - transfer_kn).abs() < 1e-3 * transfer_kn,
+        "{json}"
+    );
+    let phi = (0.05_f64 / 1.5).asin();
+    let v = 80.0 / 3.6;
+    let n = phi.cos() + v * v / 600.0 * phi.sin() / G;
+    let q0_kn = 0.5 * (15.0 + 2.39) * G;
+    assert!(
+        (0.5 * (wheels[0] + wheels[1]) - n * q0_kn).abs() < 1e-6 * q0_kn,
+        "{json}"
+    );
     // Bad values name the flag and the range; a curve needs the lateral solver.
     let mut sharp = args.to_vec();
     sharp[11] = "100";

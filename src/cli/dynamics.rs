@@ -12,11 +12,12 @@ use crate::error::{Error, Result};
 use crate::output::{Column, Table, read_profile, write_table};
 use crate::profile::Geometry;
 use crate::rng::{self, Label};
+use crate::solver::curve_loads::CurveLoads;
 use crate::solver::lateral::{LateralPass, LateralResult, WheelLoads};
 use crate::solver::lateral_modes::lateral_modes;
 use crate::solver::{BeamTheory, Integrator, Options, PassResult, Solver, SolverKind};
 use crate::track::Track;
-use crate::track::curves::{Curve, Layout};
+use crate::track::curves::{Curve, CurvePoint, Layout};
 use crate::vehicle::modes::{FrictionState, natural_modes};
 use crate::vehicle::{GRAVITY_M_PER_S2, Vehicle};
 
@@ -89,10 +90,12 @@ pub struct CurveArgs {
     /// Radius of one curve over the whole profile (m, |R| >= 150; positive curving left in the
     /// direction of running, negative right). The curve acts through the lateral solver
     /// (two-axle vehicles with a [lateral] table: hunt-wagon-a, hunt-wagon-b), so it needs
-    /// --lateral. `pass --json` then adds cant_deficiency_mm, uncompensated_lateral_m_s2 (m/s²,
-    /// positive toward the outside), and the steady curving values steady_lateral_force_kn per
-    /// wheelset (kN, on the track, toward the outer rail) and angle_of_attack_mrad (mrad,
-    /// nose toward the outer rail).
+    /// --lateral; `deteriorate` also settles the more loaded rail (its quasi-static load in the
+    /// curve). `pass --json` then adds cant_deficiency_mm, uncompensated_lateral_m_s2 (m/s²,
+    /// positive toward the outside), the steady curving values steady_lateral_force_kn per
+    /// wheelset (kN, on the track, toward the outer rail) and angle_of_attack_mrad (mrad, nose
+    /// toward the outer rail), and quasi_static_wheel_kn, the outer and the inner rail's
+    /// quasi-static wheel load (kN).
     #[arg(
         long,
         value_parser = super::limits::curve_radius_m,
@@ -285,6 +288,7 @@ fn run_lateral_pass(
         }));
         summary["steady_flange_contact"] = json!(steady.as_ref().map(|s| s.flange_contact.clone()));
         summary["steady_converged"] = json!(steady.as_ref().map(|s| s.converged));
+        summary["quasi_static_wheel_kn"] = json!(quasi_static_wheel_kn(vehicle, v, &point)?);
         summary["lateral_dt_s"] = json!(lateral.dt_s);
         summary["lateral_steps"] = json!(lateral.steps);
         text.push_str(&summary.to_string());
@@ -347,6 +351,19 @@ fn run_lateral_pass(
         ));
     }
     Ok(text)
+}
+
+/// The quasi-static wheel loads of the outer and the inner rail at `point` (kN): n Q_0 ± ΔQ
+/// (docs/vehicle-models.md §11); the straight track's Q_0 on both off a curve.
+fn quasi_static_wheel_kn(
+    vehicle: &Vehicle,
+    speed_m_s: f64,
+    point: &CurvePoint,
+) -> Result<[f64; 2]> {
+    let loads = CurveLoads::new(vehicle, speed_m_s)?;
+    let normal = loads.normal_factor(point) * loads.static_wheel_n();
+    let transfer = loads.transfer_to_outer_n(point);
+    Ok([1e-3 * (normal + transfer), 1e-3 * (normal - transfer)])
 }
 
 /// Prud'homme's limit on the lateral force of an axle, H = 0.85 (10 + P/3) kN with P the

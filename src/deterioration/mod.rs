@@ -20,6 +20,10 @@
 //! the end elevation), so every route sleeper is passed by every axle and start-up transients
 //! have decayed before the route begins.
 //!
+//! Curves (the lateral channel's layout): the vertical pass is one rail, and in a curve it is
+//! the more loaded one, its forces carrying the quasi-static track-plane load and the transfer
+//! to that rail ([`loaded_rail`], docs/settlement.md §9).
+//!
 //! Depends on `profile`, `solver`, `settlement`, `maintenance`; knows nothing of files,
 //! scenarios or printing.
 
@@ -40,8 +44,10 @@ use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Channel, Defect, Geometry, Profile};
 use crate::psd::Band;
 use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
+use crate::solver::curve_loads::CurveLoads;
 use crate::solver::lateral::{LateralPass, WheelLoads};
 use crate::solver::{Options, PassResult, Prepared, Solver};
+use crate::track::curves::Layout;
 
 use crate::vehicle::Vehicle;
 use inspections::{Care, Point};
@@ -298,7 +304,19 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         },
         ..solver.clone()
     };
-    let passes = Passes::new(&vertical_solver, traffic, profile.dx_m, None, &sleepers)?;
+    // The vertical passes see the curves as the loaded rail's quasi-static loads.
+    let curves = settings
+        .lateral
+        .as_ref()
+        .map_or_else(Layout::default, |l| l.curves.shifted(profile.x0_m));
+    let passes = Passes::new(
+        &vertical_solver,
+        traffic,
+        profile.dx_m,
+        None,
+        &sleepers,
+        &curves,
+    )?;
     let lateral = match &settings.lateral {
         Some(lateral) => Some(LateralChannel::new(
             profile,
@@ -949,14 +967,24 @@ fn mask(profile: &Profile, (a, b): (usize, usize), sampled: &mut [f64], defects:
 /// others on that limit's sleepers and sections ([`overlay`], the mechanism of the speed
 /// restrictions). The speed changes at the stretch boundary (no acceleration model): a sleeper
 /// sees each vehicle at the speed of its own stretch, from passes on the same geometry.
+/// On a curved route each pass also carries its vehicle's quasi-static loads in the curves at
+/// its speed ([`loaded_rail`]).
 pub(crate) struct Passes {
-    line: Vec<Prepared>,
+    line: Vec<VerticalPass>,
     limited: Vec<Limited>,
+    /// The route's curves (pass coordinates).
+    curves: Layout,
+}
+
+/// One vehicle type's prepared pass and, on a curved route, its loads in the curves.
+struct VerticalPass {
+    prepared: Prepared,
+    curve: Option<CurveLoads>,
 }
 
 /// The passes at one stretch speed limit and where their forces apply.
 struct Limited {
-    prepared: Vec<Prepared>,
+    prepared: Vec<VerticalPass>,
     in_zone: Vec<bool>,
     sections: Vec<usize>,
 }
@@ -968,6 +996,7 @@ impl Passes {
         dx_m: f64,
         cap_m_s: Option<f64>,
         sleepers: &Sleepers,
+        curves: &Layout,
     ) -> Result<Passes> {
         let speed = |t: &Traffic, limit: Option<f64>| {
             let capped = cap_m_s.map_or(t.speed_m_s, |cap| t.speed_m_s.min(cap));
@@ -976,7 +1005,16 @@ impl Passes {
         let prepare = |limit: Option<f64>| {
             traffic
                 .iter()
-                .map(|t| solver.prepare(&t.vehicle, speed(t, limit), dx_m))
+                .map(|t| {
+                    let speed_m_s = speed(t, limit);
+                    let curve = (!curves.is_straight())
+                        .then(|| CurveLoads::new(&t.vehicle, speed_m_s))
+                        .transpose()?;
+                    Ok(VerticalPass {
+                        prepared: solver.prepare(&t.vehicle, speed_m_s, dx_m)?,
+                        curve,
+                    })
+                })
                 .collect::<Result<Vec<_>>>()
         };
         let mut limits: Vec<f64> = sleepers
@@ -1009,6 +1047,7 @@ impl Passes {
         Ok(Passes {
             line: prepare(None)?,
             limited,
+            curves: curves.clone(),
         })
     }
 }
@@ -1054,9 +1093,10 @@ fn cycle_forces(
         lateral.map(|l| l.0),
         masked,
     );
-    let (mut forces, wheel_loads) = pass_forces(&geometry, &passes.line, sleepers, ranges)?;
+    let curves = &passes.curves;
+    let (mut forces, wheel_loads) = pass_forces(&geometry, &passes.line, curves, sleepers, ranges)?;
     for group in &passes.limited {
-        let (slow, _) = pass_forces(&geometry, &group.prepared, sleepers, ranges)?;
+        let (slow, _) = pass_forces(&geometry, &group.prepared, curves, sleepers, ranges)?;
         forces
             .step_warnings
             .extend(slow.step_warnings.iter().cloned());
@@ -1076,11 +1116,13 @@ fn cycle_forces(
     Ok((forces, lateral_forces))
 }
 
-/// The forces of `prepared` passes over `geometry` on the route's sleepers and sections, and
-/// the wheel loads of their histories (when recorded).
+/// The forces of `prepared` passes over `geometry` on the route's sleepers and sections (in
+/// the `curves`, the loaded rail's), and the wheel loads of their histories (when recorded:
+/// the vertical pass's own, to which the lateral pass adds the curve's).
 fn pass_forces(
     geometry: &Geometry,
-    prepared: &[Prepared],
+    prepared: &[VerticalPass],
+    curves: &Layout,
     sleepers: &Sleepers,
     ranges: &[(usize, usize)],
 ) -> Result<(CycleForces, Vec<WheelLoads>)> {
@@ -1096,12 +1138,17 @@ fn pass_forces(
         step_warnings: Vec::new(),
     };
     for pass in prepared {
-        let result = pass.run(geometry)?;
+        let result = pass.prepared.run(geometry)?;
         forces.step_warnings.extend(result.summary.step_warning());
         if let Some(histories) = &result.histories {
             wheel_loads.push(WheelLoads::from_histories(histories));
         }
-        let (peak, statics, wheel) = route_loads(&result, sleepers)?;
+        let (mut peak, statics, mut wheel) = route_loads(&result, sleepers)?;
+        if let Some(loads) = &pass.curve {
+            let static_wheel_n = &result.summary.static_wheel_force_n;
+            let rail = (&mut peak[..], &statics[..], &mut wheel[..]);
+            loaded_rail(loads, curves, &sleepers.x_m, static_wheel_n, rail);
+        }
         let axles = result.sleepers.axles;
         let mut type_wheel = vec![0.0; ranges.len()];
         let mut type_ballast = vec![0.0; ranges.len()];
@@ -1170,6 +1217,35 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
         }
     }
     Ok((peak, statics, wheel))
+}
+
+/// The loaded rail in the `curves` (docs/settlement.md §9): the peak ballast force of every
+/// sleeper in a curve (per axle, `peak_n` with its static value `static_n`) and the peak wheel
+/// force (`wheel_n`, static `static_wheel_n` per axle) become those of the more loaded rail,
+/// n F + (ΔQ/Q_0) F_static ([`crate::solver::curve_loads::RailLoad`]). The static forces stay
+/// the straight track's, the effective-load rule's reference (§1), so a law sees the curve's
+/// quasi-static load as load: on a smooth curve A_eff = (n + ΔQ/Q_0) A_static.
+fn loaded_rail(
+    loads: &CurveLoads,
+    curves: &Layout,
+    sleeper_x_m: &[f64],
+    static_wheel_n: &[f64],
+    (peak_n, static_n, wheel_n): (&mut [f64], &[f64], &mut [f64]),
+) {
+    let axles = static_wheel_n.len();
+    for (s, &x) in sleeper_x_m.iter().enumerate() {
+        let point = curves.at(x);
+        // Straight track keeps the vertical pass's forces bit for bit.
+        if point.curvature_per_m == 0.0 {
+            continue;
+        }
+        let rail = loads.loaded_rail(&point);
+        for (axle, &wheel_static) in static_wheel_n.iter().enumerate() {
+            let k = s * axles + axle;
+            peak_n[k] = rail.apply(peak_n[k], static_n[k]);
+            wheel_n[k] = rail.apply(wheel_n[k], wheel_static);
+        }
+    }
 }
 
 /// The section across the boundary of `section` nearer to `x_m`, if there is one.

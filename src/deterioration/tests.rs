@@ -406,6 +406,52 @@ fn lateral_shift_without_feedback_does_not_depend_on_the_cycle_split() {
     assert!(worst_mm > 0.3 * bound_mm, "{worst_mm} vs {bound_mm}");
 }
 
+/// Mean settlement of the sleepers of a flat 80 m route run by wagon A at 17.9 m/s, one
+/// cycle, on `curves` (straight if empty).
+fn curved_settlement(curves: Layout) -> f64 {
+    let mut s = lateral_settings(1, true);
+    s.lateral.as_mut().unwrap().curves = curves;
+    let outcome = lateral_run(&flat_profile(80.0, &[]), &s, 50_000.0);
+    let settled = &outcome.sleeper_settlement_m;
+    settled.iter().sum::<f64>() / settled.len() as f64
+}
+
+#[test]
+fn in_a_curve_the_vertical_side_settles_the_loaded_rail_by_the_law() {
+    use crate::track::curves::Curve;
+    let vehicle = Vehicle::load("hunt-wagon-a").unwrap();
+    let data = vehicle.lateral.clone().unwrap();
+    let (m_b, m_w) = (vehicle.body_mass_kg.unwrap(), vehicle.wheelset_mass_kg);
+    let (g, v) = (9.81, 17.9);
+    let q0 = 0.5 * (0.5 * m_b + m_w) * g;
+    let over = |radius: f64, cant: f64| {
+        let layout = Layout::single(-1.0, 81.0, Curve::new(radius, cant, 0.0)).unwrap();
+        curved_settlement(layout)
+    };
+    let straight = curved_settlement(Layout::default());
+    assert!(straight > 0.0);
+    // At the balancing speed (v² k = g tan φ) both rails carry n Q_0 with n = 1/cos φ, and
+    // Shenton's settlement is linear in the load.
+    let phi = (0.1_f64 / 1.5).asin();
+    let balancing = over(v * v / (g * phi.tan()), 0.1);
+    assert!(
+        (balancing / straight - 1.0 / phi.cos()).abs() < 1e-6,
+        "{balancing} m against {straight} m / cos φ"
+    );
+    // With cant deficiency (R 400 m, no cant: a_q = v²/R) the outer rail carries Q_0 + ΔQ,
+    // ΔQ = (m_b/2 h_cg + m_w r_0) a_q / (2 l_0), and settles by (Q_0 + ΔQ)/Q_0 more.
+    let a_q = v * v / 400.0;
+    let transfer = (0.5 * m_b * data.body_cg_height_m + m_w * data.wheel_radius_m) * a_q
+        / (2.0 * data.semi_gauge_m);
+    let deficient = over(-400.0, 0.0);
+    let expected = (q0 + transfer) / q0;
+    assert!(expected > 1.05, "{expected}");
+    assert!(
+        (deficient / straight - expected).abs() < 1e-6,
+        "{deficient} m against {straight} m x {expected}"
+    );
+}
+
 #[test]
 fn lateral_runs_need_lateral_vehicles() {
     let profile = flat_profile(60.0, &[]);

@@ -19,11 +19,14 @@
 //! (d) the suspension seeing the track at the axles displaced from the body centre's tangent by
 //! a²(k_b/3 + k_i/6) and turned by a(k_b + k_i)/2 (exact for a curvature linear between body
 //! centre and axle). When creep cannot carry the curving force the wheelset runs on to the high
-//! rail's flange, the same flange spring as on straight track. The wheel loads carry the
-//! quasi-static load transfer of the wheelset's own uncompensated force at axle height (the
-//! body's comes through the suspension force at h_cg); the sleeper's vertical load for L/P is
-//! the track-plane normal load, g cos φ + v² k sin φ per unit mass. Only two-axle vehicles with
-//! a `[lateral]` table curve (Hunt's wagons A and B); bogie vehicles are refused.
+//! rail's flange, the same flange spring as on straight track. Each wheel's load is the
+//! track-plane normal load n Q (n = cos φ + v² k sin φ / g on the vertical pass's Q, from
+//! [`CurveLoads`]: one value for the contact and for the sleeper's P of L/P) with the load
+//! transfer of the wheelset's own uncompensated force at axle height and the body's through
+//! the suspension force at h_cg ([`load_transfer_n`]; in steady curving the closed form
+//! [`CurveLoads::transfer_to_outer_n`]). The transfer moves load between the rails, not off the
+//! sleeper. Only two-axle vehicles with a `[lateral]` table curve (Hunt's wagons A and B);
+//! bogie vehicles are refused.
 //!
 //! **Contact.** Coned tread (r = r_0 ± λ y), Kalker's linear creep with Shen-Hedrick-Elkins
 //! saturation, creepages γ_x = ∓l_0 ψ̇/v − Δr/r_0, γ_y = (ẏ − ṡ)/v − ψ, spin ψ̇/v ∓ sin δ/r_0,
@@ -49,6 +52,7 @@ use crate::vehicle::{GRAVITY_M_PER_S2, Kind, Vehicle};
 
 use super::Histories;
 use super::contact::{ConedTread, Creep};
+use super::curve_loads::{CurveLoads, load_transfer_n};
 
 /// Wheelsets of the two-axle vehicle.
 pub const AXLES: usize = 2;
@@ -190,6 +194,8 @@ struct WheelsetForces {
     utilisation: f64,
     y_over_q: f64,
     offset_m: f64,
+    /// Load moved from the left wheel to the right one (N).
+    transfer_n: f64,
 }
 
 /// A two-axle vehicle on the lumped lateral track at one speed, ready to run.
@@ -206,7 +212,8 @@ pub struct LateralPass {
     wheelset_mass_kg: f64,
     body_mass_kg: f64,
     flange_stiffness_n_per_m: f64,
-    static_wheel_n: f64,
+    /// The static wheel load and the quasi-static loads in a curve.
+    loads: CurveLoads,
     speed_m_s: f64,
     dt_s: f64,
     record: bool,
@@ -250,6 +257,9 @@ pub struct SteadyCurving {
     pub offset_m: Vec<f64>,
     /// Whether each wheelset's flange touches its rail.
     pub flange_contact: Vec<bool>,
+    /// Load moved to each wheelset's outer wheel from its inner one (N, per wheel; negative:
+    /// to the inner wheel).
+    pub load_transfer_n: Vec<f64>,
     /// Uncompensated lateral acceleration (m/s², positive toward the outside: cant deficiency).
     pub uncompensated_m_s2: f64,
     /// Cant deficiency (m, negative: cant excess).
@@ -290,7 +300,6 @@ impl LateralPass {
         }
         let lateral = track.lateral();
         let body_mass = vehicle.body_mass_kg.unwrap_or(0.0);
-        let static_wheel = 0.5 * (0.5 * body_mass + vehicle.wheelset_mass_kg) * GRAVITY_M_PER_S2;
         let flange = 1.0
             / (1.0 / data.flange_contact_stiffness_n_per_m + 1.0 / lateral.head_stiffness_n_per_m);
         let vertical_line = InfluenceLine::hetenyi(
@@ -308,7 +317,7 @@ impl LateralPass {
             wheelset_mass_kg: vehicle.wheelset_mass_kg,
             body_mass_kg: body_mass,
             flange_stiffness_n_per_m: flange,
-            static_wheel_n: static_wheel,
+            loads: CurveLoads::new(vehicle, speed_m_s)?,
             speed_m_s,
             dt_s: 0.0,
             record,
@@ -401,7 +410,7 @@ impl LateralPass {
     /// Explicit limit from the creep damping (2m/c) and the stiffest springs (2/ω), with the
     /// wheel loads up to twice static.
     fn stability_limit_s(&self) -> f64 {
-        let [f11, f22, _, _] = self.creep.coefficients(2.0 * self.static_wheel_n);
+        let [f11, f22, _, _] = self.creep.coefficients(2.0 * self.loads.static_wheel_n());
         let v = self.speed_m_s;
         let l0 = self.data.semi_gauge_m;
         let coupled = 1.0 / (1.0 / self.wheelset_mass_kg + 1.0 / self.track.mass_kg);
@@ -489,12 +498,12 @@ impl LateralPass {
         let mut transfer = if self.linear {
             0.0
         } else {
-            -suspension_n * self.data.body_cg_height_m / (2.0 * l0)
+            -load_transfer_n(suspension_n, self.data.body_cg_height_m, l0)
         };
         // The wheelset's own uncompensated force acts at axle height r_0.
         if let (Some(c), false) = (curving, self.linear) {
             let lateral = c.axle[axle].lateral_m_s2(v, GRAVITY_M_PER_S2);
-            transfer += self.wheelset_mass_kg * lateral * r0 / (2.0 * l0);
+            transfer += load_transfer_n(self.wheelset_mass_kg * lateral, r0, l0);
         }
         let load_left = (wheel_n - transfer).max(0.0);
         let load_right = (wheel_n + transfer).max(0.0);
@@ -555,6 +564,7 @@ impl LateralPass {
             utilisation: left.utilisation.max(right.utilisation),
             y_over_q: ratio(on_left, load_left).max(ratio(on_right, load_right)),
             offset_m: offset,
+            transfer_n: transfer,
         }
     }
 
@@ -654,11 +664,12 @@ impl LateralPass {
         let mut forces = [WheelsetForces::default(); AXLES];
         for step in 0..=steps {
             let front = (start_m + v * self.dt_s * step as f64).min(end_m);
-            let (alignment, wheel) = self.inputs(geometry, loads, front);
+            let (alignment, vertical) = self.inputs(geometry, loads, front);
             let curving = self.curves.as_ref().map(|l| self.curving_at(l, front));
+            // One load per wheel for its contact and its sleepers' P.
+            let wheel = self.normal_loads(&vertical, curving.as_ref());
             let a = self.accelerations(&q, &u, &alignment, &wheel, curving.as_ref(), &mut forces);
             self.check_finite(&a, &q, &forces, Some(front))?;
-            let wheel = self.normal_loads(&wheel, curving.as_ref());
             self.record_step(&forces, &q, &u, &wheel, front, &mut sleepers, &mut result);
             if let Some(h) = histories.as_mut() {
                 self.record_history(h, step as f64 * self.dt_s, front, &forces, &q, &u);
@@ -709,18 +720,16 @@ impl LateralPass {
         Ok((q, u))
     }
 
-    /// The wheel loads normal to the track plane: g cos φ + v² k sin φ per unit mass against
-    /// the vertical pass's g (the cant tilts the plane; the transfer between the rails moves
-    /// no load off the sleeper).
+    /// The wheel loads normal to the track plane: the vertical pass's times
+    /// n = cos φ + v² k sin φ / g ([`CurveLoads::normal_factor`]; the cant tilts the plane, and
+    /// the transfer between the rails, added in the contact, moves no load off the sleeper).
     fn normal_loads(&self, wheel_n: &[f64; AXLES], curving: Option<&Curving>) -> [f64; AXLES] {
         let Some(c) = curving else {
             return *wheel_n;
         };
-        let v = self.speed_m_s;
         let mut loads = *wheel_n;
         for (load, point) in loads.iter_mut().zip(&c.axle) {
-            let phi = point.cant_rad;
-            *load *= phi.cos() + v * v * point.curvature_per_m * phi.sin() / GRAVITY_M_PER_S2;
+            *load *= self.loads.normal_factor(point);
         }
         loads
     }
@@ -740,6 +749,7 @@ impl LateralPass {
                 .collect(),
             offset_m: steady.offset_m.iter().map(|y| -outward * y).collect(),
             flange_contact: steady.flange.to_vec(),
+            load_transfer_n: steady.transfer_n.iter().map(|t| outward * t).collect(),
             uncompensated_m_s2: point.uncompensated_m_s2(v, GRAVITY_M_PER_S2),
             cant_deficiency_m: point.cant_deficiency_m(v, GRAVITY_M_PER_S2),
             mass_kg: self.mass_kg(),
@@ -765,7 +775,7 @@ impl LateralPass {
             q[2 * axle] = rolling.clamp(-clearance, clearance);
         }
         q[BODY_LATERAL] = 0.5 * (q[0] + curving.offset_m[0] + q[2] + curving.offset_m[1]);
-        let wheel = [self.static_wheel_n; AXLES];
+        let wheel = self.normal_loads(&[self.loads.static_wheel_n(); AXLES], Some(curving));
         let alignment = [0.0; AXLES];
         let mut forces = [WheelsetForces::default(); AXLES];
         let steps = (LIMIT_S / self.dt_s).ceil() as usize;
@@ -989,7 +999,7 @@ impl LateralPass {
         };
         let n = 2 * DOFS;
         let mut matrix = nalgebra::DMatrix::zeros(n, n);
-        let wheel = [self.static_wheel_n; AXLES];
+        let wheel = [self.loads.static_wheel_n(); AXLES];
         let mut forces = [WheelsetForces::default(); AXLES];
         let evaluate = |state: &[f64], forces: &mut [WheelsetForces; AXLES]| {
             let mut q = [0.0; DOFS];
@@ -1066,6 +1076,8 @@ struct Settled {
     lateral_n: [f64; AXLES],
     offset_m: [f64; AXLES],
     flange: [bool; AXLES],
+    /// Load moved from the left wheel to the right one (N).
+    transfer_n: [f64; AXLES],
     converged: bool,
 }
 
@@ -1080,6 +1092,7 @@ impl Settled {
             settled.lateral_n[axle] = f.lateral_n;
             settled.offset_m[axle] = f.offset_m;
             settled.flange[axle] = f.flange;
+            settled.transfer_n[axle] = f.transfer_n;
         }
         settled
     }
@@ -1092,6 +1105,7 @@ impl Settled {
         for axle in 0..AXLES {
             self.lateral_n[axle] += weight * other.lateral_n[axle];
             self.offset_m[axle] += weight * other.offset_m[axle];
+            self.transfer_n[axle] += weight * other.transfer_n[axle];
             self.flange[axle] |= other.flange[axle];
         }
     }

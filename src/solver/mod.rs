@@ -1,6 +1,8 @@
 //! Vehicle/track solvers in the time domain. Lateral: [`lateral`] (Hunt's two-axle vehicle on
-//! the lumped lateral track, contact in [`contact`], modes in [`lateral_modes`]). Vertical: `lumped` (Hunt's equivalent one-DOF track
-//! under each wheel, App. I, sleeper forces by the static Hetényi influence line, Hunt Chapter 5)
+//! the lumped lateral track, contact in [`contact`], modes in [`lateral_modes`]; the
+//! quasi-static wheel loads in a curve, for it and the vertical side, in [`curve_loads`]).
+//! Vertical: `lumped` (Hunt's equivalent one-DOF track under each wheel, App. I, sleeper forces
+//! by the static Hetényi influence line, Hunt Chapter 5)
 //! and `beam` (a discretely supported Timoshenko or Euler rail on pads, sleepers and ballast,
 //! Xiao 2010 / Zhai, in a window moving with the vehicle). Both use Hunt's component element
 //! method for the vehicle (central difference, three-point damper velocities), unilateral Hertz
@@ -13,6 +15,7 @@
 
 pub mod beam;
 pub mod contact;
+pub mod curve_loads;
 pub mod elements;
 pub mod lateral;
 pub mod lateral_modes;

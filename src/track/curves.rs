@@ -119,6 +119,14 @@ impl CurvePoint {
             - gravity_m_s2 * self.cant_rad.sin()
     }
 
+    /// The track-plane normal load per unit weight, cos φ + v² k sin φ / g: what the rails of
+    /// both sides carry together against the weight on straight track (1 there; 1/cos φ at the
+    /// balancing speed, where v² k = g tan φ).
+    pub fn normal_factor(&self, speed_m_s: f64, gravity_m_s2: f64) -> f64 {
+        self.cant_rad.cos()
+            + speed_m_s * speed_m_s * self.curvature_per_m * self.cant_rad.sin() / gravity_m_s2
+    }
+
     /// The uncompensated lateral acceleration (m/s²): positive toward the outside of the curve
     /// (cant deficiency), negative toward the inside (cant excess); 0 on straight track.
     pub fn uncompensated_m_s2(&self, speed_m_s: f64, gravity_m_s2: f64) -> f64 {
