@@ -295,7 +295,7 @@ fn pass_reports_cant_deficiency_and_steady_curving() {
 }
 
 #[test]
-fn the_curved_route_example_shifts_the_alignment_most_in_the_tight_curve() {
+fn the_curved_route_example_shifts_the_alignment_and_settles_the_track_most_in_the_tight_curve() {
     use trackdet::engine::{Item, plan};
     use trackdet::scenario::Scenario;
     let (mut scenario, _) = Scenario::example("curved-route").unwrap();
@@ -312,21 +312,30 @@ fn the_curved_route_example_shifts_the_alignment_most_in_the_tight_curve() {
         cycles.i64s("cycle").unwrap(),
         cycles.strs("segment").unwrap(),
     );
-    let shift = cycles.f64s("mean_lateral_shift_mm").unwrap();
     let last = *cycle.iter().max().unwrap();
-    let mean = |name: &str| {
+    let mean = |column: &str, name: &str| {
+        let values = cycles.f64s(column).unwrap();
         let values: Vec<f64> = (0..cycles.rows())
             .filter(|&r| cycle[r] == last && segment[r] == name)
-            .map(|r| shift[r])
+            .map(|r| values[r])
             .collect();
         values.iter().sum::<f64>() / values.len() as f64
     };
-    let tight = mean("tight-curve");
+    let shift = |name: &str| mean("mean_lateral_shift_mm", name);
+    let tight = shift("tight-curve");
     for other in ["straight", "tangent", "wide-curve"] {
         assert!(
-            tight > 2.0 * mean(other),
+            tight > 2.0 * shift(other),
             "tight {tight} mm, {other} {} mm",
-            mean(other)
+            shift(other)
         );
     }
+    // The vertical side settles the outer rail of the tight curve, 9 % more loaded in its body
+    // (71 mm of cant deficiency), more than the straight.
+    let settled = |name: &str| mean("mean_settlement_mm", name);
+    let (curve, straight) = (settled("tight-curve"), settled("straight"));
+    assert!(
+        curve > 1.05 * straight && curve < 1.09 * straight,
+        "tight {curve} mm, straight {straight} mm"
+    );
 }
