@@ -277,6 +277,13 @@ fn pass_reports_cant_deficiency_and_steady_curving() {
         (0.5 * (wheels[0] + wheels[1]) - n * q0_kn).abs() < 1e-6 * q0_kn,
         "{json}"
     );
+    let text: Vec<&str> = args.iter().copied().filter(|a| *a != "--json").collect();
+    let (ok, stdout, stderr) = trackdet(&text);
+    let line = format!(
+        "quasi-static wheel load, outer / inner rail (kN): {:.1} / {:.1}",
+        wheels[0], wheels[1]
+    );
+    assert!(ok && stdout.contains(&line), "{stdout}{stderr}");
     // Bad values name the flag and the range; a curve needs the lateral solver.
     let mut sharp = args.to_vec();
     sharp[11] = "100";

@@ -349,6 +349,11 @@ fn run_lateral_pass(
                 " (the vehicle hunts in the curve: mean of the last 5 s)"
             }
         ));
+        let [outer, inner] = quasi_static_wheel_kn(vehicle, pass.speed_m_s(), &s.point)?;
+        text.push_str(&format!(
+            "
+quasi-static wheel load, outer / inner rail (kN): {outer:.1} / {inner:.1}"
+        ));
     }
     Ok(text)
 }
