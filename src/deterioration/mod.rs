@@ -21,8 +21,9 @@
 //! have decayed before the route begins.
 //!
 //! Curves (the lateral channel's layout): the vertical pass is one rail, and in a curve it is
-//! the more loaded one, its forces carrying the quasi-static track-plane load and the transfer
-//! to that rail ([`loaded_rail`], docs/settlement.md §9).
+//! the one the traffic loads more ([`represented_rail`]), its forces carrying the quasi-static
+//! track-plane load and each pass's transfer toward that rail ([`loaded_rail`],
+//! docs/settlement.md §9).
 //!
 //! Depends on `profile`, `solver`, `settlement`, `maintenance`; knows nothing of files,
 //! scenarios or printing.
@@ -972,8 +973,15 @@ fn mask(profile: &Profile, (a, b): (usize, usize), sampled: &mut [f64], defects:
 pub(crate) struct Passes {
     line: Vec<VerticalPass>,
     limited: Vec<Limited>,
-    /// The route's curves (pass coordinates).
-    curves: Layout,
+    curves: RouteCurves,
+}
+
+/// The route's curves as the vertical side sees them (docs/settlement.md §9).
+struct RouteCurves {
+    /// The curves (pass coordinates).
+    layout: Layout,
+    /// Per sleeper, whether the vertical side stands for the outer rail (else the inner one).
+    outer_rail: Vec<bool>,
 }
 
 /// One vehicle type's prepared pass and, on a curved route, its loads in the curves.
@@ -1047,9 +1055,40 @@ impl Passes {
         Ok(Passes {
             line: prepare(None)?,
             limited,
-            curves: curves.clone(),
+            curves: RouteCurves {
+                layout: curves.clone(),
+                outer_rail: represented_rail(traffic, sleepers, curves)?,
+            },
         })
     }
+}
+
+/// The rail the vertical side stands for at each sleeper (docs/settlement.md §9): in a curve
+/// the one the traffic loads more at the line's speeds (each vehicle at its speed, capped by
+/// the sleeper's stretch limit; a restriction does not change it), the outer rail where
+/// Σ vehicles × axles × ΔQ toward it is >= 0, else the inner one [M]. One rail per sleeper
+/// for every pass, so mixed traffic (fast trains with cant deficiency, slow ones with cant
+/// excess) loads and unloads the same rail.
+fn represented_rail(
+    traffic: &[Traffic],
+    sleepers: &Sleepers,
+    curves: &Layout,
+) -> Result<Vec<bool>> {
+    if curves.is_straight() {
+        return Ok(vec![true; sleepers.x_m.len()]);
+    }
+    let mut outer = Vec::with_capacity(sleepers.x_m.len());
+    for (&x, limit) in sleepers.x_m.iter().zip(&sleepers.speed_limit_m_s) {
+        let point = curves.at(x);
+        let mut toward_outer_n = 0.0;
+        for t in traffic {
+            let speed = limit.map_or(t.speed_m_s, |limit| t.speed_m_s.min(limit));
+            let transfer = CurveLoads::new(&t.vehicle, speed)?.transfer_to_outer_n(&point);
+            toward_outer_n += t.vehicles_per_cycle * t.vehicle.axles() as f64 * transfer;
+        }
+        outer.push(toward_outer_n >= 0.0);
+    }
+    Ok(outer)
 }
 
 /// The forces of `slow` in place of those of `merged` on the sleepers `in_zone` (every type
@@ -1122,7 +1161,7 @@ fn cycle_forces(
 fn pass_forces(
     geometry: &Geometry,
     prepared: &[VerticalPass],
-    curves: &Layout,
+    curves: &RouteCurves,
     sleepers: &Sleepers,
     ranges: &[(usize, usize)],
 ) -> Result<(CycleForces, Vec<WheelLoads>)> {
@@ -1219,27 +1258,28 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
     Ok((peak, statics, wheel))
 }
 
-/// The loaded rail in the `curves` (docs/settlement.md §9): the peak ballast force of every
-/// sleeper in a curve (per axle, `peak_n` with its static value `static_n`) and the peak wheel
-/// force (`wheel_n`, static `static_wheel_n` per axle) become those of the more loaded rail,
-/// n F + (ΔQ/Q_0) F_static ([`crate::solver::curve_loads::RailLoad`]). The static forces stay
-/// the straight track's, the effective-load rule's reference (§1), so a law sees the curve's
-/// quasi-static load as load: on a smooth curve A_eff = (n + ΔQ/Q_0) A_static.
+/// The represented rail in the `curves` (docs/settlement.md §9, [`represented_rail`]): the
+/// peak ballast force of every sleeper in a curve (per axle, `peak_n` with its static value
+/// `static_n`) and the peak wheel force (`wheel_n`, static `static_wheel_n` per axle) become
+/// that rail's, n F + (ΔQ/Q_0) F_static with ΔQ toward it
+/// ([`crate::solver::curve_loads::RailLoad`]). The static forces stay the straight track's,
+/// the effective-load rule's reference (§1), so a law sees the curve's quasi-static load as
+/// load: on a smooth curve A_eff = (n + ΔQ/Q_0) A_static.
 fn loaded_rail(
     loads: &CurveLoads,
-    curves: &Layout,
+    curves: &RouteCurves,
     sleeper_x_m: &[f64],
     static_wheel_n: &[f64],
     (peak_n, static_n, wheel_n): (&mut [f64], &[f64], &mut [f64]),
 ) {
     let axles = static_wheel_n.len();
     for (s, &x) in sleeper_x_m.iter().enumerate() {
-        let point = curves.at(x);
+        let point = curves.layout.at(x);
         // Straight track keeps the vertical pass's forces bit for bit.
         if point.curvature_per_m == 0.0 {
             continue;
         }
-        let rail = loads.loaded_rail(&point);
+        let rail = loads.rail(&point, curves.outer_rail[s]);
         for (axle, &wheel_static) in static_wheel_n.iter().enumerate() {
             let k = s * axles + axle;
             peak_n[k] = rail.apply(peak_n[k], static_n[k]);

@@ -453,6 +453,49 @@ fn in_a_curve_the_vertical_side_settles_the_loaded_rail_by_the_law() {
 }
 
 #[test]
+fn with_mixed_traffic_the_vertical_side_stands_for_the_rail_most_transfer_goes_to() {
+    use crate::track::curves::Curve;
+    // R 500 m with 100 mm of cant: 25 m/s runs with a_q = +0.59 m/s² (deficiency), 11.1 m/s
+    // with -0.41 m/s² (excess); the transfer is proportional to a_q (same wagon).
+    let curves = Layout::single(0.0, 10.0, Curve::new(500.0, 0.1, 0.0)).unwrap();
+    let sleepers = |limit: Option<f64>| Sleepers {
+        x_m: vec![5.0, 20.0],
+        base_m: vec![0.0; 2],
+        change_m: vec![0.0; 2],
+        states: vec![SleeperState::default(); 2],
+        beta_per_m: 1.0,
+        seat_stiffness_n_per_m: vec![60e6; 2],
+        section: vec![None; 2],
+        spans: vec![],
+        settlement_scale: vec![1.0; 2],
+        speed_limit_m_s: vec![limit; 2],
+        section_limit_m_s: vec![],
+    };
+    let traffic = |fast: f64, slow: f64| {
+        let wagon = Vehicle::load("hunt-wagon-a").unwrap();
+        vec![
+            Traffic {
+                vehicle: wagon.clone(),
+                speed_m_s: 25.0,
+                vehicles_per_cycle: fast,
+            },
+            Traffic {
+                vehicle: wagon,
+                speed_m_s: 11.1,
+                vehicles_per_cycle: slow,
+            },
+        ]
+    };
+    let rail =
+        |fast, slow, limit| represented_rail(&traffic(fast, slow), &sleepers(limit), &curves);
+    // Mostly slow traffic: the inner rail; mostly fast: the outer one; straight: either.
+    assert_eq!(rail(1.0, 10.0, None).unwrap(), [false, true]);
+    assert_eq!(rail(10.0, 1.0, None).unwrap(), [true, true]);
+    // A stretch limit of 11.1 m/s slows the fast trains too: the inner rail.
+    assert_eq!(rail(10.0, 1.0, Some(11.1)).unwrap(), [false, true]);
+}
+
+#[test]
 fn lateral_runs_need_lateral_vehicles() {
     let profile = flat_profile(60.0, &[]);
     let mut rng = crate::rng::stream(1, &["test".into()]);

@@ -19,8 +19,8 @@
 //!
 //! **One path.** The lateral pass takes its wheels' normal loads (the contact and the sleeper's
 //! P of L/P, hence the BR lateral law) from [`CurveLoads::normal_factor`] and its dynamic
-//! transfer from [`load_transfer_n`]; the vertical side's loaded rail ([`RailLoad`]) takes both
-//! from [`CurveLoads::loaded_rail`]. In steady curving the lateral pass's transfer equals
+//! transfer from [`load_transfer_n`]; the vertical side's rail ([`RailLoad`]) takes both from
+//! [`CurveLoads::rail`]. In steady curving the lateral pass's transfer equals
 //! [`CurveLoads::transfer_to_outer_n`] (a test).
 
 use crate::error::{Error, Result};
@@ -56,7 +56,8 @@ pub struct RailLoad {
     /// load (exact for the static part; for the dynamic part it overstates by n − 1, under 1 %
     /// for cants up to 200 mm [M]).
     pub normal_factor: f64,
-    /// |ΔQ|/Q_0: the quasi-static transfer to the loaded rail over the static wheel load.
+    /// ΔQ/Q_0: the quasi-static transfer toward this rail over the static wheel load
+    /// (negative: a pass whose uncompensated force points the other way unloads it).
     pub transfer_ratio: f64,
 }
 
@@ -67,7 +68,7 @@ impl RailLoad {
         self.normal_factor * force_n + self.transfer_ratio * static_force_n
     }
 
-    /// The loaded rail's static wheel load over the straight track's: n + |ΔQ|/Q_0.
+    /// The rail's static wheel load over the straight track's: n + ΔQ/Q_0.
     pub fn static_factor(&self) -> f64 {
         self.normal_factor + self.transfer_ratio
     }
@@ -126,13 +127,19 @@ impl CurveLoads {
         )
     }
 
-    /// The more loaded rail at `point`: the outer one under cant deficiency, the inner one
-    /// under cant excess (either at the balancing speed).
-    pub fn loaded_rail(&self, point: &CurvePoint) -> RailLoad {
+    /// The outer rail (`outer`) or the inner one at `point`: n and ΔQ/Q_0 toward it.
+    pub fn rail(&self, point: &CurvePoint, outer: bool) -> RailLoad {
+        let toward = if outer { 1.0 } else { -1.0 };
         RailLoad {
             normal_factor: self.normal_factor(point),
-            transfer_ratio: self.transfer_to_outer_n(point).abs() / self.static_wheel_n,
+            transfer_ratio: toward * self.transfer_to_outer_n(point) / self.static_wheel_n,
         }
+    }
+
+    /// The rail this vehicle loads more at `point`: the outer one under cant deficiency (and at
+    /// the balancing speed), the inner one under cant excess.
+    pub fn loaded_rail(&self, point: &CurvePoint) -> RailLoad {
+        self.rail(point, self.transfer_to_outer_n(point) >= 0.0)
     }
 }
 
@@ -200,8 +207,13 @@ mod tests {
                 "{rail:?}"
             );
         }
-        // R 800 m with 150 mm at 80 km/h is cant excess: the inner rail is the loaded one.
-        assert!(loads.transfer_to_outer_n(&full_curve(800.0, 0.15)) < 0.0);
+        // R 800 m with 150 mm at 80 km/h is cant excess: the inner rail is the loaded one,
+        // and the pass unloads the outer one by as much.
+        let excess = full_curve(800.0, 0.15);
+        assert!(loads.transfer_to_outer_n(&excess) < 0.0);
+        let (inner, outer) = (loads.rail(&excess, false), loads.rail(&excess, true));
+        assert_eq!(loads.loaded_rail(&excess), inner);
+        assert!(inner.transfer_ratio > 0.0 && outer.transfer_ratio == -inner.transfer_ratio);
     }
 
     #[test]
