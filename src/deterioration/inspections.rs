@@ -101,7 +101,7 @@ impl Slow {
             self.dx_m,
             Some(self.speed_kmh / 3.6),
             sleepers,
-            self.lateral.as_ref().unwrap_or(&Layout::default()),
+            self.lateral.as_ref(),
         )?;
         let lateral_passes = match &self.lateral {
             Some(curves) => Some(lateral_passes(

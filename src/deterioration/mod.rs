@@ -45,11 +45,11 @@ use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Channel, Defect, Geometry, Profile};
 use crate::psd::Band;
 use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
-use crate::solver::curve_loads::CurveLoads;
 use crate::solver::lateral::{LateralPass, WheelLoads};
 use crate::solver::{Options, PassResult, Prepared, Solver};
 use crate::track::curves::Layout;
 
+use crate::solver::curve_loads::CurveLoads;
 use crate::vehicle::Vehicle;
 use inspections::{Care, Point};
 use lateral::{LateralChannel, LateralForces};
@@ -305,18 +305,17 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         },
         ..solver.clone()
     };
-    // The vertical passes see the curves as the loaded rail's quasi-static loads.
     let curves = settings
         .lateral
         .as_ref()
-        .map_or_else(Layout::default, |l| l.curves.shifted(profile.x0_m));
+        .map(|l| l.curves.shifted(profile.x0_m));
     let passes = Passes::new(
         &vertical_solver,
         traffic,
         profile.dx_m,
         None,
         &sleepers,
-        &curves,
+        curves.as_ref(),
     )?;
     let lateral = match &settings.lateral {
         Some(lateral) => Some(LateralChannel::new(
@@ -1004,8 +1003,12 @@ impl Passes {
         dx_m: f64,
         cap_m_s: Option<f64>,
         sleepers: &Sleepers,
-        curves: &Layout,
+        lateral_curves: Option<&Layout>,
     ) -> Result<Passes> {
+        // The vertical passes see the curves (which need the lateral channel) as the loads of
+        // the rail they stand for.
+        let straight = Layout::default();
+        let curves = lateral_curves.unwrap_or(&straight);
         let speed = |t: &Traffic, limit: Option<f64>| {
             let capped = cap_m_s.map_or(t.speed_m_s, |cap| t.speed_m_s.min(cap));
             limit.map_or(capped, |limit| capped.min(limit))
