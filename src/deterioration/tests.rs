@@ -406,6 +406,95 @@ fn lateral_shift_without_feedback_does_not_depend_on_the_cycle_split() {
     assert!(worst_mm > 0.3 * bound_mm, "{worst_mm} vs {bound_mm}");
 }
 
+/// Mean settlement of the sleepers of a flat 80 m route run by wagon A at 17.9 m/s, one
+/// cycle, on `curves` (straight if empty).
+fn curved_settlement(curves: Layout) -> f64 {
+    let mut s = lateral_settings(1, true);
+    s.lateral.as_mut().unwrap().curves = curves;
+    let outcome = lateral_run(&flat_profile(80.0, &[]), &s, 50_000.0);
+    let settled = &outcome.sleeper_settlement_m;
+    settled.iter().sum::<f64>() / settled.len() as f64
+}
+
+#[test]
+fn in_a_curve_the_vertical_side_settles_the_loaded_rail_by_the_law() {
+    use crate::track::curves::Curve;
+    let vehicle = Vehicle::load("hunt-wagon-a").unwrap();
+    let data = vehicle.lateral.clone().unwrap();
+    let (m_b, m_w) = (vehicle.body_mass_kg.unwrap(), vehicle.wheelset_mass_kg);
+    let (g, v) = (9.81, 17.9);
+    let q0 = 0.5 * (0.5 * m_b + m_w) * g;
+    let over = |radius: f64, cant: f64| {
+        let layout = Layout::single(-1.0, 81.0, Curve::new(radius, cant, 0.0)).unwrap();
+        curved_settlement(layout)
+    };
+    let straight = curved_settlement(Layout::default());
+    assert!(straight > 0.0);
+    // At the balancing speed (v² k = g tan φ) both rails carry n Q_0 with n = 1/cos φ, and
+    // Shenton's settlement is linear in the load.
+    let phi = (0.1_f64 / 1.5).asin();
+    let balancing = over(v * v / (g * phi.tan()), 0.1);
+    assert!(
+        (balancing / straight - 1.0 / phi.cos()).abs() < 1e-6,
+        "{balancing} m against {straight} m / cos φ"
+    );
+    // With cant deficiency (R 400 m, no cant: a_q = v²/R) the outer rail carries Q_0 + ΔQ,
+    // ΔQ = (m_b/2 h_cg + m_w r_0) a_q / (2 l_0), and settles by (Q_0 + ΔQ)/Q_0 more.
+    let a_q = v * v / 400.0;
+    let transfer = (0.5 * m_b * data.body_cg_height_m + m_w * data.wheel_radius_m) * a_q
+        / (2.0 * data.semi_gauge_m);
+    let deficient = over(-400.0, 0.0);
+    let expected = (q0 + transfer) / q0;
+    assert!(expected > 1.05, "{expected}");
+    assert!(
+        (deficient / straight - expected).abs() < 1e-6,
+        "{deficient} m against {straight} m x {expected}"
+    );
+}
+
+#[test]
+fn with_mixed_traffic_the_vertical_side_stands_for_the_rail_most_transfer_goes_to() {
+    use crate::track::curves::Curve;
+    // R 500 m with 100 mm of cant: 25 m/s runs with a_q = +0.59 m/s² (deficiency), 11.1 m/s
+    // with -0.41 m/s² (excess); the transfer is proportional to a_q (same wagon).
+    let curves = Layout::single(0.0, 10.0, Curve::new(500.0, 0.1, 0.0)).unwrap();
+    let sleepers = |limit: Option<f64>| Sleepers {
+        x_m: vec![5.0, 20.0],
+        base_m: vec![0.0; 2],
+        change_m: vec![0.0; 2],
+        states: vec![SleeperState::default(); 2],
+        beta_per_m: 1.0,
+        seat_stiffness_n_per_m: vec![60e6; 2],
+        section: vec![None; 2],
+        spans: vec![],
+        settlement_scale: vec![1.0; 2],
+        speed_limit_m_s: vec![limit; 2],
+        section_limit_m_s: vec![],
+    };
+    let traffic = |fast: f64, slow: f64| {
+        let wagon = Vehicle::load("hunt-wagon-a").unwrap();
+        vec![
+            Traffic {
+                vehicle: wagon.clone(),
+                speed_m_s: 25.0,
+                vehicles_per_cycle: fast,
+            },
+            Traffic {
+                vehicle: wagon,
+                speed_m_s: 11.1,
+                vehicles_per_cycle: slow,
+            },
+        ]
+    };
+    let rail =
+        |fast, slow, limit| represented_rail(&traffic(fast, slow), &sleepers(limit), &curves);
+    // Mostly slow traffic: the inner rail; mostly fast: the outer one; straight: either.
+    assert_eq!(rail(1.0, 10.0, None).unwrap(), [false, true]);
+    assert_eq!(rail(10.0, 1.0, None).unwrap(), [true, true]);
+    // A stretch limit of 11.1 m/s slows the fast trains too: the inner rail.
+    assert_eq!(rail(10.0, 1.0, Some(11.1)).unwrap(), [false, true]);
+}
+
 #[test]
 fn lateral_runs_need_lateral_vehicles() {
     let profile = flat_profile(60.0, &[]);
