@@ -428,7 +428,7 @@ pub(crate) fn profile_step_bound(profile_dx_m: f64, speed_m_s: f64) -> f64 {
 }
 
 /// Largest stable step of Hunt's central difference with three-point backward damper
-/// velocities (`numerics.md` §1) for a system whose undamped limit is `xi_0`/ω.
+/// velocities (docs/numerics.md §1) for a system whose undamped limit is `xi_0`/ω.
 ///
 /// Derivation (single DOF, ω and γ = c/m, a = ω²Δt², b = γΔt): the recurrence
 /// x_{n+1} - 2x_n + x_{n-1} = -a x_n - (b/2)(3x_n - 4x_{n-1} + x_{n-2}) has the characteristic
