@@ -16,15 +16,18 @@ pub fn lognormal_factors<R: Rng + ?Sized>(
     correlation_m: f64,
     rng: &mut R,
 ) -> Vec<f64> {
-    lognormal_factors_varying(spacing_m, &vec![cov; sleepers], correlation_m, rng)
+    lognormal_factors_varying(|_| spacing_m, &vec![cov; sleepers], correlation_m, rng)
 }
 
 /// [`lognormal_factors`] with each sleeper's own coefficient of variation (route segments of
 /// different formation): one Gaussian field along the whole route, each sleeper's factor
 /// exp(mu_i + sigma_i g_i) from its own cov, so segments of equal cov give the bits of one
 /// segment, and a segment of cov 0 has factors of exactly 1. No draws when every cov is 0.
+/// `gap_m(i)` is the distance from sleeper i - 1 to sleeper i (a change of sleeper spacing
+/// along the route): the autoregression's step correlation is exp(-gap / correlation length),
+/// the exponential correlation function sampled at the sleepers' own positions.
 pub fn lognormal_factors_varying<R: Rng + ?Sized>(
-    spacing_m: f64,
+    gap_m: impl Fn(usize) -> f64,
     covs: &[f64],
     correlation_m: f64,
     rng: &mut R,
@@ -33,16 +36,16 @@ pub fn lognormal_factors_varying<R: Rng + ?Sized>(
     if covs.iter().all(|&cov| cov <= 0.0) {
         return vec![1.0; sleepers];
     }
-    let rho = if correlation_m > 0.0 {
-        (-spacing_m / correlation_m).exp()
-    } else {
-        0.0
-    };
-    let innovation = (1.0 - rho * rho).sqrt();
     let mut gaussian: f64 = StandardNormal.sample(rng);
     let mut factors = Vec::with_capacity(sleepers);
     for (i, &cov) in covs.iter().enumerate() {
         if i > 0 {
+            let rho = if correlation_m > 0.0 {
+                (-gap_m(i) / correlation_m).exp()
+            } else {
+                0.0
+            };
+            let innovation = (1.0 - rho * rho).sqrt();
             let e: f64 = StandardNormal.sample(rng);
             gaussian = rho * gaussian + innovation * e;
         }

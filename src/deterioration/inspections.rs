@@ -576,15 +576,11 @@ impl Care {
         outcome: &mut super::Outcome,
         lateral: Option<&mut LateralChannel>,
     ) -> Result<bool> {
-        let spacing = if sleepers.x_m.len() > 1 {
-            sleepers.x_m[1] - sleepers.x_m[0]
-        } else {
-            1.0
-        };
+        let (a, b) = sleepers.spans[section];
+        let spacing = section_spacing_m(&sleepers.x_m, (a, b));
         let metric = |levels: &[f64]| sleeper_sd(levels, spacing);
         let (cycle, years) = (point.cycle as u64, point.years);
         let length_m = self.length_m(section);
-        let (a, b) = sleepers.spans[section];
         let mut levels: Vec<f64> = (a..b)
             .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
             .collect();
@@ -698,6 +694,26 @@ impl Care {
     fn length_m(&self, section: usize) -> f64 {
         let (a, b) = self.ranges[section];
         (b - a) as f64 * self.dx_m
+    }
+}
+
+/// The sleeper spacing of a section's levels for the D1 band-pass (m): the route's first gap on
+/// one grid (as it always was), the section's mean gap where its spacing changes (a bridge
+/// deck's closer sleepers; the band-pass then takes the levels as equally spaced, which
+/// misplaces wavelengths across the change by at most the ratio of the spacings).
+fn section_spacing_m(x_m: &[f64], (a, b): (usize, usize)) -> f64 {
+    if x_m.len() < 2 {
+        return 1.0;
+    }
+    let first = x_m[1] - x_m[0];
+    if b < a + 2 {
+        return first;
+    }
+    let mean = (x_m[b - 1] - x_m[a]) / (b - a - 1) as f64;
+    if (mean / first - 1.0).abs() < 1e-9 {
+        first
+    } else {
+        mean
     }
 }
 

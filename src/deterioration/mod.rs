@@ -788,20 +788,18 @@ fn route_sleepers<R: Rng + ?Sized>(
     ranges: &[(usize, usize)],
     rng: &mut R,
 ) -> Result<Sleepers> {
-    let spacing = solver.track.spacing_m();
-    let offset = solver.track.sleeper_offset_m();
+    let grid = solver.layout.grid();
     let end = profile.x0_m + (profile.len() - 1) as f64 * profile.dx_m;
-    let first = ((profile.x0_m - offset) / spacing).ceil() as i64;
-    let last = ((end - offset) / spacing).floor() as i64;
+    let first = grid.ceil_index(profile.x0_m);
+    let last = grid.floor_index(end);
     if last < first + 3 {
         return Err(Error::input(format!(
-            "the route ({:.1} m) holds fewer than four sleepers at {spacing} m spacing",
-            end - profile.x0_m
+            "the route ({:.1} m) holds fewer than four sleepers at {} m spacing",
+            end - profile.x0_m,
+            solver.track.spacing_m()
         )));
     }
-    let x_m: Vec<f64> = (first..=last)
-        .map(|i| offset + i as f64 * spacing)
-        .collect();
+    let x_m: Vec<f64> = (first..=last).map(|i| grid.x_m(i)).collect();
     let geometry = Geometry::new(profile.x0_m, profile.dx_m, base.to_vec(), Vec::new(), &[]);
     let base_m = x_m.iter().map(|&x| geometry.elevation_m(x)).collect();
     let stretch: Vec<Option<Stretch>> = x_m
@@ -812,8 +810,12 @@ fn route_sleepers<R: Rng + ?Sized>(
         .iter()
         .map(|s| s.map_or(settings.variability.cov, |s| s.variability_cov))
         .collect();
-    let factors =
-        field::lognormal_factors_varying(spacing, &covs, settings.variability.correlation_m, rng);
+    let factors = field::lognormal_factors_varying(
+        |i| grid.gap_m(first + i as i64),
+        &covs,
+        settings.variability.correlation_m,
+        rng,
+    );
     // Voids are drawn after the factors, so adding voids leaves the factors unchanged.
     let change_m = (0..x_m.len())
         .map(|_| {
@@ -859,7 +861,11 @@ fn route_sleepers<R: Rng + ?Sized>(
         beta_per_m: (foundation / (4.0 * bending)).powf(0.25),
         seat_stiffness_n_per_m: x_m
             .iter()
-            .map(|&x| solver.layout.track_at(x).series_foundation_n_per_m2() * spacing)
+            .map(|&x| {
+                // The rail seat's own series stiffness (its track's modulus over its spacing).
+                let track = solver.layout.track_at(x);
+                track.series_foundation_n_per_m2() * track.spacing_m()
+            })
             .collect(),
         section,
         spans,

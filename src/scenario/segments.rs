@@ -304,7 +304,7 @@ pub fn validate(specs: &[SegmentSpec], route: &Route, source: Source) -> Result<
 }
 
 /// A segment's track: one that cannot be loaded names the row and the column. Whether the
-/// tracks of the segments can share a pass (one rail and sleeper grid) is the solver's check
+/// tracks of the segments can share a pass (one rail) is the solver's check
 /// (`solver::TrackLayout`), run when the scenario is planned.
 fn check_track(track: &str, source: Source, row: usize) -> Result<()> {
     crate::track::Track::load(track).map_err(|e| source.error(row, "track", e))?;

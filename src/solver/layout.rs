@@ -8,17 +8,23 @@
 //! track and runs the same numbers bit for bit.
 //!
 //! What may change between pieces is what each rail seat carries on its own: pad, sleeper mass,
-//! ballast, subgrade and ballast shear (the beam solver's per-sleeper seats), and the lumped
-//! track under each wheel. The rail and the sleeper grid (spacing, offset) must be the same
-//! along the pass: the beam's modal rail is one uniform beam and its fast sleeper sums need
-//! uniform spacing (`beam::spectral`), and the per-sleeper arrays of every solver share one
-//! grid. A Zhai ballast mass must be present in all pieces or in none (the window's ballast
-//! DOFs). Pieces breaking these rules are refused with the pieces and the difference named.
+//! ballast, subgrade and ballast shear (the beam solver's per-sleeper seats), the lumped track
+//! under each wheel, and the sleeper grid (spacing and offset): the ground sleepers are one
+//! sorted set of positions, [`SleeperGrid`], each piece's sleepers on its own track's grid.
+//! A route whose tracks share one spacing and offset has the uniform grid, bit for bit.
+//!
+//! The rail must be the same along the pass: the beam's modal rail is one uniform beam (its
+//! hinged modes are the eigenfunctions of one EI and one mass per metre; a change of rail would
+//! couple every mode to every other through the step and needs another rail model, which no
+//! route of one rail section calls for). A Zhai ballast mass must be present in all pieces or
+//! in none (the window's ballast DOFs). Pieces breaking these rules are refused with the pieces
+//! and the difference named.
 //!
 //! Pass statics (static state, step choice) are taken on the first piece's track, where every
 //! pass of the deterioration loop starts (in the level run-in before the route); the step is
 //! the smallest that any piece's track needs (the solvers check every track).
 
+use super::grid::SleeperGrid;
 use crate::error::{Error, Result};
 use crate::track::Track;
 
@@ -31,6 +37,8 @@ pub struct TrackLayout {
     starts_m: Vec<f64>,
     /// Index into `tracks` of each piece (one more than `starts_m`).
     piece_track: Vec<usize>,
+    /// The ground sleepers along the pass.
+    grid: SleeperGrid,
 }
 
 /// One piece of a layout as given: where it starts (m), its track and a label for messages
@@ -49,6 +57,7 @@ impl TrackLayout {
     /// One track everywhere.
     pub fn uniform(track: Track) -> TrackLayout {
         TrackLayout {
+            grid: SleeperGrid::uniform(&track),
             tracks: vec![track],
             starts_m: Vec::new(),
             piece_track: vec![0],
@@ -56,8 +65,8 @@ impl TrackLayout {
     }
 
     /// A layout of `pieces` in increasing order of their starts (the first extends
-    /// backwards). Refuses pieces whose rail, sleeper grid or ballast-mass presence
-    /// differ from the first's, naming both pieces and the difference.
+    /// backwards). Refuses pieces whose rail or ballast-mass presence differ from the first's,
+    /// naming both pieces and the difference.
     pub fn new(pieces: Vec<Piece>) -> Result<TrackLayout> {
         let Some(first) = pieces.first() else {
             return Err(Error::input("a track layout needs at least one piece"));
@@ -88,6 +97,12 @@ impl TrackLayout {
                 layout.piece_track.push(index);
             }
         }
+        let starts = std::iter::once(f64::NEG_INFINITY).chain(layout.starts_m.iter().copied());
+        let pieces: Vec<(f64, &Track)> = starts
+            .zip(&layout.piece_track)
+            .map(|(start, &t)| (start, &layout.tracks[t]))
+            .collect();
+        layout.grid = SleeperGrid::from_pieces(&pieces);
         Ok(layout)
     }
 
@@ -120,17 +135,21 @@ impl TrackLayout {
     pub fn track_at(&self, x_m: f64) -> &Track {
         &self.tracks[self.index_at(x_m)]
     }
+
+    /// The ground sleepers along the pass.
+    pub fn grid(&self) -> &SleeperGrid {
+        &self.grid
+    }
 }
 
-/// `piece` may share a pass with `first`: the same rail, sleeper spacing and offset, and a
-/// ballast mass in both or in neither.
+/// `piece` may share a pass with `first`: the same rail, and a ballast mass in both or in
+/// neither.
 fn check_compatible(first: &Piece, piece: &Piece) -> Result<()> {
     let (a, b) = (&first.track, &piece.track);
     let refuse = |what: String| {
         Err(Error::input(format!(
             "segments '{}' (track '{}') and '{}' (track '{}'): {what}; a change of track inside a \
-             pass may change pads, sleeper mass, ballast and subgrade, not the rail or the \
-             sleeper grid",
+             pass may change pads, sleepers (mass, spacing), ballast and subgrade, not the rail",
             first.label,
             a.name(),
             piece.label,
@@ -145,16 +164,6 @@ fn check_compatible(first: &Piece, piece: &Piece) -> Result<()> {
             b.data.rail.bending_stiffness_n_m2,
             a.data.rail.mass_kg_per_m,
             b.data.rail.mass_kg_per_m
-        ));
-    }
-    if a.spacing_m() != b.spacing_m() || a.sleeper_offset_m() != b.sleeper_offset_m() {
-        return refuse(format!(
-            "the sleeper grid differs (spacing {} vs {} m, offset {} vs {} m; the sleeper \
-             arrays and the fast sleeper sums need one uniform grid)",
-            a.spacing_m(),
-            b.spacing_m(),
-            a.sleeper_offset_m(),
-            b.sleeper_offset_m()
         ));
     }
     let (ma, mb) = (a.seat.ballast_mass_kg, b.seat.ballast_mass_kg);
@@ -213,7 +222,7 @@ mod tests {
     }
 
     #[test]
-    fn a_change_of_rail_grid_or_ballast_mass_is_refused_naming_the_segments() {
+    fn a_change_of_rail_or_ballast_mass_is_refused_naming_the_segments() {
         let error = TrackLayout::new(vec![
             piece(0.0, "hunt-standard", "plain"),
             piece(40.0, "xiao-ballasted", "deck"),
@@ -224,22 +233,22 @@ mod tests {
             error.contains("'plain'") && error.contains("'deck'") && error.contains("rail"),
             "{error}"
         );
+        // A change of sleeper spacing is taken: the grid is no longer uniform.
         let mut spaced = Track::load("hunt-standard").unwrap();
         spaced.data.sleepers.spacing_m = 0.6;
-        let error = TrackLayout::new(vec![
+        let layout = TrackLayout::new(vec![
             piece(0.0, "hunt-standard", "plain"),
             Piece {
                 start_m: 40.0,
                 track: spaced,
-                label: "wide".into(),
+                label: "close".into(),
             },
         ])
-        .unwrap_err()
-        .to_string();
-        assert!(
-            error.contains("'wide'") && error.contains("spacing 0.7 vs 0.6"),
-            "{error}"
-        );
+        .unwrap();
+        assert!(!layout.grid().is_uniform());
+        let grid = layout.grid();
+        assert_eq!(grid.spacing_m(grid.ceil_index(41.0)), 0.6);
+        assert_eq!(grid.spacing_m(grid.floor_index(39.0)), 0.7);
         let mut zhai = Track::load("xiao-ballasted").unwrap();
         zhai.seat.ballast_mass_kg = 0.0;
         let error = TrackLayout::new(vec![
@@ -357,6 +366,153 @@ mod tests {
                 if kind == SolverKind::Beam {
                     assert!(last_stiff > 1.05 * stiff, "{case}");
                     assert!(first_soft < 0.95 * peak(&only_embankment, (step, step + spacing)));
+                }
+            }
+        }
+    }
+
+    /// Hunt's standard track with its sleepers at `spacing_m` (the same rail seats: closer
+    /// sleepers carry more per metre).
+    fn spaced(spacing_m: f64) -> Track {
+        let standard = Track::load("hunt-standard").unwrap();
+        let mut data = standard.data.clone();
+        data.name = format!("hunt-standard, sleepers at {spacing_m} m");
+        data.sleepers.spacing_m = spacing_m;
+        let mut track = Track::from_data(data, "test track").unwrap();
+        track.seat = standard.seat;
+        track
+    }
+
+    #[test]
+    fn a_pass_across_a_change_of_sleeper_spacing_meets_each_spacing_alone() {
+        // A level track with sleepers at 0.7 m before 50 m and 0.6 m after (the same seats),
+        // against each spacing alone: away from the change the per-sleeper peak ballast force
+        // is that spacing's alone (the closer sleepers share the wheel among more seats), and
+        // the change itself (beam) adds less than a third to the wheel force excursion of the
+        // sleeper passing and start of either alone, under 6 % of the static wheel force. The
+        // fast integrator (FFT where the window lies on one grid, the shape table across the
+        // change) matches the reference per sleeper to 1 %.
+        use crate::profile::Geometry;
+        use crate::solver::{Integrator, Options, PassResult, Solver, SolverKind};
+        use crate::vehicle::Vehicle;
+        let change = 50.0;
+        let (wide, close) = (Track::load("hunt-standard").unwrap(), spaced(0.6));
+        let layout = TrackLayout::new(vec![
+            Piece {
+                start_m: 0.0,
+                track: wide.clone(),
+                label: "wide".into(),
+            },
+            Piece {
+                start_m: change,
+                track: close.clone(),
+                label: "close".into(),
+            },
+        ])
+        .unwrap();
+        assert!(!layout.grid().is_uniform());
+        let geometry = Geometry::flat(110.0, 0.1, &[]);
+        let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
+        let speed_kmh = 100.0;
+        let mut reference_pass = None;
+        for (kind, integrator) in [
+            (SolverKind::Beam, Integrator::Reference),
+            (SolverKind::Beam, Integrator::Fast),
+            (SolverKind::Lumped, Integrator::Fast),
+        ] {
+            let options = Options {
+                integrator,
+                ..Options::default()
+            };
+            let run = |layout: TrackLayout| -> PassResult {
+                Solver::on_layout(kind, layout, options.clone())
+                    .pass(&geometry, &vehicle, speed_kmh / 3.6)
+                    .unwrap()
+            };
+            let pass = run(layout.clone());
+            let only_wide = run(TrackLayout::uniform(wide.clone()));
+            let only_close = run(TrackLayout::uniform(close.clone()));
+            let case = format!("{kind:?} {integrator:?}");
+            // Sleepers on each piece's grid.
+            let s = &pass.sleepers;
+            for (i, &x) in s.x_m.iter().enumerate() {
+                let spacing = if x < change { 0.7 } else { 0.6 };
+                let j = x / spacing;
+                assert!((j - j.round()).abs() < 1e-9, "{case}: sleeper {i} at {x}");
+            }
+            let peak = |pass: &PassResult, from: f64, to: f64| peak_between(pass, from, to);
+            let (wide_side, close_side) = ((20.0, 40.0), (60.0, 80.0));
+            let on_wide = peak(&pass, wide_side.0, wide_side.1);
+            let on_close = peak(&pass, close_side.0, close_side.1);
+            let wide_alone = peak(&only_wide, wide_side.0, wide_side.1);
+            let close_alone = peak(&only_close, close_side.0, close_side.1);
+            let static_n = pass.summary.static_wheel_force_n[0];
+            let excitation = |pass: &PassResult| {
+                let w = &pass.summary;
+                (0..w.peak_wheel_force_n.len())
+                    .map(|j| {
+                        (w.peak_wheel_force_n[j] - w.static_wheel_force_n[j])
+                            .max(w.static_wheel_force_n[j] - w.min_wheel_force_n[j])
+                    })
+                    .fold(0.0, f64::max)
+            };
+            eprintln!(
+                "{case}: peak ballast force per rail seat on 0.7 m {:.2} kN ({:.2} alone), on \
+                 0.6 m {:.2} kN ({:.2} alone); largest wheel force excursion {:.2} kN (alone \
+                 {:.2} and {:.2}), static {:.1} kN",
+                1e-3 * on_wide,
+                1e-3 * wide_alone,
+                1e-3 * on_close,
+                1e-3 * close_alone,
+                1e-3 * excitation(&pass),
+                1e-3 * excitation(&only_wide),
+                1e-3 * excitation(&only_close),
+                1e-3 * static_n
+            );
+            assert!(
+                (on_wide / wide_alone - 1.0).abs() < 0.005,
+                "{case} wide side"
+            );
+            assert!(
+                close_alone < 0.95 * wide_alone,
+                "{case}: closer sleepers share the load"
+            );
+            if kind == SolverKind::Lumped {
+                // Hunt's lumped spring under a wheel jumps at the change (the exaggeration of
+                // the stiffness-step test): the ring-down still shows 10 m on.
+                assert!(
+                    (on_close / close_alone - 1.0).abs() < 0.02,
+                    "{case} close side"
+                );
+                continue;
+            }
+            assert!(
+                (on_close / close_alone - 1.0).abs() < 0.01,
+                "{case} close side"
+            );
+            let alone = excitation(&only_wide).max(excitation(&only_close));
+            assert!(
+                excitation(&pass) < 1.3 * alone && excitation(&pass) < 0.06 * static_n,
+                "{case}: the change is smooth"
+            );
+            {
+                match reference_pass.take() {
+                    None => reference_pass = Some(pass),
+                    Some(reference) => {
+                        let (a, b): (&PassResult, &PassResult) = (&reference, &pass);
+                        assert_eq!(a.sleepers.x_m, b.sleepers.x_m);
+                        for i in 0..a.sleepers.x_m.len() {
+                            let (p, q) = (
+                                a.sleepers.max_over_axles(&a.sleepers.peak_ballast_n, i),
+                                b.sleepers.max_over_axles(&b.sleepers.peak_ballast_n, i),
+                            );
+                            assert!(
+                                (p - q).abs() < 0.01 * p.abs().max(1e3),
+                                "fast vs reference at {} m: {p} vs {q}",
+                                a.sleepers.x_m[i]
+                            );
+                        }
+                    }
                 }
             }
         }

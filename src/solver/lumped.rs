@@ -107,13 +107,20 @@ impl Along {
         }
     }
 
-    /// Sleepers on each side of a wheel that the widest line reaches.
+    /// Ground sleepers on each side of a wheel that the widest line reaches (on a grid of
+    /// several spacings its metres over the closest gap).
     fn reach(&self) -> usize {
-        self.lines
-            .iter()
-            .map(InfluenceLine::reach)
-            .max()
-            .unwrap_or(0)
+        let grid = self.layout.grid();
+        if grid.is_uniform() {
+            return self
+                .lines
+                .iter()
+                .map(InfluenceLine::reach)
+                .max()
+                .unwrap_or(0);
+        }
+        let metres = self.lines.iter().map(|l| l.reach_m()).fold(0.0, f64::max);
+        (metres / grid.min_gap_m()).ceil() as usize + 1
     }
 }
 
@@ -265,7 +272,7 @@ impl LumpedPass {
         let steps = step_count(end - start, v, dt, &model.name)?;
         let plan = self.step_plan(geometry, start, dt);
         let mut state = self.initial_state();
-        let mut sleepers = sleeper_grid(geometry, &self.track, wheels);
+        let mut sleepers = sleeper_grid(geometry, self.along.layout.grid(), wheels);
         let mut summary = Summary::start(&self.static_loads, dt, steps);
         let mut histories = self
             .record_histories
@@ -396,8 +403,13 @@ impl LumpedPass {
     fn initial_state(&self) -> LumpedState {
         let wheels = self.model.wheels.len();
         let reach = self.along.reach() as i64;
-        let span = ((self.model.length_m() / self.track.spacing_m()).ceil() as i64 + 2 * reach + 4)
-            as usize;
+        let grid = self.along.layout.grid();
+        let bays = if grid.is_uniform() {
+            (self.model.length_m() / self.track.spacing_m()).ceil() as i64
+        } else {
+            grid.most_within(self.model.length_m()) as i64
+        };
+        let span = (bays + 2 * reach + 4) as usize;
         LumpedState {
             vehicle: VehicleState::at_rest(&self.model, &self.static_vehicle),
             y: self.static_track.clone(),
@@ -460,8 +472,7 @@ impl LumpedPass {
         sleepers: &mut SleeperLoads,
         summary: &mut Summary,
     ) {
-        let spacing = self.track.spacing_m();
-        let offset = self.track.sleeper_offset_m();
+        let grid = self.along.layout.grid();
         let reach = self.along.reach() as i64;
         let LumpedState {
             axle_x,
@@ -471,7 +482,7 @@ impl LumpedPass {
             static_buffer,
             ..
         } = state;
-        let low = ((axle_x[axle_x.len() - 1] - offset) / spacing).floor() as i64 - reach;
+        let low = grid.floor_index(axle_x[axle_x.len() - 1]) - reach;
         dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
         static_buffer.iter_mut().for_each(|value| *value = 0.0);
         for ((&x, &force), &reference) in axle_x
@@ -479,7 +490,25 @@ impl LumpedPass {
             .zip(track_force.iter())
             .zip(&self.static_loads)
         {
-            let rows = self.line_at(x).rows(x);
+            let line = self.line_at(x);
+            let rows = line.rows(x);
+            if !grid.is_uniform() {
+                // Each sleeper of the line's grid (its track's) onto the ground sleeper
+                // nearest it: near a change of spacing the spread is approximate, its sum the
+                // wheel's force.
+                for (k, (&a, &b)) in rows.low.iter().zip(rows.high).enumerate() {
+                    let ground = grid.nearest_index(line.sleeper_x_m(rows.first + k as i64));
+                    let slot = (ground - low) as usize;
+                    if let (Some(dynamic), Some(fixed)) =
+                        (dynamic_buffer.get_mut(slot), static_buffer.get_mut(slot))
+                    {
+                        let weight = rows.weight(a, b);
+                        *dynamic += weight * force;
+                        *fixed += weight * reference;
+                    }
+                }
+                continue;
+            }
             let start = (rows.first - low) as usize;
             let end = start + rows.low.len();
             for ((dynamic, fixed), (&a, &b)) in dynamic_buffer[start..end]
@@ -497,7 +526,7 @@ impl LumpedPass {
         // midpoints decide, without a search per slot.
         let mut axle = axle_x.len() - 1;
         sleepers.record_equal_seats(low, dynamic_buffer, static_buffer, contact, |index| {
-            axle = nearest_axle_from(axle, offset + index as f64 * spacing, axle_x);
+            axle = nearest_axle_from(axle, grid.x_m(index), axle_x);
             axle
         });
         summary.peak_ballast_force_n =

@@ -14,6 +14,7 @@
 pub mod beam;
 pub mod contact;
 pub mod elements;
+pub mod grid;
 pub mod lateral;
 pub mod lateral_modes;
 pub mod layout;
@@ -26,6 +27,7 @@ use crate::profile::{Cursor, Geometry};
 use crate::track::Track;
 use crate::vehicle::{RailModel, Vehicle};
 
+pub use grid::SleeperGrid;
 pub use layout::{Piece, TrackLayout};
 
 /// Which track model a pass uses.
@@ -194,7 +196,8 @@ impl Histories {
 pub struct SleeperLoads {
     /// Sleeper positions (m).
     pub x_m: Vec<f64>,
-    /// Index of the first sleeper in the track's grid (sleeper i is at offset + i spacing).
+    /// Ground index of the first sleeper ([`SleeperGrid`]; one track: sleeper i at offset + i
+    /// spacing).
     pub first_index: i64,
     /// Axles of the vehicle (entries per sleeper in the per-axle arrays).
     pub axles: usize,
@@ -564,17 +567,13 @@ impl StepSizes {
     }
 }
 
-/// The sleeper grid covered by a geometry: indices i with offset + i spacing inside it.
-pub(crate) fn sleeper_grid(geometry: &Geometry, track: &Track, axles: usize) -> SleeperLoads {
-    let spacing = track.spacing_m();
-    let offset = track.sleeper_offset_m();
-    let first = ((geometry.start_m() - offset) / spacing).ceil() as i64;
-    let last = ((geometry.end_m() - offset) / spacing).floor() as i64;
+/// The ground sleepers of `grid` inside a geometry.
+pub(crate) fn sleeper_grid(geometry: &Geometry, grid: &SleeperGrid, axles: usize) -> SleeperLoads {
+    let first = grid.ceil_index(geometry.start_m());
+    let last = grid.floor_index(geometry.end_m());
     let count = (last - first + 1).max(0) as usize;
     SleeperLoads {
-        x_m: (0..count)
-            .map(|k| offset + (first + k as i64) as f64 * spacing)
-            .collect(),
+        x_m: (0..count).map(|k| grid.x_m(first + k as i64)).collect(),
         first_index: first,
         axles,
         peak_rail_seat_n: vec![f64::NEG_INFINITY; count * axles],

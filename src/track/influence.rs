@@ -72,6 +72,17 @@ impl InfluenceLine {
         self.reach
     }
 
+    /// Position of sleeper `index` of this line's grid (m).
+    #[inline]
+    pub fn sleeper_x_m(&self, index: i64) -> f64 {
+        self.offset_m + index as f64 * self.spacing_m
+    }
+
+    /// The line's reach in metres (reach x spacing).
+    pub fn reach_m(&self) -> f64 {
+        self.reach as f64 * self.spacing_m
+    }
+
     /// Calls `visit(sleeper_index, weight)` for every sleeper loaded by a unit force at `x_m`.
     #[inline]
     pub fn for_each(&self, x_m: f64, mut visit: impl FnMut(i64, f64)) {

@@ -103,8 +103,11 @@ pub struct BeamPass {
     static_loads: Vec<f64>,
     /// The static rail-seat influence line of each track of `layout` (entry 0 the base's).
     static_lines: Vec<InfluenceLine>,
-    /// The tracks along the pass: each ground sleeper's seat is its track's.
+    /// The tracks along the pass: each ground sleeper's seat is its track's, its position the
+    /// layout's grid.
     layout: TrackLayout,
+    /// The most sleepers the window holds at once (the bays on one grid).
+    capacity: usize,
     /// Two-step propagator of the rail modal blocks for `dt_s`.
     propagator: Propagator,
     /// The AVX2/FMA shape-table kernels may be used (detected at run time). They round the
@@ -143,6 +146,13 @@ impl BeamPass {
     /// A pass whose seats follow `layout`: statics on its base track, each track's static
     /// influence line, and the smallest step any of its tracks needs (each track's uniform
     /// pass chooses and checks its own; a user step is checked against every one).
+    ///
+    /// On a grid of more than one spacing the window keeps [`MODES_PER_BAY`] modes per bay of
+    /// the closest spacing, holds up to [`SleeperGrid::most_within`] sleepers, and takes the
+    /// sleeper sums by the shape table wherever it spans sleepers off the base track's grid
+    /// (the FFT of the fast path needs equally spaced sleepers at the window's bay; `step`).
+    ///
+    /// [`SleeperGrid::most_within`]: crate::solver::SleeperGrid::most_within
     pub fn on_layout(
         model: RailModel,
         layout: &TrackLayout,
@@ -150,23 +160,34 @@ impl BeamPass {
         profile_dx_m: f64,
         options: &Options,
     ) -> Result<BeamPass> {
+        let grid = layout.grid();
+        let density = if grid.is_uniform() {
+            1.0
+        } else {
+            (layout.base().spacing_m() / grid.min_spacing_m()).max(1.0)
+        };
         let mut pass = BeamPass::uniform(
             model.clone(),
             layout.base(),
             speed_m_s,
             profile_dx_m,
             options,
+            density,
         )?;
         if layout.is_uniform() {
             return Ok(pass);
         }
         let mut dt_s = pass.dt_s;
         for track in &layout.tracks()[1..] {
-            let other = BeamPass::uniform(model.clone(), track, speed_m_s, profile_dx_m, options)?;
+            let other =
+                BeamPass::uniform(model.clone(), track, speed_m_s, profile_dx_m, options, 1.0)?;
             dt_s = dt_s.min(other.dt_s);
             pass.static_lines.extend(other.static_lines);
         }
         pass.layout = layout.clone();
+        if !grid.is_uniform() {
+            pass.capacity = grid.most_within(pass.rail.length_m).max(pass.capacity);
+        }
         Ok(if dt_s < pass.dt_s {
             pass.with_dt_s(dt_s)
         } else {
@@ -174,13 +195,14 @@ impl BeamPass {
         })
     }
 
-    /// A pass on `track` everywhere.
+    /// A pass on `track` everywhere, with `density` times [`MODES_PER_BAY`] modes per bay.
     fn uniform(
         model: RailModel,
         track: &Track,
         speed_m_s: f64,
         profile_dx_m: f64,
         options: &Options,
+        density: f64,
     ) -> Result<BeamPass> {
         let spacing = track.spacing_m();
         let margin = options.window_margin_m;
@@ -192,7 +214,7 @@ impl BeamPass {
         }
         let bays = ((model.length_m() + 2.0 * margin) / spacing).ceil() as usize;
         let length = bays as f64 * spacing;
-        let modes = (MODES_PER_BAY * bays as f64).ceil() as usize;
+        let modes = (MODES_PER_BAY * bays as f64 * density).ceil() as usize;
         let rail = ModalRail::new(track, length, modes, options.beam_theory);
         let transform = SleeperTransform::new(bays, rail.amplitude);
         let front_s = 0.5 * (length + model.length_m());
@@ -219,6 +241,7 @@ impl BeamPass {
             static_loads: Vec::new(),
             static_lines: Vec::new(),
             layout: TrackLayout::uniform(track.clone()),
+            capacity: bays,
             propagator: Propagator::default(),
             avx2: avx2_available(),
             sin_bay: (0..bays)
@@ -790,5 +813,144 @@ mod tests {
         }
         // The step changes the deflection far beyond the tolerances above.
         assert!(largest_effect > 0.3, "{largest_effect}");
+    }
+
+    #[test]
+    fn a_static_load_over_closer_sleepers_matches_the_discretely_supported_beam() {
+        // The window's static system with its sleepers at 0.7 m up to the middle and at 0.6 m
+        // after (the same rail seats: a stretch of closer sleepers), against the hinged beam on
+        // the same discrete springs in closed form (the Green's function above), Euler and
+        // Timoshenko. The pass is built on a layout with a 0.6 m stretch, so that it keeps
+        // three modes per bay of the closer spacing. Far into the closer stretch the rail
+        // deflects less: the continuous estimate (k ∝ 1/spacing, w ∝ k^(-3/4)) is
+        // (0.6/0.7)^(3/4) = 0.891 of the plain track's.
+        let plain = Track::load("hunt-standard").unwrap();
+        let mut data = plain.data.clone();
+        data.sleepers.spacing_m = 0.6;
+        let mut close = Track::from_data(data, "test track").unwrap();
+        close.seat = plain.seat;
+        let layout = TrackLayout::new(vec![
+            crate::solver::Piece {
+                start_m: 0.0,
+                track: plain.clone(),
+                label: "plain".into(),
+            },
+            crate::solver::Piece {
+                start_m: 100.0,
+                track: close.clone(),
+                label: "close".into(),
+            },
+        ])
+        .unwrap();
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let r = &plain.data.rail;
+        let kga = r.shear_coefficient * r.shear_modulus_pa * r.mass_kg_per_m / r.density_kg_per_m3;
+        for (theory, shear) in [
+            (BeamTheory::Euler, None),
+            (BeamTheory::Timoshenko, Some(kga)),
+        ] {
+            let options = Options {
+                beam_theory: theory,
+                ..Options::default()
+            };
+            let pass = BeamPass::on_layout(model.clone(), &layout, 30.0, 0.1, &options).unwrap();
+            assert!(pass.rail.modes as f64 >= 3.0 * pass.rail.length_m / 0.6);
+            let length = pass.rail.length_m;
+            let step = 0.5 * length;
+            let mut sleepers: Vec<f64> = (0..)
+                .map(|n| (n as f64 + 0.5) * 0.7)
+                .take_while(|&x| x < step)
+                .collect();
+            let last = *sleepers.last().unwrap();
+            sleepers.extend(
+                (1..)
+                    .map(|n| last + 0.6 * n as f64)
+                    .take_while(|&x| x < length - 0.1),
+            );
+            let seats = vec![plain.seat; sleepers.len()];
+            let (system, k, _) =
+                pass.track_system_at(&sleepers, &seats, false, Coefficients::Stiffness);
+            let lu = k.lu();
+            let modes = pass.rail.modes;
+            let mut shape = vec![0.0; modes];
+            let mut compliance = |s: f64| {
+                pass.rail.shape(s, &mut shape);
+                let rhs = DVector::from_fn(
+                    system.total(),
+                    |i, _| if i < modes { shape[i] } else { 0.0 },
+                );
+                let u = lu.solve(&rhs).unwrap();
+                (0..modes).map(|k| shape[k] * u[k]).sum::<f64>()
+            };
+            let spring = {
+                let (kp, kb) = (
+                    plain.seat.pad_stiffness_n_per_m,
+                    plain.seat.ballast_stiffness_n_per_m,
+                );
+                kp * kb / (kp + kb)
+            };
+            let springs = vec![spring; sleepers.len()];
+            let exact = |s: f64| {
+                discretely_supported_compliance(
+                    length,
+                    r.bending_stiffness_n_m2,
+                    shear,
+                    &springs,
+                    &sleepers,
+                    s,
+                )
+            };
+            // Mean over a bay of each spacing, 8 m either side of the change, and loads at
+            // the change itself.
+            let mean_over = |from: f64, bay: f64, f: &mut dyn FnMut(f64) -> f64| {
+                (0..8).map(|p| f(from + bay * p as f64 / 8.0)).sum::<f64>() / 8.0
+            };
+            let wide_at = sleepers[sleepers.partition_point(|&x| x < step - 8.0)];
+            let close_at = sleepers[sleepers.partition_point(|&x| x < step + 8.0)];
+            let model_wide = mean_over(wide_at, 0.7, &mut compliance);
+            let model_close = mean_over(close_at, 0.6, &mut compliance);
+            let exact_wide = mean_over(wide_at, 0.7, &mut |s| exact(s));
+            let exact_close = mean_over(close_at, 0.6, &mut |s| exact(s));
+            eprintln!(
+                "{theory:?}: mean compliance over 0.7 m bays {model_wide:.4e} (closed form \
+                 {exact_wide:.4e}) m/N, over 0.6 m bays {model_close:.4e} ({exact_close:.4e}); \
+                 ratio {:.4} (closed form {:.4}, continuous estimate {:.4})",
+                model_close / model_wide,
+                exact_close / exact_wide,
+                (0.6f64 / 0.7).powf(0.75)
+            );
+            let tolerance = if theory == BeamTheory::Euler {
+                0.01
+            } else {
+                0.02
+            };
+            assert!(
+                (model_wide / exact_wide - 1.0).abs() < tolerance,
+                "{theory:?}"
+            );
+            assert!(
+                (model_close / exact_close - 1.0).abs() < tolerance,
+                "{theory:?}"
+            );
+            assert!(
+                ((model_close / model_wide) / (exact_close / exact_wide) - 1.0).abs() < 0.01,
+                "{theory:?} ratio"
+            );
+            assert!(model_close / model_wide < 0.93, "{theory:?} stiffer");
+            // Pointwise (the Timoshenko shear kink under the load converges slowly: Euler).
+            for offset in [-0.7, -0.3, 0.0, 0.2, 0.5] {
+                if theory != BeamTheory::Euler {
+                    break;
+                }
+                let s = last + offset;
+                let (m, e) = (compliance(s), exact(s));
+                assert!(
+                    (m / e - 1.0).abs() < tolerance,
+                    "{theory:?} at the change {offset}"
+                );
+            }
+        }
     }
 }

@@ -96,7 +96,23 @@ impl BeamPass {
         with_vehicle: bool,
         coefficients: Coefficients,
     ) -> (Layout, DMatrix<f64>, DVector<f64>) {
-        let sleepers = self.reference_sleepers();
+        self.track_system_at(
+            &self.reference_sleepers(),
+            seats,
+            with_vehicle,
+            coefficients,
+        )
+    }
+
+    /// [`BeamPass::track_system_on`] with the sleepers at window positions `sleepers` (m; a
+    /// change of sleeper spacing), one seat each.
+    pub(super) fn track_system_at(
+        &self,
+        sleepers: &[f64],
+        seats: &[Seat],
+        with_vehicle: bool,
+        coefficients: Coefficients,
+    ) -> (Layout, DMatrix<f64>, DVector<f64>) {
         let has_ballast = self.seat.ballast_mass_kg > 0.0;
         let layout = Layout {
             vehicle: if with_vehicle { self.model.len() } else { 0 },

@@ -34,12 +34,15 @@ struct Course {
     ground_count: usize,
 }
 
-/// The sleepers in the window at one step: ground indices `low`, `low + 1`, ... at
-/// s_n = s_0 + n l_s in (0, L), s_0 in (0, l_s]; `base` is `low` in the ground-indexed levels.
+/// The sleepers in the window at one step: ground indices `low`, `low + 1`, ... at s_n in
+/// (0, L); `base` is `low` in the ground-indexed levels. With `equal` they are the base track's
+/// grid, s_n = s_0 + n l_s, s_0 in (0, l_s] (the angle-addition table and the FFT apply);
+/// otherwise (a window across a change of sleeper spacing) s_n is `BeamState::window_s`.
 #[derive(Debug, Clone, Copy)]
 struct Window {
     low: i64,
     s0: f64,
+    equal: bool,
     count: usize,
     /// `count` rounded up to whole kernel blocks.
     padded: usize,
@@ -71,7 +74,9 @@ struct BeamState {
     table: Vec<f64>,
     first: Vec<f64>,
     two_cos: Vec<f64>,
-    /// Per window sleeper: rail displacement, pad and ballast force.
+    /// Per window sleeper: position in the window (m; written for windows of unequal
+    /// spacing only), rail displacement, pad and ballast force.
+    window_s: Vec<f64>,
     rail_z: Vec<f64>,
     pad_force: Vec<f64>,
     ballast_force: Vec<f64>,
@@ -157,7 +162,7 @@ impl BeamPass {
         let course = self.course(geometry)?;
         let steps = course.steps;
         let mut state = self.initial_state(&course);
-        let mut sleepers = sleeper_grid(geometry, &self.track, wheels);
+        let mut sleepers = sleeper_grid(geometry, self.layout.grid(), wheels);
         let mut summary = Summary::start(&self.static_loads, dt, steps);
         let mut histories = self
             .record_histories
@@ -175,7 +180,11 @@ impl BeamPass {
                 state.contact_previous.copy_from_slice(&state.contact);
             }
             self.wheel_loads_on_modes(&mut state);
-            let window = self.window(course.origin + v * t, course.first_ground);
+            let window = self.window(
+                course.origin + v * t,
+                course.first_ground,
+                &mut state.window_s,
+            );
             self.rail_at_sleepers(&mut state, &window);
             self.seat_forces(&mut state, &window, dt, &mut summary);
             self.pads_on_modes(&mut state, &window);
@@ -223,8 +232,23 @@ impl BeamPass {
         let start = origin + self.front_s;
         let steps = step_count(end - start, self.speed_m_s, self.dt_s, &model.name)?;
         let first_ground = origin_index as i64 + 1;
-        let last_ground =
-            ((end - self.front_s + self.rail.length_m - offset) / spacing).ceil() as i64 + 1;
+        let grid = self.layout.grid();
+        let last_ground = if grid.is_uniform() {
+            ((end - self.front_s + self.rail.length_m - offset) / spacing).ceil() as i64 + 1
+        } else {
+            // The statics hold the base track's grid at the reference phase in the first
+            // window (the run-ins lie on the end tracks).
+            let bays = self.sin_bay.len() as i64;
+            let on_base = grid.x_m(first_ground) == offset + first_ground as f64 * spacing;
+            if !(on_base && grid.one_run_of(first_ground, first_ground + bays, spacing)) {
+                return Err(Error::input(format!(
+                    "vehicle '{}': the pass starts within {:.1} m of a change of sleeper \
+                     spacing; it must start on its first track's grid (a longer run-in)",
+                    model.name, self.rail.length_m
+                )));
+            }
+            grid.ceil_index(end - self.front_s + self.rail.length_m) + 1
+        };
         Ok(Course {
             origin,
             start,
@@ -249,12 +273,11 @@ impl BeamPass {
         };
         let modes = self.rail.modes;
         let (static_q, static_w) = self.static_modal.split_at(modes);
-        let bays = self.sin_bay.len();
-        let stride = bays.next_multiple_of(LANES);
+        let capacity = self.capacity;
+        let stride = capacity.next_multiple_of(LANES);
         let wheels = self.model.wheels.len();
         let reach = self.static_reach();
-        let spacing = self.track.spacing_m();
-        let offset = self.track.sleeper_offset_m();
+        let grid = self.layout.grid();
         BeamState {
             vehicle: VehicleState::at_rest(&self.model, &self.static_vehicle),
             contact: vec![0.0; wheels],
@@ -273,18 +296,19 @@ impl BeamPass {
             table: vec![0.0; modes * stride],
             first: vec![0.0; stride],
             two_cos: vec![0.0; stride],
+            window_s: vec![0.0; capacity],
             rail_z: vec![0.0; stride],
             pad_force: vec![0.0; stride],
             ballast_force: vec![0.0; stride],
             zs: levels(&self.static_sleepers),
             zb: levels(ballast),
             zr: levels(&self.static_rail_at_sleepers()),
-            static_buffer: vec![0.0; bays + 2 * reach + 4],
+            static_buffer: vec![0.0; capacity + 2 * reach + 4],
             spectrum: self.transform.spectrum(modes),
             ground_track: (0..course.ground_count)
                 .map(|n| {
                     let index = course.first_ground + n as i64;
-                    self.layout.index_at(offset + index as f64 * spacing)
+                    self.layout.index_at(grid.x_m(index))
                 })
                 .collect(),
             seats: self
@@ -296,13 +320,24 @@ impl BeamPass {
         }
     }
 
-    /// Sleepers on each side of an axle that the static lines reach (the widest line's).
+    /// Ground sleepers on each side of an axle that the static lines reach (the widest
+    /// line's; on a grid of several spacings its metres over the closest gap).
     fn static_reach(&self) -> usize {
-        self.static_lines
+        let grid = self.layout.grid();
+        if grid.is_uniform() {
+            return self
+                .static_lines
+                .iter()
+                .map(|l| l.reach())
+                .max()
+                .unwrap_or(0);
+        }
+        let metres = self
+            .static_lines
             .iter()
-            .map(|l| l.reach())
-            .max()
-            .unwrap_or(0)
+            .map(|l| l.reach_m())
+            .fold(0.0, f64::max);
+        (metres / grid.min_gap_m()).ceil() as usize + 1
     }
 
     /// Hertz contact forces from the rail displacement under each wheel, the track
@@ -355,9 +390,34 @@ impl BeamPass {
         }
     }
 
-    /// The ground sleepers in the window whose origin is at `window_origin`.
-    fn window(&self, window_origin: f64, first_ground: i64) -> Window {
+    /// The ground sleepers in the window whose origin is at `window_origin`; on a grid of
+    /// several spacings their positions in the window go to `window_s`.
+    fn window(&self, window_origin: f64, first_ground: i64, window_s: &mut [f64]) -> Window {
         let spacing = self.track.spacing_m();
+        let grid = self.layout.grid();
+        if !grid.is_uniform() {
+            let low = grid.floor_index(window_origin) + 1;
+            let mut count = 0;
+            while count < self.capacity {
+                let s = grid.x_m(low + count as i64) - window_origin;
+                if s >= self.rail.length_m {
+                    break;
+                }
+                window_s[count] = s;
+                count += 1;
+            }
+            let bays = self.sin_bay.len();
+            let equal =
+                count <= bays && grid.one_run_of(low, low + count.max(1) as i64 - 1, spacing);
+            return Window {
+                low,
+                s0: window_s[0],
+                equal,
+                count,
+                padded: count.next_multiple_of(LANES),
+                base: (low - first_ground) as usize,
+            };
+        }
         let offset = self.track.sleeper_offset_m();
         let low = ((window_origin - offset) / spacing).floor() as i64 + 1;
         let s0 = offset + low as f64 * spacing - window_origin;
@@ -366,6 +426,7 @@ impl BeamPass {
         Window {
             low,
             s0,
+            equal: true,
             count,
             padded: count.next_multiple_of(LANES),
             base: (low - first_ground) as usize,
@@ -378,7 +439,7 @@ impl BeamPass {
     /// FFT ([`super::spectral`]) and writes no table.
     fn rail_at_sleepers(&self, state: &mut BeamState, window: &Window) {
         let (sin0, cos0) = (PI / self.rail.length_m * window.s0).sin_cos();
-        if self.integrator == Integrator::Fast {
+        if self.integrator == Integrator::Fast && window.equal {
             self.transform.rail_at_sleepers(
                 &mut state.spectrum,
                 sin0,
@@ -392,15 +453,20 @@ impl BeamPass {
         let two_cos = &mut state.two_cos[..window.padded];
         let pad_force = &mut state.pad_force[..window.padded];
         for n in 0..window.padded {
-            if n < window.count {
+            if n >= window.count {
+                first[n] = 0.0;
+                two_cos[n] = 0.0;
+                pad_force[n] = 0.0;
+            } else if window.equal {
                 let sin_n = sin0 * self.cos_bay[n] + cos0 * self.sin_bay[n];
                 let cos_n = cos0 * self.cos_bay[n] - sin0 * self.sin_bay[n];
                 first[n] = self.rail.amplitude * sin_n;
                 two_cos[n] = 2.0 * cos_n;
             } else {
-                first[n] = 0.0;
-                two_cos[n] = 0.0;
-                pad_force[n] = 0.0;
+                // Across a change of spacing: each sleeper's own angle.
+                let (sin_n, cos_n) = (PI / self.rail.length_m * state.window_s[n]).sin_cos();
+                first[n] = self.rail.amplitude * sin_n;
+                two_cos[n] = 2.0 * cos_n;
             }
         }
         forward(
@@ -503,9 +569,9 @@ impl BeamPass {
         }
     }
 
-    /// F_k -= Σ_n R_n Z_k(s_n) (fast path: by FFT).
+    /// F_k -= Σ_n R_n Z_k(s_n) (fast path on equally spaced sleepers: by FFT).
     fn pads_on_modes(&self, state: &mut BeamState, window: &Window) {
-        if self.integrator == Integrator::Fast {
+        if self.integrator == Integrator::Fast && window.equal {
             self.transform.pads_on_modes(
                 &mut state.spectrum,
                 &state.pad_force[..window.count],
@@ -526,8 +592,7 @@ impl BeamPass {
     /// line of each axle's static load (the line of the track under the axle), each sleeper
     /// assigned to its nearest axle.
     fn record_sleepers(&self, state: &mut BeamState, window: &Window, sleepers: &mut SleeperLoads) {
-        let spacing = self.track.spacing_m();
-        let offset = self.track.sleeper_offset_m();
+        let grid = self.layout.grid();
         let reach = self.static_reach() as i64;
         let buffer_low = window.low - reach - 1;
         let slots = state.static_buffer.len();
@@ -536,7 +601,15 @@ impl BeamPass {
         for (&x, &reference) in state.axle_x.iter().zip(&self.static_loads) {
             let line = &self.static_lines[self.layout.index_at(x)];
             line.for_each(x, |index, weight| {
-                let slot = index - buffer_low;
+                // On a grid of several spacings a line's sleeper (its track's grid) is the
+                // ground sleeper nearest it: near a join the reference is approximate, its sum
+                // the axle's load.
+                let ground = if grid.is_uniform() {
+                    index
+                } else {
+                    grid.nearest_index(line.sleeper_x_m(index))
+                };
+                let slot = ground - buffer_low;
                 if slot >= 0 && (slot as usize) < slots {
                     buffer[slot as usize] += weight * reference;
                 }
@@ -547,7 +620,7 @@ impl BeamPass {
         for n in (0..window.count).rev() {
             // From the front of the window backwards the nearest axle index only grows.
             let index = window.low + n as i64;
-            let x = offset + index as f64 * spacing;
+            let x = grid.x_m(index);
             while axle + 1 < axle_x.len() && x < 0.5 * (axle_x[axle] + axle_x[axle + 1]) {
                 axle += 1;
             }
