@@ -90,8 +90,7 @@ pub struct Calibrated {
 /// The scenario's sections (as the engine's section rows give them).
 pub fn sections(scenario: &Scenario) -> Result<Vec<Section>> {
     let route = &scenario.route;
-    let samples = crate::profile::synthesis::sample_count(route.length_m, route.dx_m);
-    let ranges = crate::profile::quality::section_ranges(samples, route.dx_m, route.section_m)?;
+    let ranges = scenario.section_ranges()?;
     Ok(ranges
         .iter()
         .map(|&(a, b)| Section {

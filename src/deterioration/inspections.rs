@@ -71,7 +71,6 @@ pub(super) struct Care {
     /// the forces of the geometry it was imposed on do not change).
     feedback: bool,
     years_per_cycle: f64,
-    section_m: f64,
     /// Sample ranges of the sections on the route's grid, and its spacing (m).
     ranges: Vec<(usize, usize)>,
     dx_m: f64,
@@ -101,6 +100,7 @@ impl Slow {
             self.dx_m,
             Some(self.speed_kmh / 3.6),
             sleepers,
+            self.lateral.as_ref(),
         )?;
         let lateral_passes = match &self.lateral {
             Some(curves) => Some(lateral_passes(
@@ -182,7 +182,6 @@ impl Care {
             slow,
             feedback: settings.feedback,
             years_per_cycle: settings.years_per_cycle,
-            section_m: settings.section_m,
             ranges: ranges.to_vec(),
             dx_m: profile.dx_m,
             replay,
@@ -539,15 +538,15 @@ impl Care {
         vertical: &[f64],
         lateral: Option<&LateralChannel>,
     ) -> Result<Vec<SectionCondition>> {
-        let indices = quality::sections(
+        let indices = quality::sections_over(
             vertical,
             profile.x0_m,
             profile.dx_m,
-            self.section_m,
+            &self.ranges,
             Default::default(),
-        )?;
+        );
         let lateral_sd_mm = match lateral {
-            Some(channel) => Some(channel.section_sd_mm(profile, self.section_m)?),
+            Some(channel) => Some(channel.section_sd_mm(profile, &self.ranges)),
             None => None,
         };
         Ok(indices

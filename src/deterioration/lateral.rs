@@ -209,18 +209,18 @@ impl LateralChannel {
     }
 
     /// Alignment SD D1 of every section (mm), what a lining limit is compared with.
-    pub fn section_sd_mm(&self, profile: &Profile, section_m: f64) -> Result<Vec<f64>> {
-        let indices = self.sections(profile, section_m)?;
-        Ok(indices.iter().map(|q| 1e3 * q.sd_d1_m).collect())
+    pub fn section_sd_mm(&self, profile: &Profile, ranges: &[(usize, usize)]) -> Vec<f64> {
+        let indices = self.sections(profile, ranges);
+        indices.iter().map(|q| 1e3 * q.sd_d1_m).collect()
     }
 
-    /// The alignment's quality indices per section.
-    fn sections(&self, profile: &Profile, section_m: f64) -> Result<Vec<SectionQuality>> {
-        quality::sections(
+    /// The alignment's quality indices over the sections' sample `ranges`.
+    fn sections(&self, profile: &Profile, ranges: &[(usize, usize)]) -> Vec<SectionQuality> {
+        quality::sections_over(
             &self.alignment_m,
             profile.x0_m,
             profile.dx_m,
-            section_m,
+            ranges,
             Limits::default(),
         )
     }
@@ -425,11 +425,11 @@ impl LateralChannel {
     pub fn rows(
         &self,
         profile: &Profile,
-        section_m: f64,
+        ranges: &[(usize, usize)],
         spans: &[(usize, usize)],
         forces: &LateralForces,
     ) -> Result<Vec<LateralRow>> {
-        let indices = self.sections(profile, section_m)?;
+        let indices = self.sections(profile, ranges);
         Ok(indices
             .into_iter()
             .enumerate()

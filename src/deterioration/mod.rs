@@ -42,6 +42,7 @@ use crate::psd::Band;
 use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
 use crate::solver::lateral::{LateralPass, WheelLoads};
 use crate::solver::{Options, PassResult, Prepared, Solver};
+use crate::track::curves::Layout;
 
 use crate::vehicle::Vehicle;
 use inspections::{Care, Point};
@@ -98,6 +99,10 @@ pub struct Settings {
     pub feedback: bool,
     /// Section length for quality indices and maintenance (m).
     pub section_m: f64,
+    /// Sections of their own length per stretch of the route: (start m, section length m) in
+    /// order (route segments with their own `section_m`, section boundaries then following
+    /// the segments'); empty = `section_m` from the route's start.
+    pub section_pieces: Vec<(f64, f64)>,
     /// The settlement law.
     pub law: Law,
     /// Route multiplier on every law's settlement (`route.ballast.settlement_scale`, 1 =
@@ -254,6 +259,14 @@ struct CycleForces {
     step_warnings: Vec<String>,
 }
 
+impl Settings {
+    /// The sample ranges of the sections over a profile of `samples` at `dx_m`: `section_m`
+    /// from the start, or each stretch's own length from its start (`section_pieces`).
+    pub fn section_ranges(&self, samples: usize, dx_m: f64) -> Result<Vec<(usize, usize)>> {
+        quality::route_section_ranges(samples, dx_m, self.section_m, &self.section_pieces)
+    }
+}
+
 /// Runs the deterioration loop over `profile`.
 /// `ballast_rng` draws the per-sleeper variability (a property of the route, so a Monte-Carlo can
 /// share it between policies); `maintenance_rng` draws the tamping scatter.
@@ -280,7 +293,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         ));
     }
     let base = profile.vertical_with_defects();
-    let ranges = quality::section_ranges(profile.len(), profile.dx_m, settings.section_m)?;
+    let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
     let sleepers = route_sleepers(profile, solver, &base, settings, &ranges, ballast_rng)?;
     if settings.maintenance.is_some() && sleepers.spans.iter().any(|(a, b)| b - a < 4) {
         return Err(Error::input(format!(
@@ -298,7 +311,18 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         },
         ..solver.clone()
     };
-    let passes = Passes::new(&vertical_solver, traffic, profile.dx_m, None, &sleepers)?;
+    let curves = settings
+        .lateral
+        .as_ref()
+        .map(|l| l.curves.shifted(profile.x0_m));
+    let passes = Passes::new(
+        &vertical_solver,
+        traffic,
+        profile.dx_m,
+        None,
+        &sleepers,
+        curves.as_ref(),
+    )?;
     let lateral = match &settings.lateral {
         Some(lateral) => Some(LateralChannel::new(
             profile,
@@ -729,12 +753,11 @@ fn check(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
     if !(settings.run_in_m.is_finite() && settings.run_in_m >= 0.0) {
         return Err(Error::input("run-in length must be non-negative"));
     }
-    check_stretches(settings, traffic)
+    check_stretches(settings)
 }
 
-/// Stretches in order with usable values; speed limits only where the alignment channel is
-/// off (its lateral passes run at the traffic's speed over the whole route).
-fn check_stretches(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
+/// Stretches in order with usable values.
+fn check_stretches(settings: &Settings) -> Result<()> {
     for (i, s) in settings.stretches.iter().enumerate() {
         let ordered = s.start_m.is_finite()
             && s.end_m > s.start_m
@@ -758,22 +781,13 @@ fn check_stretches(settings: &Settings, traffic: &[Traffic]) -> Result<()> {
                 s.variability_cov
             )));
         }
-        if let Some(limit) = s.speed_limit_m_s {
-            if !(limit.is_finite() && limit > 0.0) {
-                return Err(Error::input(format!(
-                    "stretch {i}: speed limit = {} km/h: allowed a positive speed",
-                    3.6 * limit
-                )));
-            }
-            let binding = traffic.iter().any(|t| t.speed_m_s > limit);
-            if binding && settings.lateral.is_some() {
-                return Err(Error::input(format!(
-                    "stretch {i}: a speed limit ({} km/h) below a traffic speed with the \
-                     alignment channel on is not supported yet (the lateral passes run at the \
-                     traffic's speed)",
-                    3.6 * limit
-                )));
-            }
+        if let Some(limit) = s.speed_limit_m_s
+            && !(limit.is_finite() && limit > 0.0)
+        {
+            return Err(Error::input(format!(
+                "stretch {i}: speed limit = {} km/h: allowed a positive speed",
+                3.6 * limit
+            )));
         }
     }
     Ok(())
@@ -963,6 +977,9 @@ pub(crate) struct Passes {
 /// The passes at one stretch speed limit and where their forces apply.
 struct Limited {
     prepared: Vec<Prepared>,
+    /// The lateral passes at the same speeds (runs with the alignment channel), which take
+    /// the wheel loads of `prepared`.
+    lateral: Option<Vec<LateralPass>>,
     in_zone: Vec<bool>,
     sections: Vec<usize>,
 }
@@ -974,6 +991,7 @@ impl Passes {
         dx_m: f64,
         cap_m_s: Option<f64>,
         sleepers: &Sleepers,
+        lateral_curves: Option<&Layout>,
     ) -> Result<Passes> {
         let speed = |t: &Traffic, limit: Option<f64>| {
             let capped = cap_m_s.map_or(t.speed_m_s, |cap| t.speed_m_s.min(cap));
@@ -1004,8 +1022,13 @@ impl Passes {
                 continue;
             }
             let here = |l: &Option<f64>| *l == Some(limit);
+            let cap = cap_m_s.map_or(limit, |cap| cap.min(limit));
             limited.push(Limited {
                 prepared: prepare(Some(limit))?,
+                lateral: match lateral_curves {
+                    Some(curves) => Some(lateral::lateral_passes(traffic, solver, cap, curves)?),
+                    None => None,
+                },
                 in_zone: sleepers.speed_limit_m_s.iter().map(here).collect(),
                 sections: (0..sleepers.section_limit_m_s.len())
                     .filter(|&k| here(&sleepers.section_limit_m_s[k]))
@@ -1061,24 +1084,36 @@ fn cycle_forces(
         masked,
     );
     let (mut forces, wheel_loads) = pass_forces(&geometry, &passes.line, sleepers, ranges)?;
+    let lateral_forces_of =
+        |channel: &LateralChannel, passes: &[LateralPass], loads: &[WheelLoads]| {
+            channel.forces(
+                passes,
+                &geometry,
+                loads,
+                &sleepers.x_m,
+                &sleepers.section,
+                ranges.len(),
+            )
+        };
+    let mut lateral_forces = match lateral {
+        Some((channel, passes)) => Some(lateral_forces_of(channel, passes, &wheel_loads)?),
+        None => None,
+    };
     for group in &passes.limited {
-        let (slow, _) = pass_forces(&geometry, &group.prepared, sleepers, ranges)?;
+        let (slow, slow_loads) = pass_forces(&geometry, &group.prepared, sleepers, ranges)?;
         forces
             .step_warnings
             .extend(slow.step_warnings.iter().cloned());
         overlay(&mut forces, &slow, &group.in_zone, &group.sections);
+        // The alignment sees the limit the same way: the lateral passes at the limit, on the
+        // wheel loads of the vertical passes at the limit, on the limit's sleepers and sections.
+        if let (Some(line), Some((channel, _)), Some(slow_passes)) =
+            (lateral_forces.as_mut(), lateral, group.lateral.as_deref())
+        {
+            let slow_lateral = lateral_forces_of(channel, slow_passes, &slow_loads)?;
+            line.restrict(&slow_lateral, &group.in_zone, &group.sections);
+        }
     }
-    let lateral_forces = match lateral {
-        Some((channel, passes)) => Some(channel.forces(
-            passes,
-            &geometry,
-            &wheel_loads,
-            &sleepers.x_m,
-            &sleepers.section,
-            ranges.len(),
-        )?),
-        None => None,
-    };
     Ok((forces, lateral_forces))
 }
 
@@ -1523,17 +1558,16 @@ fn record(
     tamped: &[bool],
     settings: &Settings,
 ) -> Result<()> {
-    let indices = quality::sections(
+    let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
+    let indices = quality::sections_over(
         vertical,
         profile.x0_m,
         profile.dx_m,
-        settings.section_m,
+        &ranges,
         settings.limits,
-    )?;
+    );
     let lateral_rows = match lateral {
-        Some((channel, forces)) => {
-            Some(channel.rows(profile, settings.section_m, &sleepers.spans, forces)?)
-        }
+        Some((channel, forces)) => Some(channel.rows(profile, &ranges, &sleepers.spans, forces)?),
         None => None,
     };
     for (section, quality) in indices.into_iter().enumerate() {

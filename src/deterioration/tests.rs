@@ -25,6 +25,7 @@ fn settings(cycles: usize, feedback: bool) -> Settings {
         cycles,
         feedback,
         section_m: 20.0,
+        section_pieces: Vec::new(),
         law: Law::Shenton(Shenton::new(1.1).unwrap()),
         settlement_scale: 1.0,
         maintenance: None,
@@ -1249,5 +1250,101 @@ fn recorded_work_on_a_missing_section_or_a_renewal_without_its_sd_is_refused() {
     assert!(
         message.contains("renewal") && message.contains("sd_after_mm"),
         "{message}"
+    );
+}
+
+#[test]
+fn sections_of_their_own_length_per_stretch_are_the_rows() {
+    // 0-40 m in one 40 m section, 40-80 m in 20 m sections: the rows' spans follow, and the
+    // weld at 40 m is in the first 20 m section.
+    let mut s = settings(1, true);
+    s.section_m = 40.0;
+    s.section_pieces = vec![(0.0, 40.0), (40.0, 20.0)];
+    let outcome = weld_run(&s, &wagon(20_000.0));
+    let cycle0: Vec<&SectionRow> = outcome.rows.iter().filter(|r| r.cycle == 0).collect();
+    let spans: Vec<(f64, f64)> = cycle0
+        .iter()
+        .map(|r| (r.quality.start_m, r.quality.end_m))
+        .collect();
+    let expected = [(0.0, 40.0), (40.0, 60.0), (60.0, 80.0)];
+    assert_eq!(spans.len(), 3, "{spans:?}");
+    for ((a, b), (c, d)) in spans.iter().zip(expected) {
+        assert!((a - c).abs() < 1e-9 && (b - d).abs() < 1e-6, "{spans:?}");
+    }
+    let profile = flat_profile(80.0, &["dipped-weld:angle_mrad=10,length_m=4.5,at_m=40"]);
+    let ranges = s.section_ranges(profile.len(), profile.dx_m).unwrap();
+    let uniform = {
+        let mut u = s.clone();
+        u.section_pieces.clear();
+        u.section_ranges(profile.len(), profile.dx_m).unwrap()
+    };
+    assert_eq!(uniform.len(), 2);
+    assert_eq!(ranges.len(), 3);
+    // The weld at 40 m lies in the second section: the largest SD is its row's.
+    let worst = cycle0
+        .iter()
+        .max_by(|a, b| a.quality.sd_d1_m.total_cmp(&b.quality.sd_d1_m))
+        .unwrap();
+    assert_eq!(worst.section, 1);
+}
+
+#[test]
+fn a_stretch_speed_limit_slows_the_lateral_passes_there_only() {
+    // With the alignment channel and without feedback a sleeper's shift follows its own
+    // forces: the limited stretch shifts as a run at the limit, the rest as one at line
+    // speed, exactly (the lateral passes at the limit take the wheel loads of the vertical
+    // passes at the limit).
+    let profile = flat_profile(80.0, &["lateral-kink:at_m=60,angle_mrad=10"]);
+    let line = lateral_settings(1, false);
+    let limited = Settings {
+        stretches: vec![
+            stretch(0.0, 40.0, 1.0, 0.0, None),
+            stretch(40.0, 80.0, 1.0, 0.0, Some(12.0)),
+        ],
+        ..line.clone()
+    };
+    let run_at = |s: &Settings, speed_m_s: f64| {
+        let traffic = vec![Traffic {
+            speed_m_s,
+            ..lateral_wagon("hunt-wagon-a", 50_000.0)[0].clone()
+        }];
+        let mut rng = crate::rng::stream(1, &["test".into()]);
+        run(
+            &profile,
+            &solver("hunt-standard"),
+            &traffic,
+            s,
+            &mut rng.clone(),
+            &mut rng,
+        )
+        .unwrap()
+    };
+    let fast = run_at(&line, 17.9);
+    let slow = run_at(&line, 12.0);
+    let mixed = run_at(&limited, 17.9);
+    for (s, x) in mixed.sleeper_x_m.iter().enumerate() {
+        let expected = if *x < 40.0 { &fast } else { &slow };
+        assert_eq!(
+            mixed.sleeper_lateral_shift_m[s], expected.sleeper_lateral_shift_m[s],
+            "{x} m"
+        );
+        assert_eq!(
+            mixed.sleeper_settlement_m[s], expected.sleeper_settlement_m[s],
+            "{x} m"
+        );
+    }
+    let worst = |o: &Outcome| {
+        o.sleeper_lateral_shift_m
+            .iter()
+            .fold(0.0, |m: f64, v| m.max(v.abs()))
+    };
+    eprintln!(
+        "largest shift at the kink: {:.4} mm at 17.9 m/s, {:.4} mm at 12 m/s",
+        1e3 * worst(&fast),
+        1e3 * worst(&slow)
+    );
+    assert!(
+        (worst(&fast) / worst(&slow) - 1.0).abs() > 0.01,
+        "the limit changes the shift"
     );
 }

@@ -242,6 +242,7 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
     };
     let mut settings = Settings {
         stretches: stretches(scenario),
+        section_pieces: scenario.section_pieces(),
         ..settings(&inputs, &traffic, cycles, years_per_cycle)
     };
     if let Some(lateral) = settings.lateral.as_mut() {
@@ -312,6 +313,7 @@ pub fn settings(
             cov: ballast.lateral_cov.unwrap_or(LateralSettings::DEFAULT_COV),
             ..LateralSettings::default()
         }),
+        section_pieces: Vec::new(),
         stretches: Vec::new(),
         replay: Vec::new(),
     }

@@ -7,8 +7,6 @@
 
 use crate::error::Result;
 use crate::output::{Column, Table};
-use crate::profile::quality;
-use crate::profile::synthesis::sample_count;
 use crate::scenario::segments::{km_post, label_at};
 use crate::scenario::{KmDirection, Scenario, Segment};
 
@@ -24,8 +22,8 @@ impl RouteColumns {
     /// The route columns of `scenario`'s runs (sections as the deterioration loop cuts them).
     pub fn new(scenario: &Scenario) -> Result<RouteColumns> {
         let route = &scenario.route;
-        let samples = sample_count(route.length_m, route.dx_m);
-        let spans = quality::section_ranges(samples, route.dx_m, route.section_m)?
+        let spans = scenario
+            .section_ranges()?
             .into_iter()
             .map(|(a, b)| (a as f64 * route.dx_m, b as f64 * route.dx_m))
             .collect();

@@ -273,6 +273,19 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
     let section = run.column(c, file, "section", Table::i64s)?;
     let sd = run.column(c, file, "sd_d1_mm", Table::f64s)?;
     let ballast = run.column(c, file, "peak_ballast_force_kn", Table::f64s)?;
+    let (start, end) = (
+        run.column(c, file, "start_m", Table::f64s)?,
+        run.column(c, file, "end_m", Table::f64s)?,
+    );
+    // Route and segment means weigh each section by its length (segments may give sections of
+    // their own length).
+    let length = |i: usize| end[i] - start[i];
+    let weighted = |rows: &mut dyn Iterator<Item = usize>, value: &dyn Fn(usize) -> f64| {
+        let (sum, total) = rows.fold((0.0, 0.0), |(sum, total), i| {
+            (sum + length(i) * value(i), total + length(i))
+        });
+        if total > 0.0 { sum / total } else { f64::NAN }
+    };
     let lateral_sd = c.f64s("sd_lateral_d1_mm");
     let labels = segment_labels(run);
     let segment = c.strs("segment").unwrap_or_default();
@@ -304,27 +317,21 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
     let mut out: BTreeMap<String, BTreeMap<i64, Outcome>> = BTreeMap::new();
     for ((name, r), rows) in &groups {
         let last = rows.iter().map(|&i| cycle[i]).max().unwrap_or(0);
-        let at_horizon: Vec<f64> = rows
-            .iter()
-            .filter(|&&i| cycle[i] == last)
-            .map(|&i| sd[i])
-            .collect();
+        let at_horizon = || rows.iter().copied().filter(|&i| cycle[i] == last);
         let segment_sd_horizon_mm = labels
             .iter()
             .map(|label| {
-                let values: Vec<f64> = rows
-                    .iter()
-                    .filter(|&&i| cycle[i] == last && segment[i] == *label)
-                    .map(|&i| sd[i])
-                    .collect();
-                mean(&values)
+                weighted(&mut at_horizon().filter(|&i| segment[i] == *label), &|i| {
+                    sd[i]
+                })
             })
             .collect();
-        let mut counts = vec![0usize; bands.bands.len()];
-        let mut cycled = 0usize;
+        // Shares of section length over the cycles after the start.
+        let mut counts = vec![0.0; bands.bands.len()];
+        let mut cycled = 0.0;
         for &i in rows.iter().filter(|&&i| cycle[i] >= 1) {
-            counts[bands.classify(sd[i])] += 1;
-            cycled += 1;
+            counts[bands.classify(sd[i])] += length(i);
+            cycled += length(i);
         }
         let sections: std::collections::BTreeSet<i64> = rows.iter().map(|&i| section[i]).collect();
         // Interventions only: a speed restriction is not work on the track.
@@ -346,6 +353,11 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
             .collect();
         let touched: std::collections::BTreeSet<i64> =
             mine.iter().map(|&j| event_section[j]).collect();
+        let untouched_m: f64 = at_horizon()
+            .filter(|i| !touched.contains(&section[*i]))
+            .map(length)
+            .sum();
+        let route_m: f64 = at_horizon().map(length).sum();
         let (cost_npv, cost_npv_by_kind) = npvs
             .get(&(name.clone(), *r))
             .cloned()
@@ -353,23 +365,25 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
         let tampings = mine.iter().filter(|&&j| event_kind[j] == "tamping").count();
         let outcome = Outcome {
             tamping_per_km_year: tampings as f64 / exposure,
-            untouched_share: 1.0 - touched.len() as f64 / sections.len().max(1) as f64,
+            untouched_share: if route_m > 0.0 {
+                untouched_m / route_m
+            } else {
+                1.0
+            },
             first_years,
-            sd_horizon_mm: mean(&at_horizon),
+            sd_horizon_mm: weighted(&mut at_horizon(), &|i| sd[i]),
             band_shares: counts
                 .iter()
-                .map(|&k| k as f64 / cycled.max(1) as f64)
+                .map(|&k| if cycled > 0.0 { k / cycled } else { 0.0 })
                 .collect(),
             peak_ballast_kn: rows.iter().map(|&i| ballast[i]).fold(0.0, f64::max),
             cost_npv,
             cost_npv_by_kind,
             segment_sd_horizon_mm,
             lateral: lateral_sd.zip(lateral_shift).map(|(sd, shift)| {
-                let last_rows: Vec<usize> =
-                    rows.iter().copied().filter(|&i| cycle[i] == last).collect();
                 (
-                    mean(&last_rows.iter().map(|&i| sd[i]).collect::<Vec<_>>()),
-                    last_rows.iter().map(|&i| shift[i]).fold(0.0, f64::max),
+                    weighted(&mut at_horizon(), &|i| sd[i]),
+                    at_horizon().map(|i| shift[i]).fold(0.0, f64::max),
                 )
             }),
         };

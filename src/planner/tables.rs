@@ -167,7 +167,7 @@ pub fn sd_trajectories(run: &Run) -> Result<Table> {
 }
 
 /// The route-mean SD D1 per cycle (the fan chart): `policy`, `cycle`, `years`, `mgt`,
-/// `route_sd_d1_{mean,p10,p50,p90}_mm` over realisations of the mean over sections.
+/// `route_sd_d1_{mean,p10,p50,p90}_mm` over realisations of the length-weighted mean over sections.
 pub fn route_sd(run: &Run) -> Result<Table> {
     let cycles = Cycles::of(run)?;
     route_mean(run, &cycles, cycles.sd, "route_sd_d1")
@@ -201,7 +201,7 @@ pub fn route_sd_by_segment(run: &Run) -> Result<Option<Table>> {
     Ok(Some(name_groups(table, Some(&labels))))
 }
 
-/// Per (policy, cycle): spread over realisations of the section mean of `values` (mm).
+/// Per (policy, cycle): spread over realisations of the length-weighted section mean of `values` (mm).
 fn route_mean(run: &Run, cycles: &Cycles, values: &[f64], stem: &str) -> Result<Table> {
     let table = route_mean_by(run, cycles, values, stem, &vec![0; values.len()])?;
     Ok(name_groups(table, None))
@@ -227,7 +227,8 @@ fn name_groups(table: Table, labels: Option<&[String]>) -> Table {
 type GroupKey = (usize, usize, i64);
 
 /// Per (policy, group, cycle): spread over realisations of the mean of `values` over the rows
-/// of the group (`group` per row), with a `group` column after `policy`.
+/// of the group (`group` per row), each row (section) weighted by its length, with a `group`
+/// column after `policy`.
 fn route_mean_by(
     run: &Run,
     cycles: &Cycles,
@@ -246,8 +247,9 @@ fn route_mean_by(
             .or_default()
             .entry(cycles.realisation[row])
             .or_default();
-        entry.0 += value;
-        entry.1 += 1.0;
+        let length = cycles.end[row] - cycles.start[row];
+        entry.0 += length * value;
+        entry.1 += length;
         times.insert(key, (cycles.years[row], cycles.mgt[row]));
     }
     let names = run.policies();

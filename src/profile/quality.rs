@@ -160,23 +160,51 @@ pub fn excursions(values: &[f64], limit: Option<f64>) -> usize {
 /// Sections of `section_m` from the first sample: [i S, (i+1) S). A last partial section is
 /// kept when it is at least half a section long.
 pub fn section_ranges(samples: usize, dx_m: f64, section_m: f64) -> Result<Vec<(usize, usize)>> {
-    if !(section_m.is_finite() && section_m >= 2.0 * dx_m) {
-        return Err(Error::input(format!(
-            "section_m {section_m}: sections must be at least two samples ({} m) long",
-            2.0 * dx_m
-        )));
-    }
-    let per_section = (section_m / dx_m).round() as usize;
-    let mut ranges = Vec::new();
-    let mut start = 0;
-    while start < samples {
-        let end = (start + per_section).min(samples);
-        if end - start >= per_section.div_ceil(2) {
-            ranges.push((start, end));
+    section_ranges_along(samples, dx_m, &[(0.0, section_m)])
+}
+
+/// Sections of their own length per stretch of the route (route segments with their own
+/// `section_m`): `pieces` are (start m from the first sample, section length m) in increasing
+/// order of start, the first's start not used (it starts at the first sample). Each stretch
+/// is cut from its start into sections of its length, so section boundaries follow the
+/// stretches'. Inside the route a stretch's short tail (under half its section) joins the
+/// section before it, or is a section of its own when the stretch holds no other, so sections
+/// cover every stretch to its end; at the route's end a short tail is left out as
+/// [`section_ranges`] does (one piece is exactly that).
+pub fn section_ranges_along(
+    samples: usize,
+    dx_m: f64,
+    pieces: &[(f64, f64)],
+) -> Result<Vec<(usize, usize)>> {
+    let boundary = |x_m: f64| ((x_m / dx_m).round().max(0.0) as usize).min(samples);
+    let mut ranges: Vec<(usize, usize)> = Vec::new();
+    for (k, &(start_m, section_m)) in pieces.iter().enumerate() {
+        if !(section_m.is_finite() && section_m >= 2.0 * dx_m) {
+            return Err(Error::input(format!(
+                "section_m {section_m}: sections must be at least two samples ({} m) long",
+                2.0 * dx_m
+            )));
         }
-        start = end;
+        let per_section = (section_m / dx_m).round() as usize;
+        let from = if k == 0 { 0 } else { boundary(start_m) };
+        let next = pieces.get(k + 1);
+        let to = next.map_or(samples, |&(next_m, _)| boundary(next_m));
+        let first_of_piece = ranges.len();
+        let mut start = from;
+        while start < to {
+            let end = (start + per_section).min(to);
+            if end - start >= per_section.div_ceil(2)
+                || (next.is_some() && ranges.len() == first_of_piece)
+            {
+                ranges.push((start, end));
+            } else if next.is_some() {
+                ranges.last_mut().expect("a section of this piece").1 = end;
+            }
+            start = end;
+        }
     }
     if ranges.is_empty() {
+        let section_m = pieces.first().map_or(f64::NAN, |p| p.1);
         return Err(Error::input(format!(
             "section_m {section_m}: the profile ({} m) is shorter than half a section",
             (samples.saturating_sub(1)) as f64 * dx_m
@@ -185,7 +213,22 @@ pub fn section_ranges(samples: usize, dx_m: f64, section_m: f64) -> Result<Vec<(
     Ok(ranges)
 }
 
-/// Quality indices of one channel over sections.
+/// A route's sections: `section_m` from the start ([`section_ranges`]) with no `pieces`, each
+/// piece's own length otherwise ([`section_ranges_along`]).
+pub fn route_section_ranges(
+    samples: usize,
+    dx_m: f64,
+    section_m: f64,
+    pieces: &[(f64, f64)],
+) -> Result<Vec<(usize, usize)>> {
+    if pieces.is_empty() {
+        section_ranges(samples, dx_m, section_m)
+    } else {
+        section_ranges_along(samples, dx_m, pieces)
+    }
+}
+
+/// Quality indices of one channel over sections of `section_m`.
 pub fn sections(
     values: &[f64],
     x0_m: f64,
@@ -194,9 +237,20 @@ pub fn sections(
     limits: Limits,
 ) -> Result<Vec<SectionQuality>> {
     let ranges = section_ranges(values.len(), dx_m, section_m)?;
+    Ok(sections_over(values, x0_m, dx_m, &ranges, limits))
+}
+
+/// Quality indices of one channel over the sample `ranges` of its sections.
+pub fn sections_over(
+    values: &[f64],
+    x0_m: f64,
+    dx_m: f64,
+    ranges: &[(usize, usize)],
+    limits: Limits,
+) -> Vec<SectionQuality> {
     let filtered = band_pass_many(values, dx_m, &[Band::D1, Band::D2]);
     let (d1, d2) = (&filtered[0], &filtered[1]);
-    Ok(ranges
+    ranges
         .iter()
         .enumerate()
         .map(|(section, &(a, b))| SectionQuality {
@@ -209,7 +263,7 @@ pub fn sections(
             alert_exceedances: excursions(&d1[a..b], limits.alert_m),
             intervention_exceedances: excursions(&d1[a..b], limits.intervention_m),
         })
-        .collect())
+        .collect()
 }
 
 #[cfg(test)]
@@ -262,5 +316,43 @@ mod tests {
         assert_eq!(section_ranges(2001, 0.1, 20.0).unwrap().len(), 10);
         assert_eq!(section_ranges(2101, 0.1, 20.0).unwrap().len(), 11);
         assert!(section_ranges(10, 0.1, 0.1).is_err());
+    }
+
+    #[test]
+    fn sections_of_their_own_length_per_stretch_follow_its_boundaries() {
+        // 0-400 m in 100 m sections, 400-448 m in 20 m (its 8 m tail joins the section
+        // before), 448-1000 m in 200 m (the 152 m tail is kept, the route's end rule), at 0.1 m.
+        let pieces = [(0.0, 100.0), (400.0, 20.0), (448.0, 200.0)];
+        let ranges = section_ranges_along(10_001, 0.1, &pieces).unwrap();
+        let metres: Vec<(f64, f64)> = ranges
+            .iter()
+            .map(|&(a, b)| (a as f64 * 0.1, b as f64 * 0.1))
+            .collect();
+        let expected = [
+            (0.0, 100.0),
+            (100.0, 200.0),
+            (200.0, 300.0),
+            (300.0, 400.0),
+            (400.0, 420.0),
+            (420.0, 448.0),
+            (448.0, 648.0),
+            (648.0, 848.0),
+            (848.0, 1000.1),
+        ];
+        assert_eq!(metres.len(), expected.len(), "{metres:?}");
+        for ((a, b), (c, d)) in metres.iter().zip(expected) {
+            assert!((a - c).abs() < 1e-9 && (b - d).abs() < 1e-9, "{metres:?}");
+        }
+        // Contiguous: every sample of the route up to its last section's end is in one.
+        assert!(ranges.windows(2).all(|w| w[0].1 == w[1].0));
+        // One piece is the route's sections; a stretch shorter than half its section is one.
+        assert_eq!(
+            section_ranges_along(2101, 0.1, &[(0.0, 20.0)]).unwrap(),
+            section_ranges(2101, 0.1, 20.0).unwrap()
+        );
+        let short =
+            section_ranges_along(2001, 0.1, &[(0.0, 100.0), (100.0, 300.0), (130.0, 100.0)])
+                .unwrap();
+        assert_eq!(short, vec![(0, 1000), (1000, 1300), (1300, 2001)]);
     }
 }

@@ -494,6 +494,24 @@ impl Scenario {
         segments::resolve(&self.route)
     }
 
+    /// Sections of their own length per segment (`segments::section_pieces`; empty: the
+    /// route's `section_m` from its start).
+    pub fn section_pieces(&self) -> Vec<(f64, f64)> {
+        segments::section_pieces(&self.route)
+    }
+
+    /// The sample ranges of the route's sections, as the deterioration loop cuts them.
+    pub fn section_ranges(&self) -> Result<Vec<(usize, usize)>> {
+        let route = &self.route;
+        let samples = crate::profile::synthesis::sample_count(route.length_m, route.dx_m);
+        crate::profile::quality::route_section_ranges(
+            samples,
+            route.dx_m,
+            route.section_m,
+            &self.section_pieces(),
+        )
+    }
+
     /// An embedded example by name.
     pub fn example(name: &str) -> Result<(Scenario, &'static str)> {
         let (_, text) = EXAMPLES.iter().find(|(n, _)| *n == name).ok_or_else(|| {
@@ -582,7 +600,12 @@ impl Scenario {
             false,
         )?;
         if !route.segment.is_empty() {
-            segments::validate(&route.segment, route, segments::Source::Inline(file))?;
+            segments::validate(
+                &route.segment,
+                route,
+                segments::Source::Inline(file),
+                shortest_section,
+            )?;
         }
         if let Some(row) = route
             .segment

@@ -102,6 +102,8 @@ pub struct Segment {
     pub variability_cov: f64,
     /// Speed limit (km/h); none = the traffic's speeds.
     pub speed_limit_kmh: Option<f64>,
+    /// Section length (m).
+    pub section_m: f64,
     /// The segment's curve (none: straight).
     pub curve: Option<Curve>,
 }
@@ -209,8 +211,14 @@ pub fn segments_from_table(table: &Table, source: &str) -> Result<Vec<SegmentSpe
 }
 
 /// Checks segments against the route: at least one; each longer than zero; contiguous rows
-/// from 0 to `route.length_m` (a gap or an overlap names both rows); values in their range.
-pub fn validate(specs: &[SegmentSpec], route: &Route, source: Source) -> Result<()> {
+/// from 0 to `route.length_m` (a gap or an overlap names both rows); values in their range
+/// (`section_m` from `shortest_section_m`, the route's own lower bound, to the route's length).
+pub fn validate(
+    specs: &[SegmentSpec],
+    route: &Route,
+    source: Source,
+    shortest_section_m: f64,
+) -> Result<()> {
     if specs.is_empty() {
         let (file, _) = source.at(0, "");
         return Err(Error::input(format!(
@@ -266,18 +274,15 @@ pub fn validate(specs: &[SegmentSpec], route: &Route, source: Source) -> Result<
             }
         }
         if let Some(section_m) = spec.section_m {
-            // Sections are cut on the route's grid; a segment's own length is the next step.
-            if section_m != route.section_m {
-                return Err(source.error(
-                    row,
-                    "section_m",
-                    format!(
-                        "{section_m} m differs from route.section_m = {} m; sections of their own \
-                         length per segment are not supported yet (leave the cell empty)",
-                        route.section_m
-                    ),
-                ));
-            }
+            let (file, path) = source.at(row, "section_m");
+            check_range(
+                &file,
+                &path,
+                section_m,
+                shortest_section_m,
+                route.length_m,
+                false,
+            )?;
         }
         if spec.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
             return Err(source.error(row, "name", "must not be blank"));
@@ -367,6 +372,7 @@ pub fn resolve(route: &Route) -> Vec<Segment> {
             settlement_scale: ballast.settlement_scale,
             variability_cov: ballast.variability_cov,
             speed_limit_kmh: None,
+            section_m: route.section_m,
             curve: None,
         }];
     }
@@ -382,9 +388,22 @@ pub fn resolve(route: &Route) -> Vec<Segment> {
             settlement_scale: spec.settlement_scale.unwrap_or(ballast.settlement_scale),
             variability_cov: spec.variability_cov.unwrap_or(ballast.variability_cov),
             speed_limit_kmh: spec.speed_limit_kmh,
+            section_m: spec.section_m.unwrap_or(route.section_m),
             curve: curve_of(spec),
         })
         .collect()
+}
+
+/// The route's sections as (start m, section length m) per segment when a segment has a
+/// section length of its own (then every segment's sections start at its start, so section
+/// boundaries follow segment boundaries); empty when every segment takes `route.section_m`
+/// (sections from the route's start over segment boundaries, as before the key was taken).
+pub fn section_pieces(route: &Route) -> Vec<(f64, f64)> {
+    let segments = resolve(route);
+    if segments.iter().all(|s| s.section_m == route.section_m) {
+        return Vec::new();
+    }
+    segments.iter().map(|s| (s.start_m, s.section_m)).collect()
 }
 
 /// The route's index in metres `x_m` as a kilometre post.
@@ -435,7 +454,8 @@ pub fn inline_file(
         None => read_segments(&path),
     }
     .map_err(|e| context_error(scenario_file, "route.segments", e))?;
-    validate(&specs, route, Source::Table(&label))
+    // Maintained sections' longer lower bound is checked with the rest of the scenario.
+    validate(&specs, route, Source::Table(&label), 2.0 * route.dx_m)
         .map_err(|e| context_error(scenario_file, "route.segments", e))?;
     route.segment = specs;
     Ok(())
