@@ -497,6 +497,37 @@ mod tests {
     }
 
     #[test]
+    fn a_segment_section_m_cuts_sections_from_each_segment_start() {
+        // The default route (1000 m, 200 m sections) as 0-300 m in 100 m sections and the rest
+        // in the route's 200 m: 100, 200, 300 | 500, 700, 900, 1000.
+        let (scenario, _) = Scenario::example("default").unwrap();
+        assert!(scenario.section_pieces().is_empty());
+        let text = inline(&[
+            "start_m = 0\nend_m = 300\nsection_m = 100",
+            "start_m = 300\nend_m = 1000",
+        ]);
+        let scenario = Scenario::from_toml(&text, "s.toml").unwrap();
+        assert_eq!(
+            scenario.section_pieces(),
+            vec![(0.0, 100.0), (300.0, 200.0)]
+        );
+        let ends: Vec<f64> = scenario
+            .section_ranges()
+            .unwrap()
+            .iter()
+            .map(|&(_, b)| (b as f64 * 0.1).round())
+            .collect();
+        assert_eq!(ends, vec![100.0, 200.0, 300.0, 500.0, 700.0, 900.0, 1000.0]);
+        // The route's own length given in a cell keeps the route's grid.
+        let same = Scenario::from_toml(
+            &inline(&["start_m = 0\nend_m = 1000\nsection_m = 200"]),
+            "s.toml",
+        )
+        .unwrap();
+        assert!(same.section_pieces().is_empty());
+    }
+
+    #[test]
     fn inline_segments_fill_in_the_routes_values() {
         let text = inline(&[
             "start_m = 0\nend_m = 400\nname = \"plain\"",
@@ -553,8 +584,9 @@ mod tests {
                 "route.segment[0].speed_limit_kmh: 0.5 is out of range; allowed [1, 540]",
             ),
             (
-                inline(&["start_m = 0\nend_m = 1000\nsection_m = 100"]),
-                "route.segment[0].section_m: 100 m differs from route.section_m",
+                // The default example maintains its sections: at least 16 m.
+                inline(&["start_m = 0\nend_m = 1000\nsection_m = 5"]),
+                "route.segment[0].section_m: 5 is out of range",
             ),
             (inline(&["start_m = 0\nend_m = 1000\ncolour = 1"]), "colour"),
             (
