@@ -545,10 +545,7 @@ impl Care {
             &self.ranges,
             Default::default(),
         );
-        let lateral_sd_mm = match lateral {
-            Some(channel) => Some(channel.section_sd_mm(profile, &self.ranges)),
-            None => None,
-        };
+        let lateral_sd_mm = lateral.map(|channel| channel.section_sd_mm(profile, &self.ranges));
         Ok(indices
             .iter()
             .enumerate()
