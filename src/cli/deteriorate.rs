@@ -43,7 +43,7 @@ pub struct DeteriorateArgs {
     /// A discrete defect SHAPE:key=value,... added to the profile (repeatable).
     #[arg(long = "defect", value_name = "SPEC", value_parser = values::defect)]
     pub defects: Vec<DefectArg>,
-    /// Track: a built-in name (hunt-standard, hunt-soft-pads, hunt-no-pads, xiao-ballasted) or a file.
+    /// Track: a built-in name (hunt-standard, hunt-soft-pads, hunt-no-pads, xiao-ballasted, hunt-bridge-deck) or a file.
     #[arg(long)]
     pub track: String,
     /// Traffic VEHICLE@SPEED_KMH:COUNT (repeatable); COUNT is vehicles over the whole run,

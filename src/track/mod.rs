@@ -39,6 +39,10 @@ const BUILTIN: &[(&str, &str)] = &[
         "xiao-ballasted",
         include_str!("../../data/tracks/xiao-ballasted.toml"),
     ),
+    (
+        "hunt-bridge-deck",
+        include_str!("../../data/tracks/hunt-bridge-deck.toml"),
+    ),
 ];
 
 /// Names of the built-in tracks.
