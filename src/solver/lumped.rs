@@ -492,13 +492,29 @@ impl LumpedPass {
         {
             let line = self.line_at(x);
             let rows = line.rows(x);
-            if !grid.is_uniform() {
-                // Each sleeper of the line's grid (its track's) onto the ground sleeper
-                // nearest it: near a change of spacing the spread is approximate, its sum the
+            let width = rows.low.len();
+            // The slot of the line's first sleeper when its sleepers are consecutive ground
+            // sleepers (always on one grid; on several, everywhere but near a change).
+            let first = if grid.is_uniform() {
+                Some(rows.first)
+            } else {
+                let x0 = line.sleeper_x_m(rows.first);
+                let g0 = grid.nearest_index(x0);
+                let last = g0 + width as i64 - 1;
+                (grid.x_m(g0) == x0 && grid.one_run_of(g0, last, line.spacing_m())).then_some(g0)
+            };
+            let start = first
+                .and_then(|g| usize::try_from(g - low).ok())
+                .filter(|&start| start + width <= dynamic_buffer.len());
+            let Some(start) = start else {
+                // Near a change of spacing: each sleeper of the line's grid (its track's) onto
+                // the ground sleeper nearest it; the spread is approximate, its sum the
                 // wheel's force.
                 for (k, (&a, &b)) in rows.low.iter().zip(rows.high).enumerate() {
                     let ground = grid.nearest_index(line.sleeper_x_m(rows.first + k as i64));
-                    let slot = (ground - low) as usize;
+                    let Ok(slot) = usize::try_from(ground - low) else {
+                        continue;
+                    };
                     if let (Some(dynamic), Some(fixed)) =
                         (dynamic_buffer.get_mut(slot), static_buffer.get_mut(slot))
                     {
@@ -508,9 +524,8 @@ impl LumpedPass {
                     }
                 }
                 continue;
-            }
-            let start = (rows.first - low) as usize;
-            let end = start + rows.low.len();
+            };
+            let end = start + width;
             for ((dynamic, fixed), (&a, &b)) in dynamic_buffer[start..end]
                 .iter_mut()
                 .zip(&mut static_buffer[start..end])

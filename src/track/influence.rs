@@ -78,6 +78,11 @@ impl InfluenceLine {
         self.offset_m + index as f64 * self.spacing_m
     }
 
+    /// The spacing of the line's sleepers (m).
+    pub fn spacing_m(&self) -> f64 {
+        self.spacing_m
+    }
+
     /// The line's reach in metres (reach x spacing).
     pub fn reach_m(&self) -> f64 {
         self.reach as f64 * self.spacing_m
