@@ -353,8 +353,8 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
             .collect();
         let touched: std::collections::BTreeSet<i64> =
             mine.iter().map(|&j| event_section[j]).collect();
-        let untouched_m: f64 = at_horizon()
-            .filter(|i| !touched.contains(&section[*i]))
+        let touched_m: f64 = at_horizon()
+            .filter(|i| touched.contains(&section[*i]))
             .map(length)
             .sum();
         let route_m: f64 = at_horizon().map(length).sum();
@@ -366,7 +366,7 @@ pub fn outcomes(run: &Run, bands: &Bands) -> Result<BTreeMap<String, BTreeMap<i6
         let outcome = Outcome {
             tamping_per_km_year: tampings as f64 / exposure,
             untouched_share: if route_m > 0.0 {
-                untouched_m / route_m
+                1.0 - touched_m / route_m
             } else {
                 1.0
             },
