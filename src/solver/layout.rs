@@ -131,6 +131,15 @@ impl TrackLayout {
         self.piece_track[self.starts_m.partition_point(|&s| s <= x_m)]
     }
 
+    /// Each join between two different tracks: its position (m) and the indices into
+    /// [`TrackLayout::tracks`] of the track before and after it.
+    pub fn joins(&self) -> impl Iterator<Item = (f64, usize, usize)> + '_ {
+        self.starts_m
+            .iter()
+            .zip(self.piece_track.windows(2))
+            .map(|(&x, pair)| (x, pair[0], pair[1]))
+    }
+
     /// The track at `x_m`.
     pub fn track_at(&self, x_m: f64) -> &Track {
         &self.tracks[self.index_at(x_m)]
@@ -369,6 +378,81 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_lumped_track_meets_a_stiff_deck_without_the_kick_of_an_instant_change() {
+        // A level track, Hunt's standard (the embankment) before 50 m and a deck of ballast x4
+        // after: the soft-to-stiff entry of a bridge. A lumped spring that changed at once
+        // under the wheel would meet it with the deck's stiffness at the embankment's
+        // deflection; blended across the join as the point stiffness of Hetényi's beam on the
+        // two foundations, the wheel force excursion stays below twice the beam's (10 kN
+        // against 23 kN at 160 km/h) and the deck's peak ballast force past the join is the
+        // deck's within 8 % (4.9 %; the beam's 3.1 %). The instant change gave an excursion
+        // of 281 kN and +17 %.
+        use crate::profile::Geometry;
+        use crate::solver::{Options, PassResult, Solver, SolverKind};
+        use crate::vehicle::Vehicle;
+        let join = 50.0;
+        let (embankment, deck) = (Track::load("hunt-standard").unwrap(), stiffer(4.0));
+        let layout = TrackLayout::new(vec![
+            piece(0.0, "hunt-standard", "embankment"),
+            Piece {
+                start_m: join,
+                track: deck.clone(),
+                label: "deck".into(),
+            },
+        ])
+        .unwrap();
+        let geometry = Geometry::flat(110.0, 0.1, &[]);
+        let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
+        let speed_m_s = 160.0 / 3.6;
+        let run = |kind: SolverKind, layout: TrackLayout| -> PassResult {
+            Solver::on_layout(kind, layout, Options::default())
+                .pass(&geometry, &vehicle, speed_m_s)
+                .unwrap()
+        };
+        let excursion = |pass: &PassResult, alone: &PassResult| {
+            let peak = |p: &PassResult| {
+                p.summary
+                    .peak_wheel_force_n
+                    .iter()
+                    .cloned()
+                    .fold(0.0, f64::max)
+            };
+            let low = |p: &PassResult| {
+                p.summary
+                    .min_wheel_force_n
+                    .iter()
+                    .cloned()
+                    .fold(f64::INFINITY, f64::min)
+            };
+            (peak(pass) - peak(alone)).max(low(alone) - low(pass))
+        };
+        let mut found = Vec::new();
+        for kind in [SolverKind::Beam, SolverKind::Lumped] {
+            let pass = run(kind, layout.clone());
+            let alone = run(kind, TrackLayout::uniform(embankment.clone()));
+            let deck_alone = run(kind, TrackLayout::uniform(deck.clone()));
+            let past = (join + 2.0, join + 12.0);
+            let on_deck = peak_between(&pass, past.0, past.1);
+            let deck_only = peak_between(&deck_alone, past.0, past.1);
+            let kick = excursion(&pass, &alone);
+            eprintln!(
+                "{kind:?}: wheel force excursion at the join {:.2} kN; deck peak ballast force \
+                 2-12 m past it {:.2} kN ({:.2} kN on the deck alone)",
+                1e-3 * kick,
+                1e-3 * on_deck,
+                1e-3 * deck_only
+            );
+            found.push((kick, on_deck / deck_only));
+        }
+        let (beam, lumped) = (found[0], found[1]);
+        assert!(
+            lumped.0 < 2.0 * beam.0.max(2e3),
+            "lumped {lumped:?} beam {beam:?}"
+        );
+        assert!((lumped.1 - 1.0).abs() < 0.08, "lumped {lumped:?} beam {beam:?}");
     }
 
     /// Hunt's standard track with its sleepers at `spacing_m` (the same rail seats: closer

@@ -23,6 +23,7 @@ use super::{
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
+use crate::track::lumped::JoinShare;
 use crate::track::{InfluenceLine, LumpedTrack, Track};
 use crate::vehicle::RailModel;
 use crate::vehicle::modes::{FrictionState, damped_modes};
@@ -89,22 +90,47 @@ pub struct LumpedPass {
 }
 
 /// The lumped track and the sleeper influence line of each track of a layout: a wheel takes
-/// the track at its position (Hunt's equivalent track of that track, App. I) and spreads its
+/// the track at its position (Hunt's equivalent track of that track, App. I; near a join, the
+/// two tracks blended as the rail spreads the load across it, [`JoinShare`]) and spreads its
 /// track force with that track's line.
 #[derive(Debug, Clone)]
 struct Along {
     layout: TrackLayout,
     lumped: Vec<LumpedTrack>,
     lines: Vec<InfluenceLine>,
+    /// Each join: its position (m), the tracks before and after it, and the blend across it.
+    joins: Vec<(f64, usize, usize, JoinShare)>,
 }
 
 impl Along {
     fn new(layout: &TrackLayout) -> Along {
+        let lumped: Vec<LumpedTrack> = layout.tracks().iter().map(Track::lumped).collect();
+        let ei = layout.base().data.rail.bending_stiffness_n_m2;
+        let joins = layout
+            .joins()
+            .map(|(x, before, after)| {
+                let share = JoinShare::new(&lumped[before], &lumped[after], ei);
+                (x, before, after, share)
+            })
+            .collect();
         Along {
             layout: layout.clone(),
-            lumped: layout.tracks().iter().map(Track::lumped).collect(),
+            lumped,
             lines: layout.tracks().iter().map(influence_line).collect(),
+            joins,
         }
+    }
+
+    /// The lumped track under a wheel at `x_m`.
+    #[inline]
+    fn lumped_at(&self, x_m: f64) -> LumpedTrack {
+        for (join_m, before, after, share) in &self.joins {
+            let a = x_m - join_m;
+            if a.abs() < share.half_width_m() {
+                return self.lumped[*before].blend(&self.lumped[*after], share.at(a));
+            }
+        }
+        self.lumped[self.layout.index_at(x_m)]
     }
 
     /// Ground sleepers on each side of a wheel that the widest line reaches (on a grid of
@@ -167,8 +193,8 @@ impl LumpedPass {
 
     /// The lumped track under a wheel at `x_m`.
     #[inline]
-    fn lumped_at(&self, x_m: f64) -> &LumpedTrack {
-        &self.along.lumped[self.along.layout.index_at(x_m)]
+    fn lumped_at(&self, x_m: f64) -> LumpedTrack {
+        self.along.lumped_at(x_m)
     }
 
     /// The sleeper influence line of the track under a wheel at `x_m`.

@@ -653,48 +653,7 @@ mod tests {
         }
     }
 
-    /// Deflection (m) at `x` of an infinite Euler beam (bending stiffness `ei`) on two Winkler
-    /// foundations joined at x = 0, `k1` for x < 0 and `k2` for x > 0 (N/m²), under a unit
-    /// force at `a` (Hetényi 1946 Ch. 2: the semi-infinite solutions joined with w, w', M and
-    /// V continuous). For a > 0 it is the infinite beam on k2, (β₂/2k₂) e^(-β₂|x-a|)
-    /// (cos β₂|x-a| + sin β₂|x-a|), plus a free solution decaying into x > 0,
-    /// e^(-β₂x)(C cos β₂x + D sin β₂x), and on x < 0 e^(β₁x)(A cos β₁x + B sin β₁x); the four
-    /// matching conditions at 0 give A, B, C, D. Derivatives are taken as Re and Im of powers
-    /// of the complex exponents.
-    fn two_foundation_deflection(ei: f64, k1: f64, k2: f64, a: f64, x: f64) -> f64 {
-        use nalgebra::{Complex, Matrix4, Vector4};
-        if a < 0.0 {
-            return two_foundation_deflection(ei, k2, k1, -a, -x);
-        }
-        let (b1, b2) = ((k1 / (4.0 * ei)).powf(0.25), (k2 / (4.0 * ei)).powf(0.25));
-        let left = Complex::new(b1, b1);
-        let right = Complex::new(-b2, b2);
-        let amplitude = b2 / (2.0 * k2);
-        let loaded = |u: f64| amplitude * (-b2 * u).exp() * ((b2 * u).cos() + (b2 * u).sin());
-        let mut m = Matrix4::zeros();
-        let mut rhs = Vector4::zeros();
-        for n in 0..4 {
-            let (l, r) = (left.powi(n), right.powi(n));
-            m[(n as usize, 0)] = l.re;
-            m[(n as usize, 1)] = l.im;
-            m[(n as usize, 2)] = -r.re;
-            m[(n as usize, 3)] = -r.im;
-            // d^n/dx^n of the loaded solution at 0 (x < a: u = a - x).
-            let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
-            rhs[n as usize] =
-                amplitude * sign * (Complex::new(1.0, -1.0) * right.powi(n) * (right * a).exp()).re;
-        }
-        let c = m
-            .lu()
-            .solve(&rhs)
-            .expect("the matching conditions are regular");
-        if x < 0.0 {
-            (b1 * x).exp() * (c[0] * (b1 * x).cos() + c[1] * (b1 * x).sin())
-        } else {
-            loaded((x - a).abs())
-                + (-b2 * x).exp() * (c[2] * (b2 * x).cos() + c[3] * (b2 * x).sin())
-        }
-    }
+    use crate::track::lumped::two_foundation_deflection;
 
     #[test]
     fn the_two_foundation_closed_form_is_hetenyis_beam_away_from_the_step() {
