@@ -30,6 +30,7 @@ use crate::maintenance::{
 };
 use crate::profile::Profile;
 use crate::profile::quality;
+use crate::settlement::SleeperState;
 use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
 use crate::track::curves::Layout;
@@ -352,6 +353,7 @@ impl Care {
         }
         let conditions = self.measure(point, profile, vertical, lateral.as_deref())?;
         let (cycle, years) = (point.cycle as u64, point.years);
+        let mut actions = vec![Action::Nothing; sleepers.spans.len()];
         for section in 0..sleepers.spans.len() {
             let length_m = self.length_m(section);
             let m = &mut maintenance[section];
@@ -391,6 +393,11 @@ impl Care {
                     action: decided.or(work_kind(action)),
                 });
             }
+            actions[section] = action;
+        }
+        // The sections due now are worked together: adjacent ones form one worked length,
+        // whose run-outs lie only at its ends.
+        for (section, &action) in actions.iter().enumerate() {
             if action == Action::Nothing {
                 continue;
             }
@@ -398,7 +405,7 @@ impl Care {
                 &policy,
                 action,
                 point,
-                section,
+                (section, untouched_ends(&actions, section)),
                 sleepers,
                 maintenance,
                 rng,
@@ -453,7 +460,7 @@ impl Care {
                 &policy,
                 action,
                 point,
-                section,
+                (section, [true; 2]),
                 sleepers,
                 maintenance,
                 rng,
@@ -562,14 +569,17 @@ impl Care {
     }
 
     /// Carries out `action` on `section` at `point` (levels, states, alignment), records its
-    /// event and lifts the section's speed restriction; false if nothing was done.
+    /// event and lifts the section's speed restriction; false if nothing was done. `untouched`
+    /// says whether the track before and after the section is left as it is (not worked at
+    /// this point): there the consolidation a tamping restarts tapers out over the run-out
+    /// ([`run_out_share`]).
     #[allow(clippy::too_many_arguments)]
     fn work<R: Rng + ?Sized>(
         &self,
         policy: &Policy,
         action: Action,
         point: Point,
-        section: usize,
+        (section, untouched): (usize, [bool; 2]),
         sleepers: &mut Sleepers,
         maintenance: &mut [SectionMaintenance],
         rng: &mut R,
@@ -587,6 +597,13 @@ impl Care {
         let (a, b) = sleepers.spans[section];
         let mut levels: Vec<f64> = (a..b)
             .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
+            .collect();
+        // The run-out sleepers' states before the work (tamping is rare: a small allocation).
+        let tapered: Vec<(usize, f64, SleeperState)> = (a..b)
+            .filter_map(|s| {
+                let share = run_out_share(sleepers, (a, b), untouched, policy.run_out_m, s);
+                (share < 1.0).then(|| (s, share, sleepers.states[s].clone()))
+            })
             .collect();
         let event = policy.intervene(
             action,
@@ -607,6 +624,9 @@ impl Care {
         };
         for (k, s) in (a..b).enumerate() {
             sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
+        }
+        if event.kind != EventKind::Renewal {
+            taper_consolidation(&mut sleepers.states, &tapered);
         }
         if policy.run_out_m > 0.0 {
             run_out(sleepers, (a, b), policy.run_out_m);
@@ -679,7 +699,7 @@ impl Care {
                     policy,
                     action,
                     point,
-                    section,
+                    (section, untouched_ends(&actions, section)),
                     sleepers,
                     maintenance,
                     rng,
@@ -701,10 +721,12 @@ impl Care {
     }
 }
 
-/// Ramps the new levels of the worked sleepers `a..b` out to the untouched track over
-/// `length_m` at each end (`Policy::run_out_m`): the step δ between the end sleeper and its
-/// outside neighbour is taken out in full at the neighbour and not at all `length_m` away,
-/// linearly between (a gradient δ / `length_m`). Both steps are measured before either ramp.
+/// Ramps the new levels of the worked sleepers `a..b` out to the neighbours over `length_m`
+/// at each end (`Policy::run_out_m`): the step δ between the end sleeper and its outside
+/// neighbour is taken out in full at the neighbour and not at all `length_m` away, linearly
+/// between (a gradient δ / `length_m`). Both steps are measured before either ramp. A
+/// neighbour worked at the same point is ramped to as well (its new level), which joins the
+/// two sections' design lines.
 fn run_out(sleepers: &mut Sleepers, (a, b): (usize, usize), length_m: f64) {
     let level = |s: usize| sleepers.base_m[s] + sleepers.change_m[s];
     let start = (a > 0).then(|| (a - 1, level(a) - level(a - 1)));
@@ -718,6 +740,50 @@ fn run_out(sleepers: &mut Sleepers, (a, b): (usize, usize), length_m: f64) {
             }
         }
     }
+}
+
+/// The share of a full tamping that sleeper `s` of the worked sleepers `a..b` gets: 1 inside,
+/// falling linearly to 0 at the outside neighbour across each run-out of `length_m` at an end
+/// `untouched` marks (the complement of [`run_out`]'s weight, so the consolidation a tamping
+/// restarts tapers out with its lift: docs/settlement.md §10, [M]). 1 everywhere without a
+/// run-out.
+fn run_out_share(
+    sleepers: &Sleepers,
+    (a, b): (usize, usize),
+    untouched: [bool; 2],
+    length_m: f64,
+    s: usize,
+) -> f64 {
+    if length_m <= 0.0 {
+        return 1.0;
+    }
+    let outside = [
+        (untouched[0] && a > 0).then(|| a - 1),
+        (untouched[1] && b < sleepers.x_m.len()).then_some(b),
+    ];
+    outside
+        .into_iter()
+        .flatten()
+        .map(|n| ((sleepers.x_m[s] - sleepers.x_m[n]).abs() / length_m).min(1.0))
+        .fold(1.0, f64::min)
+}
+
+/// Gives each run-out sleeper (index, share, state before the work) its share of the tamping
+/// ([`SleeperState::taper_tamping`]).
+fn taper_consolidation(states: &mut [SleeperState], tapered: &[(usize, f64, SleeperState)]) {
+    for (s, share, before) in tapered {
+        states[*s].taper_tamping(before, *share);
+    }
+}
+
+/// Whether the track before and after `section` is left untouched at this point (no section
+/// there, or one with nothing to do): where a tamping's run-outs go.
+fn untouched_ends(actions: &[Action], section: usize) -> [bool; 2] {
+    let idle = |k: Option<usize>| {
+        k.and_then(|k| actions.get(k))
+            .is_none_or(|a| *a == Action::Nothing)
+    };
+    [idle(section.checked_sub(1)), idle(Some(section + 1))]
 }
 
 /// The recorded work in time order, checked: tamping or renewal on an existing section, a
@@ -784,7 +850,6 @@ fn work_kind(action: Action) -> Option<EventKind> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::settlement::SleeperState;
 
     #[test]
     fn a_run_out_ramps_a_step_out_at_the_gradient_step_over_length() {

@@ -39,7 +39,7 @@ use crate::maintenance::{
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Channel, Defect, Geometry, Profile};
 use crate::psd::Band;
-use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
+use crate::settlement::{EffectiveLoad, Law, LoadBlock, SleeperState};
 use crate::solver::lateral::{LateralPass, WheelLoads};
 use crate::solver::{Options, PassResult, Prepared, Solver};
 
@@ -1224,7 +1224,7 @@ fn settle(
             }
         }
         let increment = law
-            .advance_cycle(&mut sleepers.states[s], &blocks)
+            .advance_bed(&mut sleepers.states[s], &blocks)
             .map_err(|e| {
                 Error::Numerics(format!(
                     "cycle {cycle}, sleeper at {:.2} m: {e}",

@@ -1,6 +1,6 @@
 use super::*;
 use crate::profile::{Amplitudes, DefectSpec, ProfileSpec, generate};
-use crate::settlement::{BrLateral, Shenton};
+use crate::settlement::{BrLateral, SettlementLaw, Shenton};
 use crate::solver::{Options, SolverKind};
 use crate::track::Track;
 
@@ -1249,5 +1249,73 @@ fn recorded_work_on_a_missing_section_or_a_renewal_without_its_sd_is_refused() {
     assert!(
         message.contains("renewal") && message.contains("sd_after_mm"),
         "{message}"
+    );
+}
+
+/// A tamping of the middle section of three, recorded at half a year on flat, uniform track,
+/// with the given run-out: the largest settlement difference between neighbouring sleepers at
+/// the horizon a year later, and the tamped section's settlement since the work beyond its
+/// neighbours' (mm).
+fn tamped_middle_section(run_out_m: f64) -> (f64, f64) {
+    let profile = flat_profile(120.0, &[]);
+    let mut s = settings(3, true);
+    s.section_m = 40.0;
+    s.years_per_cycle = 0.5;
+    s.keep_profiles = true;
+    s.maintenance = Some(policy(&format!(
+        "trigger = {{ kind = \"section-sd\", limit_mm = 1e3 }}\n\
+         recovery = {{ model = \"audley-andrews\", intercept_mm = 0.0, slope = 0.0, scatter_sd_mm = 0.0 }}\n\
+         memory_fraction = 0.0\nrun_out_m = {run_out_m}\n"
+    )));
+    s.replay = vec![RecordedWork {
+        years: 0.5,
+        section: 1,
+        action: crate::maintenance::Action::Tamp,
+    }];
+    let outcome = timed_run(&profile, &s, 20_000.0);
+    let settled = &outcome.sleeper_settlement_m;
+    let largest_step_mm = 1e3
+        * settled
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+    let mean_mm = |cycle: usize, section: usize| {
+        let row = outcome
+            .rows
+            .iter()
+            .find(|r| r.cycle == cycle && r.section == section)
+            .unwrap();
+        1e3 * row.mean_settlement_m
+    };
+    let since = |section: usize| mean_mm(3, section) - mean_mm(1, section);
+    (largest_step_mm, since(1) - 0.5 * (since(0) + since(2)))
+}
+
+/// The consolidation a tamping restarts tapers out over the run-out into the untouched track
+/// (docs/settlement.md §10): the freshly tamped section settles several mm more than its
+/// neighbours in the year after the work, spread over the run-outs instead of concentrated at
+/// the section ends. Without the taper every sleeper of the section restarted in full and the
+/// whole difference stood as a step between the last tamped and the first untamped sleeper,
+/// with a run-out or without one (the run-out then only ramped the levels at the work).
+#[test]
+fn a_tamped_section_settles_into_its_untamped_neighbours_over_the_run_out() {
+    let (abrupt_mm, abrupt_excess_mm) = tamped_middle_section(0.0);
+    let (tapered_mm, tapered_excess_mm) = tamped_middle_section(10.0);
+    // The fresh bed settles far more than the half-year-old one (Shenton's N^0.2 restarts);
+    // with the run-outs half of the 40 m section is tamped in part, so about 3/4 of that.
+    assert!(abrupt_excess_mm > 3.0, "{abrupt_excess_mm} mm");
+    assert!(
+        tapered_excess_mm > 0.6 * abrupt_excess_mm,
+        "{tapered_excess_mm} mm"
+    );
+    // Without a run-out the difference is one step; with 10 m at 0.7 m spacing, about a
+    // fourteenth of it between neighbours.
+    assert!(
+        abrupt_mm > 0.8 * abrupt_excess_mm,
+        "{abrupt_mm} vs {abrupt_excess_mm} mm"
+    );
+    assert!(
+        tapered_mm < 0.2 * abrupt_mm,
+        "{tapered_mm} mm against {abrupt_mm} mm without a run-out"
     );
 }

@@ -127,6 +127,23 @@ impl Law {
         }
     }
 
+    /// One cycle of `loads` on a sleeper's whole bed: [`SettlementLaw::advance_cycle`] on its
+    /// state, and under a tamping's run-out on each undisturbed part too, the increments
+    /// weighted by their shares (layers in series, [`SleeperState::taper_tamping`]). No
+    /// allocation.
+    pub fn advance_bed(&self, state: &mut SleeperState, loads: &[LoadBlock]) -> Result<f64> {
+        let disturbed = state.disturbed_share();
+        let mut increment = self.advance_cycle(state, loads)?;
+        if state.beneath.is_empty() {
+            return Ok(increment);
+        }
+        increment *= disturbed;
+        for (share, part) in &mut state.beneath {
+            increment += *share * self.advance_cycle(part, loads)?;
+        }
+        Ok(increment)
+    }
+
     fn inner(&self) -> &dyn SettlementLaw {
         match self {
             Law::Shenton(law) => law,

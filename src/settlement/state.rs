@@ -24,6 +24,10 @@ pub struct SleeperState {
     pub tampings: u32,
     /// Varandas load history: (load / F_0, passes) sorted by load, equal loads merged.
     pub(crate) history: Vec<(f64, f64)>,
+    /// Under a tamping's run-out, the parts of the bed the work left undisturbed: (share of
+    /// the settlement, that part's state); empty for a bed tamped as a whole
+    /// ([`SleeperState::taper_tamping`]).
+    pub(crate) beneath: Vec<(f64, SleeperState)>,
 }
 
 impl Default for SleeperState {
@@ -44,6 +48,7 @@ impl SleeperState {
             deterioration_factor: 1.0,
             tampings: 0,
             history: Vec::new(),
+            beneath: Vec::new(),
         }
     }
 
@@ -64,6 +69,33 @@ impl SleeperState {
         self.tampings += 1;
     }
 
+    /// A sleeper in the run-out of a tamping, where the tamper's lift and squeeze taper to
+    /// nothing at the untouched track (docs/settlement.md §10, [M]): `self` holds the state the
+    /// full tamping gave it, `before` the state it had, and `share` in [0, 1] is the part of
+    /// the bed the work disturbed (1 at the run-out's inner end, 0 at the untouched
+    /// neighbour). The bed settles as layers in series: the disturbed share consolidates
+    /// afresh from `self`, the rest continues from `before` (its own parts kept), so the
+    /// consolidation a tamping restarts tapers out with the work instead of ending in a step.
+    /// `share` = 1 is the full tamping, 0 leaves `before`'s settlement.
+    pub fn taper_tamping(&mut self, before: &SleeperState, share: f64) {
+        let keep = 1.0 - share.clamp(0.0, 1.0);
+        let mut undisturbed = before.clone();
+        let parts = std::mem::take(&mut undisturbed.beneath);
+        let fresh_before = 1.0 - parts.iter().map(|(w, _)| w).sum::<f64>();
+        self.beneath = std::iter::once((fresh_before, undisturbed))
+            .chain(parts)
+            .map(|(w, part)| (keep * w, part))
+            // A part that carries less than 0.1 % of the settlement counts as disturbed.
+            .filter(|(w, _)| *w >= 1e-3)
+            .collect();
+    }
+
+    /// The share of the sleeper's settlement its disturbed (last tamped) bed carries: 1 unless
+    /// it lies in a tamping's run-out ([`SleeperState::taper_tamping`]).
+    pub fn disturbed_share(&self) -> f64 {
+        1.0 - self.beneath.iter().map(|(w, _)| w).sum::<f64>()
+    }
+
     /// Renewal: new ballast, as new track (L = 0, factor 1, no tampings), same variability.
     pub fn renew(&mut self) {
         self.restart_consolidation();
@@ -78,6 +110,7 @@ impl SleeperState {
     }
 
     fn restart_consolidation(&mut self) {
+        self.beneath.clear();
         self.settlement_m = 0.0;
         self.cycles = 0.0;
         self.tonnage_t = 0.0;

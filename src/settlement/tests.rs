@@ -766,3 +766,45 @@ fn varandas_two_traffic_types_exact_and_the_power_mean_26_7_percent_low() {
     let shortfall = 1.0 - mean_mm / exact_mm;
     assert!((shortfall - 0.267).abs() < 0.0005, "{shortfall}");
 }
+
+#[test]
+fn a_tapered_tamping_settles_by_its_shares_of_a_fresh_and_an_old_bed() {
+    // Layers in series (SleeperState::taper_tamping): a run-out sleeper's increment is the
+    // disturbed share of the fresh bed's plus the rest of the old bed's, for every law, and a
+    // second taper keeps the first one's parts.
+    let blocks = [LoadBlock::new(
+        static_load(22.5, 70e3, 1.2e-3).with_lateral_ratio(0.3),
+        1e5,
+    )];
+    for law in every_law() {
+        let mut old = SleeperState::new(1.2);
+        law.advance_bed(&mut old, &blocks).unwrap();
+        let mut fresh = old.clone();
+        fresh.tamp(6.0, 1.1);
+        let step = |state: &SleeperState| law.advance_bed(&mut state.clone(), &blocks).unwrap();
+        for share in [0.0, 0.25, 1.0] {
+            let mut tapered = fresh.clone();
+            tapered.taper_tamping(&old, share);
+            let expected = share * step(&fresh) + (1.0 - share) * step(&old);
+            assert!(
+                relative(step(&tapered), expected) < 1e-12,
+                "{:?}: share {share}",
+                law.reads()
+            );
+            // Tapered again at 0.5: half fresh, half the tapered bed.
+            let mut again = fresh.clone();
+            again.taper_tamping(&tapered, 0.5);
+            let expected = 0.5 * step(&fresh) + 0.5 * step(&tapered);
+            assert!(
+                relative(step(&again), expected) < 1e-12,
+                "{:?}",
+                law.reads()
+            );
+        }
+        // A full tamping forgets the parts.
+        let mut tapered = fresh.clone();
+        tapered.taper_tamping(&old, 0.25);
+        tapered.tamp(6.0, 1.0);
+        assert_eq!(tapered.disturbed_share(), 1.0);
+    }
+}
