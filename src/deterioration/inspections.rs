@@ -506,6 +506,31 @@ impl Care {
         Ok(Some(self.slow.speed_kmh))
     }
 
+    /// After passes at line speed that ran: ends the emergency restrictions of the sections
+    /// worked under one (they can be run over again) at `point`, and clears the check of those
+    /// imposed afresh (they go on from their old start). Returns whether one ended.
+    pub fn end_checked_restrictions(
+        &self,
+        point: Point,
+        maintenance: &mut [SectionMaintenance],
+        events: &mut Vec<Event>,
+    ) -> bool {
+        let mut ended = false;
+        for (section, m) in maintenance.iter_mut().enumerate() {
+            if !std::mem::take(&mut m.emergency_check) || m.emergency {
+                continue;
+            }
+            let length_m = self.length_m(section);
+            if let Some(event) =
+                m.lift_restriction(point.cycle as u64, point.years, section, length_m)
+            {
+                events.push(event);
+                ended = true;
+            }
+        }
+        ended
+    }
+
     /// Closes the restrictions still in force at the horizon (their events end there).
     pub fn close(
         &self,
@@ -639,14 +664,15 @@ impl Care {
             channel.line(policy, (a, b), &metric, rng)?;
         }
         outcome.events.push(event);
-        // Without feedback the forces stay those of the geometry the emergency restriction
-        // was imposed on: the restriction stays.
+        // An emergency restriction stays until the line-speed traffic runs over the section
+        // again: with feedback the passes that follow the work check it (see
+        // `Track::runnable_forces`); without, the forces stay those of the geometry it was
+        // imposed on, so it stays.
         let m = &mut maintenance[section];
-        let keep = m.emergency && !self.feedback;
-        if let Some(lifted) = (!keep)
-            .then(|| m.lift_restriction(cycle, years, section, length_m))
-            .flatten()
-        {
+        if m.emergency {
+            m.emergency = false;
+            m.emergency_check = true;
+        } else if let Some(lifted) = m.lift_restriction(cycle, years, section, length_m) {
             outcome.events.push(lifted);
         }
         Ok(true)

@@ -1315,6 +1315,14 @@ impl Track {
         let track = self;
         let mut treated = vec![false; ranges.len()];
         let mut renewed = vec![false; ranges.len()];
+        // A section just worked under an emergency restriction (and its neighbours) had its
+        // work: if it still cannot be run over, the restriction goes on at once.
+        for k in (0..ranges.len()).filter(|&k| track.maintenance[k].emergency_check) {
+            renewed[k] = true;
+            for n in k.saturating_sub(1)..(k + 2).min(ranges.len()) {
+                treated[n] = true;
+            }
+        }
         let mut changed = false;
         loop {
             let masked: Vec<(usize, usize)> = (0..ranges.len())
@@ -1334,6 +1342,11 @@ impl Track {
                 Ok((line, lateral)) => {
                     outcome.warnings.extend(line.step_warnings.iter().cloned());
                     care.forces_changed();
+                    changed |= care.end_checked_restrictions(
+                        point,
+                        &mut track.maintenance,
+                        &mut outcome.events,
+                    );
                     if changed {
                         care.refresh(
                             profile,

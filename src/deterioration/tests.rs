@@ -1319,3 +1319,60 @@ fn a_tamped_section_settles_into_its_untamped_neighbours_over_the_run_out() {
         "{tapered_mm} mm against {abrupt_mm} mm without a run-out"
     );
 }
+
+/// An emergency speed restriction lasts until the traffic can run over the section at line
+/// speed again: a planned tamping that leaves the unrunnable weld as it was does not end it.
+/// Before, every tamping lifted it, the passes that followed failed again, two more out-of-plan
+/// urgent tampings were done and a new restriction began: the restriction came in quarter-year
+/// pieces, each after work that could not help.
+#[test]
+fn an_emergency_restriction_lasts_in_one_piece_through_work_that_cannot_end_it() {
+    let profile = flat_profile(
+        200.0,
+        &["dipped-weld:angle_mrad=20,length_m=1.0,at_m=100.5"],
+    );
+    let coach = vec![Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 300.0 / 3.6,
+        vehicles_per_cycle: 1000.0,
+    }];
+    let mut s = settings(2, true);
+    s.section_m = 40.0;
+    s.years_per_cycle = 0.5;
+    // A low SD limit, so the weld's section is tamped at the inspections on the SD trigger.
+    s.maintenance = Some(policy(
+        "trigger = { kind = \"section-sd\", limit_mm = 0.3 }\n\
+         recovery = { model = \"soleimanmeigouni\" }\nmemory_fraction = 0.0\n\
+         inspection_interval_months = 3\n",
+    ));
+    let mut rng = crate::rng::stream(3, &["test".into()]);
+    let outcome = run(
+        &profile,
+        &solver("hunt-standard"),
+        &coach,
+        &s,
+        &mut rng.clone(),
+        &mut rng,
+    )
+    .unwrap();
+    let of = |kind: EventKind| -> Vec<(usize, f64, f64)> {
+        outcome
+            .events
+            .iter()
+            .filter(|e| e.kind == kind)
+            .map(|e| (e.section, e.years, e.end_years))
+            .collect()
+    };
+    assert!(
+        of(EventKind::Tamping).iter().any(|t| t.0 == 2),
+        "{:?}",
+        outcome.events
+    );
+    assert_eq!(of(EventKind::SpeedRestriction), [(2, 0.0, 1.0)]);
+    // The out-of-plan work is done once, before the first cycle.
+    assert!(
+        of(EventKind::UrgentTamping).iter().all(|t| t.1 == 0.0),
+        "{:?}",
+        of(EventKind::UrgentTamping)
+    );
+}

@@ -171,6 +171,9 @@ pub struct SectionMaintenance {
     /// The restriction in force is an emergency one: the traffic could not run over the
     /// section at line speed even after out-of-plan work ([`Policy::emergency_restriction`]).
     pub emergency: bool,
+    /// The section was worked under an emergency restriction, which stays until the line-speed
+    /// traffic is found to run over it again (or is imposed afresh, from its old start).
+    pub emergency_check: bool,
 }
 
 /// What [`Policy::decide`] asks the loop to do now.
@@ -308,6 +311,7 @@ impl SectionMaintenance {
     ) -> Option<Event> {
         let start = self.restricted_since_years.take()?;
         self.emergency = false;
+        self.emergency_check = false;
         Some(Event {
             cycle,
             years: start,
