@@ -670,8 +670,10 @@ impl Care {
         // imposed on, so it stays.
         let m = &mut maintenance[section];
         if m.emergency {
-            m.emergency = false;
-            m.emergency_check = true;
+            if self.feedback {
+                m.emergency = false;
+                m.emergency_check = true;
+            }
         } else if let Some(lifted) = m.lift_restriction(cycle, years, section, length_m) {
             outcome.events.push(lifted);
         }
