@@ -1319,9 +1319,8 @@ impl Track {
         // work: if it still cannot be run over, the restriction goes on at once.
         for k in (0..ranges.len()).filter(|&k| track.maintenance[k].emergency_check) {
             renewed[k] = true;
-            for n in k.saturating_sub(1)..(k + 2).min(ranges.len()) {
-                treated[n] = true;
-            }
+            let around = k.saturating_sub(1)..(k + 2).min(ranges.len());
+            treated[around].iter_mut().for_each(|t| *t = true);
         }
         let mut changed = false;
         loop {
