@@ -30,6 +30,7 @@ use crate::maintenance::{
 };
 use crate::profile::Profile;
 use crate::profile::quality;
+use crate::settlement::SleeperState;
 use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
 use crate::track::curves::Layout;
@@ -351,6 +352,7 @@ impl Care {
         }
         let conditions = self.measure(point, profile, vertical, lateral.as_deref())?;
         let (cycle, years) = (point.cycle as u64, point.years);
+        let mut actions = vec![Action::Nothing; sleepers.spans.len()];
         for section in 0..sleepers.spans.len() {
             let length_m = self.length_m(section);
             let m = &mut maintenance[section];
@@ -390,6 +392,11 @@ impl Care {
                     action: decided.or(work_kind(action)),
                 });
             }
+            actions[section] = action;
+        }
+        // The sections due now are worked together: adjacent ones form one worked length,
+        // whose run-outs lie only at its ends.
+        for (section, &action) in actions.iter().enumerate() {
             if action == Action::Nothing {
                 continue;
             }
@@ -397,7 +404,7 @@ impl Care {
                 &policy,
                 action,
                 point,
-                section,
+                (section, untouched_ends(&actions, section)),
                 sleepers,
                 maintenance,
                 rng,
@@ -452,7 +459,7 @@ impl Care {
                 &policy,
                 action,
                 point,
-                section,
+                (section, [true; 2]),
                 sleepers,
                 maintenance,
                 rng,
@@ -496,6 +503,31 @@ impl Care {
         }
         policy.emergency_restriction(&mut maintenance[section], years);
         Ok(Some(self.slow.speed_kmh))
+    }
+
+    /// After passes at line speed that ran: ends the emergency restrictions of the sections
+    /// worked under one (they can be run over again) at `point`, and clears the check of those
+    /// imposed afresh (they go on from their old start). Returns whether one ended.
+    pub fn end_checked_restrictions(
+        &self,
+        point: Point,
+        maintenance: &mut [SectionMaintenance],
+        events: &mut Vec<Event>,
+    ) -> bool {
+        let mut ended = false;
+        for (section, m) in maintenance.iter_mut().enumerate() {
+            if !std::mem::take(&mut m.emergency_check) || m.emergency {
+                continue;
+            }
+            let length_m = self.length_m(section);
+            if let Some(event) =
+                m.lift_restriction(point.cycle as u64, point.years, section, length_m)
+            {
+                events.push(event);
+                ended = true;
+            }
+        }
+        ended
     }
 
     /// Closes the restrictions still in force at the horizon (their events end there).
@@ -558,14 +590,17 @@ impl Care {
     }
 
     /// Carries out `action` on `section` at `point` (levels, states, alignment), records its
-    /// event and lifts the section's speed restriction; false if nothing was done.
+    /// event and lifts the section's speed restriction; false if nothing was done. `untouched`
+    /// says whether the track before and after the section is left as it is (not worked at
+    /// this point): there the consolidation a tamping restarts tapers out over the run-out
+    /// ([`run_out_share`]).
     #[allow(clippy::too_many_arguments)]
     fn work<R: Rng + ?Sized>(
         &self,
         policy: &Policy,
         action: Action,
         point: Point,
-        section: usize,
+        (section, untouched): (usize, [bool; 2]),
         sleepers: &mut Sleepers,
         maintenance: &mut [SectionMaintenance],
         rng: &mut R,
@@ -579,6 +614,13 @@ impl Care {
         let length_m = self.length_m(section);
         let mut levels: Vec<f64> = (a..b)
             .map(|s| sleepers.base_m[s] + sleepers.change_m[s])
+            .collect();
+        // The run-out sleepers' states before the work (tamping is rare: a small allocation).
+        let tapered: Vec<(usize, f64, SleeperState)> = (a..b)
+            .filter_map(|s| {
+                let share = run_out_share(sleepers, (a, b), untouched, policy.run_out_m, s);
+                (share < 1.0).then(|| (s, share, sleepers.states[s].clone()))
+            })
             .collect();
         let event = policy.intervene(
             action,
@@ -600,6 +642,9 @@ impl Care {
         for (k, s) in (a..b).enumerate() {
             sleepers.change_m[s] = levels[k] - sleepers.base_m[s];
         }
+        if event.kind != EventKind::Renewal {
+            taper_consolidation(&mut sleepers.states, &tapered);
+        }
         if policy.run_out_m > 0.0 {
             run_out(sleepers, (a, b), policy.run_out_m);
             for (k, s) in (a..b).enumerate() {
@@ -611,14 +656,17 @@ impl Care {
             channel.line(policy, (a, b), &metric, rng)?;
         }
         outcome.events.push(event);
-        // Without feedback the forces stay those of the geometry the emergency restriction
-        // was imposed on: the restriction stays.
+        // An emergency restriction stays until the line-speed traffic runs over the section
+        // again: with feedback the passes that follow the work check it (see
+        // `Track::runnable_forces`); without, the forces stay those of the geometry it was
+        // imposed on, so it stays.
         let m = &mut maintenance[section];
-        let keep = m.emergency && !self.feedback;
-        if let Some(lifted) = (!keep)
-            .then(|| m.lift_restriction(cycle, years, section, length_m))
-            .flatten()
-        {
+        if m.emergency {
+            if self.feedback {
+                m.emergency = false;
+                m.emergency_check = true;
+            }
+        } else if let Some(lifted) = m.lift_restriction(cycle, years, section, length_m) {
             outcome.events.push(lifted);
         }
         Ok(true)
@@ -671,7 +719,7 @@ impl Care {
                     policy,
                     action,
                     point,
-                    section,
+                    (section, untouched_ends(&actions, section)),
                     sleepers,
                     maintenance,
                     rng,
@@ -713,10 +761,12 @@ fn section_spacing_m(x_m: &[f64], (a, b): (usize, usize)) -> f64 {
     }
 }
 
-/// Ramps the new levels of the worked sleepers `a..b` out to the untouched track over
-/// `length_m` at each end (`Policy::run_out_m`): the step δ between the end sleeper and its
-/// outside neighbour is taken out in full at the neighbour and not at all `length_m` away,
-/// linearly between (a gradient δ / `length_m`). Both steps are measured before either ramp.
+/// Ramps the new levels of the worked sleepers `a..b` out to the neighbours over `length_m`
+/// at each end (`Policy::run_out_m`): the step δ between the end sleeper and its outside
+/// neighbour is taken out in full at the neighbour and not at all `length_m` away, linearly
+/// between (a gradient δ / `length_m`). Both steps are measured before either ramp. A
+/// neighbour worked at the same point is ramped to as well (its new level), which joins the
+/// two sections' design lines.
 fn run_out(sleepers: &mut Sleepers, (a, b): (usize, usize), length_m: f64) {
     let level = |s: usize| sleepers.base_m[s] + sleepers.change_m[s];
     let start = (a > 0).then(|| (a - 1, level(a) - level(a - 1)));
@@ -730,6 +780,50 @@ fn run_out(sleepers: &mut Sleepers, (a, b): (usize, usize), length_m: f64) {
             }
         }
     }
+}
+
+/// The share of a full tamping that sleeper `s` of the worked sleepers `a..b` gets: 1 inside,
+/// falling linearly to 0 at the outside neighbour across each run-out of `length_m` at an end
+/// `untouched` marks (the complement of [`run_out`]'s weight, so the consolidation a tamping
+/// restarts tapers out with its lift: docs/settlement.md §10, [M]). 1 everywhere without a
+/// run-out.
+fn run_out_share(
+    sleepers: &Sleepers,
+    (a, b): (usize, usize),
+    untouched: [bool; 2],
+    length_m: f64,
+    s: usize,
+) -> f64 {
+    if length_m <= 0.0 {
+        return 1.0;
+    }
+    let outside = [
+        (untouched[0] && a > 0).then(|| a - 1),
+        (untouched[1] && b < sleepers.x_m.len()).then_some(b),
+    ];
+    outside
+        .into_iter()
+        .flatten()
+        .map(|n| ((sleepers.x_m[s] - sleepers.x_m[n]).abs() / length_m).min(1.0))
+        .fold(1.0, f64::min)
+}
+
+/// Gives each run-out sleeper (index, share, state before the work) its share of the tamping
+/// ([`SleeperState::taper_tamping`]).
+fn taper_consolidation(states: &mut [SleeperState], tapered: &[(usize, f64, SleeperState)]) {
+    for (s, share, before) in tapered {
+        states[*s].taper_tamping(before, *share);
+    }
+}
+
+/// Whether the track before and after `section` is left untouched at this point (no section
+/// there, or one with nothing to do): where a tamping's run-outs go.
+fn untouched_ends(actions: &[Action], section: usize) -> [bool; 2] {
+    let idle = |k: Option<usize>| {
+        k.and_then(|k| actions.get(k))
+            .is_none_or(|a| *a == Action::Nothing)
+    };
+    [idle(section.checked_sub(1)), idle(Some(section + 1))]
 }
 
 /// The recorded work in time order, checked: tamping or renewal on an existing section, a
@@ -796,7 +890,6 @@ fn work_kind(action: Action) -> Option<EventKind> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::settlement::SleeperState;
 
     #[test]
     fn a_run_out_ramps_a_step_out_at_the_gradient_step_over_length() {

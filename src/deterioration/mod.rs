@@ -44,7 +44,7 @@ use crate::maintenance::{
 use crate::profile::quality::{self, Limits, SectionQuality};
 use crate::profile::{Channel, Defect, Geometry, Profile};
 use crate::psd::Band;
-use crate::settlement::{EffectiveLoad, Law, LoadBlock, SettlementLaw, SleeperState};
+use crate::settlement::{EffectiveLoad, Law, LoadBlock, SleeperState};
 use crate::solver::lateral::{LateralPass, WheelLoads};
 use crate::solver::{Options, PassResult, Prepared, Solver};
 use crate::track::curves::Layout;
@@ -1371,7 +1371,7 @@ fn settle(
             }
         }
         let increment = law
-            .advance_cycle(&mut sleepers.states[s], &blocks)
+            .advance_bed(&mut sleepers.states[s], &blocks)
             .map_err(|e| {
                 Error::Numerics(format!(
                     "cycle {cycle}, sleeper at {:.2} m: {e}",
@@ -1462,6 +1462,13 @@ impl Track {
         let track = self;
         let mut treated = vec![false; ranges.len()];
         let mut renewed = vec![false; ranges.len()];
+        // A section just worked under an emergency restriction (and its neighbours) had its
+        // work: if it still cannot be run over, the restriction goes on at once.
+        for k in (0..ranges.len()).filter(|&k| track.maintenance[k].emergency_check) {
+            renewed[k] = true;
+            let around = k.saturating_sub(1)..(k + 2).min(ranges.len());
+            treated[around].iter_mut().for_each(|t| *t = true);
+        }
         let mut changed = false;
         loop {
             let masked: Vec<(usize, usize)> = (0..ranges.len())
@@ -1481,6 +1488,11 @@ impl Track {
                 Ok((line, lateral)) => {
                     outcome.warnings.extend(line.step_warnings.iter().cloned());
                     care.forces_changed();
+                    changed |= care.end_checked_restrictions(
+                        point,
+                        &mut track.maintenance,
+                        &mut outcome.events,
+                    );
                     if changed {
                         care.refresh(
                             profile,

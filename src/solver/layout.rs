@@ -452,7 +452,10 @@ mod tests {
             lumped.0 < 2.0 * beam.0.max(2e3),
             "lumped {lumped:?} beam {beam:?}"
         );
-        assert!((lumped.1 - 1.0).abs() < 0.08, "lumped {lumped:?} beam {beam:?}");
+        assert!(
+            (lumped.1 - 1.0).abs() < 0.08,
+            "lumped {lumped:?} beam {beam:?}"
+        );
     }
 
     /// Hunt's standard track with its sleepers at `spacing_m` (the same rail seats: closer
