@@ -302,8 +302,8 @@ mod tests {
         // embankment alone's (the bridge approach of Dahlberg 2010 and Varandas et al. 2011):
         // +5 to 6 % in the beam at 80 and 160 km/h from the stiffness step alone (that
         // literature's large forces come with the settlement the soft side then develops).
-        // The lumped track, whose spring under a wheel changes at once, exaggerates it
-        // (+16 to 21 %).
+        // The lumped track, blended across the join (`JoinShare`), gives +5.0 % at 160 km/h
+        // (its spring changed at once: +23 %).
         use crate::profile::Geometry;
         use crate::solver::{Integrator, Options, PassResult, Solver, SolverKind};
         use crate::vehicle::Vehicle;
