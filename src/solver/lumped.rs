@@ -98,8 +98,17 @@ struct Along {
     layout: TrackLayout,
     lumped: Vec<LumpedTrack>,
     lines: Vec<InfluenceLine>,
-    /// Each join: its position (m), the tracks before and after it, and the blend across it.
-    joins: Vec<(f64, usize, usize, JoinShare)>,
+    /// Each join of two tracks along the pass.
+    joins: Vec<Join>,
+}
+
+/// A join: its position (m), the indices of the tracks before and after it, and the blend.
+#[derive(Debug, Clone)]
+struct Join {
+    x_m: f64,
+    before: usize,
+    after: usize,
+    share: JoinShare,
 }
 
 impl Along {
@@ -110,7 +119,12 @@ impl Along {
             .joins()
             .map(|(x, before, after)| {
                 let share = JoinShare::new(&lumped[before], &lumped[after], ei);
-                (x, before, after, share)
+                Join {
+                    x_m: x,
+                    before,
+                    after,
+                    share,
+                }
             })
             .collect();
         Along {
@@ -121,16 +135,24 @@ impl Along {
         }
     }
 
-    /// The lumped track under a wheel at `x_m`.
+    /// The lumped track under a wheel at `x_m`: inside a join's zone (the nearest join's, where
+    /// a short segment puts two zones over each other) the blend across it.
     #[inline]
     fn lumped_at(&self, x_m: f64) -> LumpedTrack {
-        for (join_m, before, after, share) in &self.joins {
-            let a = x_m - join_m;
-            if a.abs() < share.half_width_m() {
-                return self.lumped[*before].blend(&self.lumped[*after], share.at(a));
+        let mut nearest: Option<(f64, &Join)> = None;
+        for join in &self.joins {
+            let a = x_m - join.x_m;
+            if a.abs() < join.share.half_width_m() && nearest.is_none_or(|(b, _)| a.abs() < b.abs())
+            {
+                nearest = Some((a, join));
             }
         }
-        self.lumped[self.layout.index_at(x_m)]
+        match nearest {
+            Some((a, join)) => {
+                self.lumped[join.before].blend(&self.lumped[join.after], join.share.at(a))
+            }
+            None => self.lumped[self.layout.index_at(x_m)],
+        }
     }
 
     /// Ground sleepers on each side of a wheel that the widest line reaches (on a grid of
