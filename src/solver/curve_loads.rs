@@ -23,9 +23,9 @@
 //! [`CurveLoads::rail`]. In steady curving the lateral pass's transfer equals
 //! [`CurveLoads::transfer_to_outer_n`] (a test).
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::track::curves::CurvePoint;
-use crate::vehicle::{GRAVITY_M_PER_S2, Kind, Vehicle};
+use crate::vehicle::{GRAVITY_M_PER_S2, Vehicle};
 
 /// The load a lateral force `lateral_force_n` acting `height_m` above the rails moves from one
 /// rail to the other, per wheel: F h / (2 l_0) over the contact-point spacing 2 l_0 (N).
@@ -78,18 +78,7 @@ impl CurveLoads {
     /// The loads of `vehicle` at `speed_m_s`; it needs a two-axle vehicle with a `[lateral]`
     /// table (the centre-of-gravity height, semi-gauge and rolling radius).
     pub fn new(vehicle: &Vehicle, speed_m_s: f64) -> Result<CurveLoads> {
-        let data = vehicle
-            .lateral
-            .as_ref()
-            .filter(|_| vehicle.kind == Kind::TwoAxle);
-        let Some(data) = data else {
-            return Err(Error::input(format!(
-                "vehicle '{}' has no [lateral] table: the loads in a curve need a two-axle \
-                 vehicle with lateral data (body_cg_height_m, semi_gauge_m, wheel_radius_m; \
-                 e.g. hunt-wagon-a, hunt-wagon-b)",
-                vehicle.name
-            )));
-        };
+        let data = vehicle.two_axle_lateral("the loads in a curve need")?;
         let body = vehicle.body_mass_kg.unwrap_or(0.0);
         Ok(CurveLoads {
             static_wheel_n: 0.5 * (0.5 * body + vehicle.wheelset_mass_kg) * GRAVITY_M_PER_S2,

@@ -48,7 +48,7 @@ use crate::track::curves::{CurvePoint, Layout};
 use crate::track::influence::InfluenceLine;
 use crate::track::lateral::LateralTrack;
 use crate::vehicle::lateral::LateralData;
-use crate::vehicle::{GRAVITY_M_PER_S2, Kind, Vehicle};
+use crate::vehicle::{GRAVITY_M_PER_S2, Vehicle};
 
 use super::Histories;
 use super::contact::{ConedTread, Creep};
@@ -282,16 +282,8 @@ impl LateralPass {
         record: bool,
     ) -> Result<LateralPass> {
         let data = vehicle
-            .lateral
-            .clone()
-            .filter(|_| vehicle.kind == Kind::TwoAxle);
-        let Some(data) = data else {
-            return Err(Error::input(format!(
-                "vehicle '{}' has no [lateral] table: the lateral solver needs a two-axle \
-                 vehicle with lateral data (e.g. hunt-wagon-a, hunt-wagon-b)",
-                vehicle.name
-            )));
-        };
+            .two_axle_lateral("the lateral solver needs")?
+            .clone();
         if !(0.5..=100.0).contains(&speed_m_s) {
             return Err(Error::input(format!(
                 "lateral pass: speed {speed_m_s} m/s ({:.1} km/h) is outside 0.5 ..= 100 m/s",

@@ -279,6 +279,21 @@ impl Vehicle {
         Ok(())
     }
 
+    /// The lateral data of a two-axle vehicle (Hunt's wagons: the only ones the lateral and
+    /// curving models take); otherwise an error naming the vehicle and `what` needs it.
+    pub fn two_axle_lateral(&self, what: &str) -> Result<&lateral::LateralData> {
+        self.lateral
+            .as_ref()
+            .filter(|_| self.kind == Kind::TwoAxle)
+            .ok_or_else(|| {
+                Error::input(format!(
+                    "vehicle '{}' has no [lateral] table: {what} a two-axle vehicle with lateral \
+                     data (e.g. hunt-wagon-a, hunt-wagon-b)",
+                    self.name
+                ))
+            })
+    }
+
     /// Number of wheelsets.
     pub fn axles(&self) -> usize {
         match self.kind {
