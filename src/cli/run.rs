@@ -10,6 +10,7 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 
 use super::values::ShardArg;
+use crate::deterioration::ForceUpdates;
 use crate::engine::rundir::{self, RunRequest};
 use crate::engine::{self, Observer};
 use crate::error::Result;
@@ -39,6 +40,12 @@ pub struct RunArgs {
     /// `route.integrator` (default fast).
     #[arg(long, value_enum)]
     pub integrator: Option<Integrator>,
+    /// How the forces follow work on the track (feedback on): `local` re-runs the passes only
+    /// over a window around the changed sleepers, `full` over the whole route (the reference,
+    /// kept to measure the local updates' speed-up and accuracy against); overrides the
+    /// scenario's `route.force_updates` (default local).
+    #[arg(long, value_enum)]
+    pub force_updates: Option<ForceUpdates>,
     /// Worker threads; default all cores. Results do not depend on it.
     #[arg(long, value_parser = super::limits::threads, default_value_t = 0)]
     pub threads: usize,
@@ -118,6 +125,9 @@ pub fn run_forecast(args: &RunArgs) -> Result<String> {
     }
     if let Some(integrator) = args.integrator {
         scenario.route.integrator = integrator;
+    }
+    if let Some(updates) = args.force_updates {
+        scenario.route.force_updates = updates;
     }
     // Validated when loaded; the overrides are checked by their flags' parsers.
     let shard = args.shard.map(ShardArg::resolve).transpose()?;

@@ -7,6 +7,7 @@
 use clap::ValueEnum;
 use clap::builder::PossibleValue;
 
+use crate::deterioration::ForceUpdates;
 use crate::engine::Shard;
 use crate::planner::BandChoice;
 use crate::profile::welch::Window;
@@ -186,6 +187,13 @@ value_enum!(Integrator {
         "The fast path: the step set by accuracy (docs/numerics.md §7, §11)",
     Integrator::Reference => "reference":
         "Today's scheme and step rule, unchanged: the reference the fast path is measured against",
+});
+
+value_enum!(ForceUpdates {
+    ForceUpdates::Local => "local":
+        "After work, passes only over a window around the changed sleepers (docs/settlement.md §7)",
+    ForceUpdates::Full => "full":
+        "After work, passes over the whole route: the reference the local updates are measured against",
 });
 
 value_enum!(BeamTheory {

@@ -137,6 +137,25 @@ pub struct Settings {
     /// Recorded work replayed at its times instead of the maintenance policy's decisions
     /// (empty: the policy decides). The policy still gives the recovery model and renewal SD.
     pub replay: Vec<RecordedWork>,
+    /// How the forces follow work on the track with feedback (`route.force_updates`): passes
+    /// over the changed stretch only, or over the whole route (the reference).
+    pub force_updates: ForceUpdates,
+}
+
+/// How the forces follow work on the track (feedback on): after tamping, renewal and each
+/// re-sizing of [`Cycles::retarget`]. The force update at each cycle's start always runs over
+/// the whole route.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceUpdates {
+    /// Passes only over a window around the sleepers the work changed (see `local_windows`),
+    /// spliced into the forces in effect; the whole route where a window cannot be exact (the
+    /// alignment channel, a change of track along the route, a change of emergency masks).
+    #[default]
+    Local,
+    /// Passes over the whole route after every piece of work: the reference the local
+    /// updates are measured against.
+    Full,
 }
 
 /// Indices of one section after one cycle (SI units).
@@ -256,6 +275,9 @@ struct CycleForces {
     /// [type][sleeper * axles + axle] peak ballast force (N).
     peak_n: Vec<Vec<f64>>,
     static_n: Vec<Vec<f64>>,
+    /// [type][sleeper * axles + axle] peak wheel/rail force while that axle is nearest (N):
+    /// kept so that a local update can recompute a section's largest wheel force.
+    wheel_n: Vec<Vec<f64>>,
     static_axle_n: Vec<Vec<f64>>,
     /// Per section: largest wheel and ballast force (N), over all types and per type.
     section_wheel_n: Vec<f64>,
@@ -373,6 +395,7 @@ pub fn run<R: Rng + ?Sized, M: Rng + ?Sized>(
         &mut care,
         maintenance_rng,
         (&mut outcome, &mut tamped_at_start),
+        None,
     )?;
     let axles_per_cycle: f64 = traffic
         .iter()
@@ -453,6 +476,19 @@ struct Route<'a> {
 struct Loads {
     line: CycleForces,
     lateral: Option<LateralForces>,
+    /// What `line` was merged from, for a local update to splice into.
+    parts: Parts,
+}
+
+/// The forces of each group of passes before they are merged ([`overlay`]): the line-speed
+/// passes and those at each stretch limit (`Passes::limited`, in order), each over the route,
+/// and the emergency masks they ran with. A local update splices a window's forces into each
+/// group and merges again, so a section's maxima come from the same group as in a full update.
+#[derive(Clone)]
+struct Parts {
+    line: CycleForces,
+    limited: Vec<CycleForces>,
+    masked: Vec<(usize, usize)>,
 }
 
 /// The cycle loop's plain state: the track, the forces on it, the decision clock (`care`) and
@@ -475,19 +511,25 @@ struct Cycles<'a> {
 
 impl Cycles<'_> {
     /// Stage: the forces on the current geometry (passes, out-of-plan work where a vehicle
-    /// cannot run).
+    /// cannot run). `changed`: the sleepers whose levels work changed since the forces in
+    /// effect were computed, for a local update (`None`: over the whole route).
     fn update_forces<M: Rng + ?Sized>(
         &mut self,
         point: Point,
+        changed: Option<&[usize]>,
         tamped: &mut [bool],
         rng: &mut M,
     ) -> Result<()> {
+        let local = changed
+            .filter(|_| self.route.settings.force_updates == ForceUpdates::Local)
+            .map(|changed| (&self.loads.parts, changed));
         self.loads = self.track.runnable_forces(
             point,
             self.route,
             &mut self.care,
             rng,
             (&mut self.outcome, tamped),
+            local,
         )?;
         Ok(())
     }
@@ -507,7 +549,7 @@ impl Cycles<'_> {
             mgt: self.cycles_done * self.mgt_per_cycle,
             inspect: false,
         };
-        self.update_forces(point, tamped, rng)?;
+        self.update_forces(point, None, tamped, rng)?;
         self.refresh_decisions()
     }
 
@@ -627,6 +669,7 @@ impl Cycles<'_> {
             profile, settings, ..
         } = self.route;
         let track = &mut self.track;
+        let levels = track.sleepers.change_m.clone();
         let change = self.care.act(
             point,
             profile,
@@ -642,7 +685,8 @@ impl Cycles<'_> {
             self.track.resurface(self.route);
             if settings.feedback {
                 // Tamping changes the geometry the traffic runs over, so the forces.
-                self.update_forces(point, tamped, rng)?;
+                let changed = changed_sleepers(&levels, &self.track.sleepers.change_m);
+                self.update_forces(point, Some(&changed), tamped, rng)?;
             }
         }
         if change.worked || change.restrictions {
@@ -687,6 +731,7 @@ impl Cycles<'_> {
             1
         };
         for _ in 0..passes {
+            let levels = self.track.sleepers.change_m.clone();
             let drop_m = predicted_drop(
                 &self.track.sleepers,
                 &spans,
@@ -699,7 +744,8 @@ impl Cycles<'_> {
                 .retarget(&mut self.track.sleepers, &drop_m, &mut self.outcome)?;
             self.track.resurface(self.route);
             if settings.feedback {
-                self.update_forces(point, tamped, rng)?;
+                let changed = changed_sleepers(&levels, &self.track.sleepers.change_m);
+                self.update_forces(point, Some(&changed), tamped, rng)?;
             }
             self.refresh_decisions()?;
         }
@@ -978,6 +1024,20 @@ fn pass_geometry(
     lateral: Option<&LateralChannel>,
     masked: &[(usize, usize)],
 ) -> Geometry {
+    let (x0, samples, lateral_samples, defects) =
+        pass_samples(profile, vertical, run_in_m, lateral, masked);
+    Geometry::new(x0, profile.dx_m, samples, lateral_samples, &defects)
+}
+
+/// The parts of [`pass_geometry`]: its first position (m), vertical and lateral samples and
+/// defects.
+fn pass_samples(
+    profile: &Profile,
+    vertical: &[f64],
+    run_in_m: f64,
+    lateral: Option<&LateralChannel>,
+    masked: &[(usize, usize)],
+) -> (f64, Vec<f64>, Vec<f64>, Vec<Defect>) {
     let pad = (run_in_m / profile.dx_m).ceil() as usize;
     let base = profile.vertical_with_defects();
     // The defects are analytic in the geometry, so the sampled part is the current profile
@@ -998,7 +1058,7 @@ fn pass_geometry(
     samples.extend(std::iter::repeat_n(sampled[sampled.len() - 1], pad));
     let x0 = profile.x0_m - pad as f64 * profile.dx_m;
     let lateral_samples = lateral.map_or_else(Vec::new, |l| l.pass_samples(profile, pad));
-    Geometry::new(x0, profile.dx_m, samples, lateral_samples, &defects)
+    (x0, samples, lateral_samples, defects.into_owned())
 }
 
 /// Levels a section under an emergency speed restriction for the line-speed passes: the
@@ -1043,7 +1103,30 @@ pub(crate) struct Passes {
     line: Vec<VerticalPass>,
     limited: Vec<Limited>,
     curves: RouteCurves,
+    /// What sets the reach of a local update ([`Reach`]); `None` on a route whose track
+    /// changes along it (a pass must start on its first track's grid, so windows are not
+    /// used there).
+    local: Option<LocalReach>,
 }
+
+/// The traffic's part of a local update's [`Reach`] (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LocalReach {
+    /// The longest vehicle, the beam's rail window behind its rear axle and the loaded
+    /// surface's spread ([`surface_reach_m`]).
+    back_m: f64,
+    /// The distance the fastest vehicle runs in [`DECAY_S`].
+    decay_m: f64,
+}
+
+/// Time over which a vehicle's response to the track before it has decayed to a few 0.1 %
+/// of the forces, beyond the run-in (s). Measured on the local-update test's route (a 6 mrad
+/// dipped weld every 18.3 m, the 8.5 t coach at 200 km/h and the 25 t wagon at 96 km/h, 40 m
+/// run-in): a window pass starting from static equilibrium the run-in alone before the
+/// spliced sleepers leaves ballast forces up to 0.65 % off there, with 0.75 s more (42 m at
+/// 200 km/h) 0.13-0.30 %; forces past a tamped section the run-in alone after it move by up
+/// to 0.29 % in a full update, past 0.75 s more by 0.04 %.
+const DECAY_S: f64 = 0.75;
 
 /// The route's curves as the vertical side sees them (docs/settlement.md §9).
 struct RouteCurves {
@@ -1133,6 +1216,11 @@ impl Passes {
                     .collect(),
             });
         }
+        let longest_m = traffic
+            .iter()
+            .map(|t| t.vehicle.rail_model().length_m())
+            .fold(0.0, f64::max);
+        let fastest_m_s = traffic.iter().map(|t| speed(t, None)).fold(0.0, f64::max);
         Ok(Passes {
             line: prepare(None)?,
             limited,
@@ -1140,6 +1228,12 @@ impl Passes {
                 layout: curves.clone(),
                 outer_rail: represented_rail(traffic, sleepers, curves)?,
             },
+            local: solver.layout.is_uniform().then(|| LocalReach {
+                back_m: longest_m
+                    + solver.options.window_margin_m
+                    + surface_reach_m(sleepers.beta_per_m),
+                decay_m: fastest_m_s * DECAY_S,
+            }),
         })
     }
 }
@@ -1180,7 +1274,8 @@ fn overlay(merged: &mut CycleForces, slow: &CycleForces, in_zone: &[bool], secti
             let axles = merged.static_axle_n[t].len();
             let span = s * axles..(s + 1) * axles;
             merged.peak_n[t][span.clone()].copy_from_slice(&slow.peak_n[t][span.clone()]);
-            merged.static_n[t][span.clone()].copy_from_slice(&slow.static_n[t][span]);
+            merged.static_n[t][span.clone()].copy_from_slice(&slow.static_n[t][span.clone()]);
+            merged.wheel_n[t][span.clone()].copy_from_slice(&slow.wheel_n[t][span]);
         }
     }
     for &k in sections {
@@ -1206,6 +1301,24 @@ fn cycle_forces(
     lateral: Option<(&LateralChannel, &[LateralPass])>,
     masked: &[(usize, usize)],
 ) -> Result<(CycleForces, Option<LateralForces>)> {
+    cycle_parts(
+        profile, vertical, passes, sleepers, ranges, settings, lateral, masked,
+    )
+    .map(|(forces, lateral, _)| (forces, lateral))
+}
+
+/// [`cycle_forces`] with the groups' forces before the merge ([`Parts`]).
+#[allow(clippy::too_many_arguments)]
+fn cycle_parts(
+    profile: &Profile,
+    vertical: &[f64],
+    passes: &Passes,
+    sleepers: &Sleepers,
+    ranges: &[(usize, usize)],
+    settings: &Settings,
+    lateral: Option<(&LateralChannel, &[LateralPass])>,
+    masked: &[(usize, usize)],
+) -> Result<(CycleForces, Option<LateralForces>, Parts)> {
     let geometry = pass_geometry(
         profile,
         vertical,
@@ -1214,7 +1327,17 @@ fn cycle_forces(
         masked,
     );
     let curves = &passes.curves;
-    let (mut forces, wheel_loads) = pass_forces(&geometry, &passes.line, curves, sleepers, ranges)?;
+    let whole = 0..sleepers.x_m.len();
+    let sections = 0..ranges.len();
+    let (mut line, wheel_loads) = pass_forces(
+        &geometry,
+        &passes.line,
+        curves,
+        sleepers,
+        ranges.len(),
+        whole.clone(),
+    )?;
+    line.refresh_sections(&sleepers.spans, sections.clone());
     let lateral_forces_of =
         |channel: &LateralChannel, passes: &[LateralPass], loads: &[WheelLoads]| {
             channel.forces(
@@ -1230,8 +1353,18 @@ fn cycle_forces(
         Some((channel, passes)) => Some(lateral_forces_of(channel, passes, &wheel_loads)?),
         None => None,
     };
+    let mut forces = line.clone();
+    let mut limited = Vec::with_capacity(passes.limited.len());
     for group in &passes.limited {
-        let (slow, slow_loads) = pass_forces(&geometry, &group.prepared, curves, sleepers, ranges)?;
+        let (mut slow, slow_loads) = pass_forces(
+            &geometry,
+            &group.prepared,
+            curves,
+            sleepers,
+            ranges.len(),
+            whole.clone(),
+        )?;
+        slow.refresh_sections(&sleepers.spans, sections.clone());
         forces
             .step_warnings
             .extend(slow.step_warnings.iter().cloned());
@@ -1244,64 +1377,273 @@ fn cycle_forces(
             let slow_lateral = lateral_forces_of(channel, slow_passes, &slow_loads)?;
             line.restrict(&slow_lateral, &group.in_zone, &group.sections);
         }
+        limited.push(slow);
     }
-    Ok((forces, lateral_forces))
+    let parts = Parts {
+        line,
+        limited,
+        masked: masked.to_vec(),
+    };
+    Ok((forces, lateral_forces, parts))
 }
 
-/// The forces of `prepared` passes over `geometry` on the route's sleepers and sections (in
-/// the `curves`, the loaded rail's), and the wheel loads of their histories (when recorded:
+/// How far the forces of a local update reach around the sleepers that work changed (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Reach {
+    /// Before the first changed sleeper: the longest vehicle (its rear axles load sleepers
+    /// there while its front meets the change), the beam's rail window behind the rear axle,
+    /// and the loaded surface's spread ([`surface_reach_m`]).
+    back_m: f64,
+    /// After the last changed sleeper: the run-out over which the vehicles' response to the
+    /// changed stretch decays (the run-in, `Settings::run_in_m`, and [`DECAY_S`] of the
+    /// fastest vehicle) and the surface's spread.
+    ahead_m: f64,
+    /// Geometry run before the spliced sleepers, so that the window pass's start from static
+    /// equilibrium has decayed (the run-in and [`DECAY_S`] of the fastest vehicle).
+    lead_m: f64,
+    /// Geometry run after the spliced sleepers, so that every axle passes each of them (the
+    /// run-in).
+    tail_m: f64,
+}
+
+/// How far a change of sleeper levels moves the loaded running surface (m): the Hetényi
+/// reaction weights of [`field::loaded_surface`] fall as e^{-βx}, below e^{-6} (0.25 %) of the
+/// change past 6/β.
+fn surface_reach_m(beta_per_m: f64) -> f64 {
+    6.0 / beta_per_m
+}
+
+/// One local update: the sleepers whose forces it replaces and the stretch of the pass
+/// geometry it runs over (padded-geometry sample indices, inclusive).
+#[derive(Debug, Clone, PartialEq)]
+struct Window {
+    sleepers: std::ops::Range<usize>,
+    samples: (usize, usize),
+}
+
+/// The windows of a local update around the `changed` sleepers (ascending indices), windows
+/// whose geometry overlaps merged into one, each clipped to the pass geometry (`samples`
+/// samples from `x0_m` at `dx_m`: the route and its run-ins, so a window at a route end runs
+/// from the route's own run-in). `None` when the windows together would run over at least
+/// the whole route: then the full update is no dearer.
+fn local_windows(
+    changed: &[usize],
+    x_m: &[f64],
+    reach: Reach,
+    (x0_m, dx_m, samples): (f64, f64, usize),
+) -> Option<Vec<Window>> {
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    for &s in changed {
+        let (lo, hi) = (x_m[s] - reach.back_m, x_m[s] + reach.ahead_m);
+        match spans.last_mut() {
+            Some(last) if lo - reach.lead_m <= last.1 + reach.tail_m => last.1 = hi,
+            _ => spans.push((lo, hi)),
+        }
+    }
+    let last = samples - 1;
+    let sample = |x: f64| ((x - x0_m) / dx_m).clamp(0.0, last as f64);
+    let windows: Vec<Window> = spans
+        .into_iter()
+        .map(|(lo, hi)| Window {
+            sleepers: x_m.partition_point(|&x| x < lo)..x_m.partition_point(|&x| x <= hi),
+            samples: (
+                sample(lo - reach.lead_m).floor() as usize,
+                sample(hi + reach.tail_m).ceil() as usize,
+            ),
+        })
+        .filter(|w| !w.sleepers.is_empty())
+        .collect();
+    let run: usize = windows.iter().map(|w| w.samples.1 - w.samples.0).sum();
+    (run < last).then_some(windows)
+}
+
+/// [`local_windows`] on `route` with the reach of its passes and settings (`None` on a route
+/// whose track changes along it).
+fn update_windows(route: Route, sleepers: &Sleepers, changed: &[usize]) -> Option<Vec<Window>> {
+    let run_in_m = route.settings.run_in_m;
+    let LocalReach { back_m, decay_m } = route.passes.local?;
+    let reach = Reach {
+        back_m,
+        ahead_m: run_in_m + decay_m + surface_reach_m(sleepers.beta_per_m),
+        lead_m: run_in_m + decay_m,
+        tail_m: run_in_m,
+    };
+    let profile = route.profile;
+    // The pass geometry's grid ([`pass_samples`]): the route and a run-in either side.
+    let pad = (run_in_m / profile.dx_m).ceil() as usize;
+    let grid = (
+        profile.x0_m - pad as f64 * profile.dx_m,
+        profile.dx_m,
+        profile.len() + 2 * pad,
+    );
+    local_windows(changed, &sleepers.x_m, reach, grid)
+}
+
+/// The sleepers whose level differs between `before` and `after` (ascending).
+fn changed_sleepers(before: &[f64], after: &[f64]) -> Vec<usize> {
+    (0..after.len())
+        .filter(|&s| before[s] != after[s])
+        .collect()
+}
+
+/// A local update: the passes of every group over each of `windows` of the current geometry
+/// (`masked` as the `parts` were), their forces on the window's sleepers spliced into
+/// `parts`, and the groups merged again. A limit group runs only where its forces are used
+/// (its zone's sleepers or sections in the window).
+#[allow(clippy::too_many_arguments)]
+fn local_forces(
+    profile: &Profile,
+    vertical: &[f64],
+    passes: &Passes,
+    sleepers: &Sleepers,
+    ranges: &[(usize, usize)],
+    settings: &Settings,
+    parts: &Parts,
+    windows: &[Window],
+) -> Result<(CycleForces, Parts)> {
+    let (x0_m, samples, _, defects) =
+        pass_samples(profile, vertical, settings.run_in_m, None, &parts.masked);
+    let mut parts = parts.clone();
+    let mut warnings = Vec::new();
+    for window in windows {
+        let (a, b) = window.samples;
+        let geometry = Geometry::new(
+            x0_m + a as f64 * profile.dx_m,
+            profile.dx_m,
+            samples[a..=b].to_vec(),
+            Vec::new(),
+            &defects,
+        );
+        let span = window.sleepers.clone();
+        let sections = touched_sections(sleepers, span.clone());
+        let groups = std::iter::once((&passes.line[..], &mut parts.line, true)).chain(
+            passes
+                .limited
+                .iter()
+                .zip(&mut parts.limited)
+                .map(|(group, forces)| {
+                    let used = group.in_zone[span.clone()].iter().any(|&z| z)
+                        || group.sections.iter().any(|k| sections.contains(k));
+                    (&group.prepared[..], forces, used)
+                }),
+        );
+        for (prepared, forces, used) in groups {
+            if !used {
+                continue;
+            }
+            let (part, _) = pass_forces(
+                &geometry,
+                prepared,
+                &passes.curves,
+                sleepers,
+                ranges.len(),
+                span.clone(),
+            )?;
+            warnings.extend(part.step_warnings.iter().cloned());
+            forces.splice(&part, span.start);
+            forces.refresh_sections(&sleepers.spans, sections.clone());
+        }
+    }
+    let mut merged = parts.line.clone();
+    for (group, slow) in passes.limited.iter().zip(&parts.limited) {
+        overlay(&mut merged, slow, &group.in_zone, &group.sections);
+    }
+    merged.step_warnings = warnings;
+    Ok((merged, parts))
+}
+
+/// The sections holding any of the sleepers `span` (an empty range if none does).
+fn touched_sections(sleepers: &Sleepers, span: std::ops::Range<usize>) -> std::ops::Range<usize> {
+    let mut sections = sleepers.section[span].iter().flatten();
+    match (sections.next(), sections.next_back()) {
+        (Some(&first), Some(&last)) => first..last + 1,
+        (Some(&only), None) => only..only + 1,
+        _ => 0..0,
+    }
+}
+
+impl CycleForces {
+    /// The per-sleeper forces of `part` (a pass over sleepers from `first` on) in place of
+    /// these; the section maxima are left for [`CycleForces::refresh_sections`].
+    fn splice(&mut self, part: &CycleForces, first: usize) {
+        for t in 0..self.peak_n.len() {
+            let axles = self.static_axle_n[t].len();
+            let at = first * axles..first * axles + part.peak_n[t].len();
+            self.peak_n[t][at.clone()].copy_from_slice(&part.peak_n[t]);
+            self.static_n[t][at.clone()].copy_from_slice(&part.static_n[t]);
+            self.wheel_n[t][at].copy_from_slice(&part.wheel_n[t]);
+        }
+    }
+
+    /// The largest wheel and ballast forces of `sections` (sleeper ranges `spans`) from the
+    /// per-sleeper forces, per type and over all types (0 for a section without sleepers).
+    fn refresh_sections(&mut self, spans: &[(usize, usize)], sections: std::ops::Range<usize>) {
+        for k in sections {
+            let (a, b) = spans[k];
+            let (mut wheel, mut ballast) = (0.0_f64, 0.0_f64);
+            for t in 0..self.peak_n.len() {
+                let axles = self.static_axle_n[t].len();
+                let largest = |values: &[f64]| {
+                    values[a * axles..b * axles]
+                        .iter()
+                        .fold(0.0_f64, |m, v| m.max(*v))
+                };
+                self.type_ballast_n[t][k] = largest(&self.peak_n[t]);
+                self.type_wheel_n[t][k] = largest(&self.wheel_n[t]);
+                ballast = ballast.max(self.type_ballast_n[t][k]);
+                wheel = wheel.max(self.type_wheel_n[t][k]);
+            }
+            self.section_ballast_n[k] = ballast;
+            self.section_wheel_n[k] = wheel;
+        }
+    }
+}
+
+/// The forces of `prepared` passes over `geometry` on the route's sleepers `span` (in the
+/// `curves`, the loaded rail's) with `sections` section maxima at 0 (filled by
+/// [`CycleForces::refresh_sections`]), and the wheel loads of their histories (when recorded:
 /// the vertical pass's own, to which the lateral pass adds the curve's).
 fn pass_forces(
     geometry: &Geometry,
     prepared: &[VerticalPass],
     curves: &RouteCurves,
     sleepers: &Sleepers,
-    ranges: &[(usize, usize)],
+    sections: usize,
+    span: std::ops::Range<usize>,
 ) -> Result<(CycleForces, Vec<WheelLoads>)> {
     let mut wheel_loads = Vec::new();
+    let types = prepared.len();
     let mut forces = CycleForces {
-        peak_n: Vec::new(),
-        static_n: Vec::new(),
-        static_axle_n: Vec::new(),
-        section_wheel_n: vec![0.0; ranges.len()],
-        section_ballast_n: vec![0.0; ranges.len()],
-        type_wheel_n: Vec::new(),
-        type_ballast_n: Vec::new(),
+        peak_n: Vec::with_capacity(types),
+        static_n: Vec::with_capacity(types),
+        wheel_n: Vec::with_capacity(types),
+        static_axle_n: Vec::with_capacity(types),
+        section_wheel_n: vec![0.0; sections],
+        section_ballast_n: vec![0.0; sections],
+        type_wheel_n: vec![vec![0.0; sections]; types],
+        type_ballast_n: vec![vec![0.0; sections]; types],
         step_warnings: Vec::new(),
     };
+    let x_m = &sleepers.x_m[span.clone()];
     for pass in prepared {
         let result = pass.prepared.run(geometry)?;
         forces.step_warnings.extend(result.summary.step_warning());
         if let Some(histories) = &result.histories {
             wheel_loads.push(WheelLoads::from_histories(histories));
         }
-        let (mut peak, statics, mut wheel) = route_loads(&result, sleepers)?;
+        let (mut peak, statics, mut wheel) = route_loads(&result, x_m)?;
         if let Some(loads) = &pass.curve {
             let static_wheel_n = &result.summary.static_wheel_force_n;
             let rail = (&mut peak[..], &statics[..], &mut wheel[..]);
-            loaded_rail(loads, curves, &sleepers.x_m, static_wheel_n, rail);
+            let outer_rail = &curves.outer_rail[span.clone()];
+            loaded_rail(
+                loads,
+                (&curves.layout, outer_rail),
+                x_m,
+                static_wheel_n,
+                rail,
+            );
         }
-        let axles = result.sleepers.axles;
-        let mut type_wheel = vec![0.0; ranges.len()];
-        let mut type_ballast = vec![0.0; ranges.len()];
-        for (s, section) in sleepers.section.iter().enumerate() {
-            let Some(section) = *section else { continue };
-            let largest = |values: &[f64]| {
-                values[s * axles..(s + 1) * axles]
-                    .iter()
-                    .fold(0.0, |m: f64, v| m.max(*v))
-            };
-            type_ballast[section] = f64::max(type_ballast[section], largest(&peak));
-            type_wheel[section] = f64::max(type_wheel[section], largest(&wheel));
-        }
-        for section in 0..ranges.len() {
-            forces.section_ballast_n[section] =
-                forces.section_ballast_n[section].max(type_ballast[section]);
-            forces.section_wheel_n[section] =
-                forces.section_wheel_n[section].max(type_wheel[section]);
-        }
-        forces.type_wheel_n.push(type_wheel);
-        forces.type_ballast_n.push(type_ballast);
         forces.static_axle_n.push(
             result
                 .summary
@@ -1312,19 +1654,20 @@ fn pass_forces(
         );
         forces.peak_n.push(peak);
         forces.static_n.push(statics);
+        forces.wheel_n.push(wheel);
     }
     Ok((forces, wheel_loads))
 }
 
-/// Peak and static ballast forces and peak wheel forces of one pass on the route's sleepers
+/// Peak and static ballast forces and peak wheel forces of one pass on the sleepers at `x_m`
 /// (per sleeper and axle), aligned by position.
-fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+fn route_loads(result: &PassResult, x_m: &[f64]) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let loads = &result.sleepers;
     let axles = loads.axles;
-    let mut peak = Vec::with_capacity(sleepers.x_m.len() * axles);
-    let mut statics = Vec::with_capacity(sleepers.x_m.len() * axles);
-    let mut wheel = Vec::with_capacity(sleepers.x_m.len() * axles);
-    for &x in &sleepers.x_m {
+    let mut peak = Vec::with_capacity(x_m.len() * axles);
+    let mut statics = Vec::with_capacity(x_m.len() * axles);
+    let mut wheel = Vec::with_capacity(x_m.len() * axles);
+    for &x in x_m {
         let index = loads.x_m.partition_point(|&v| v < x - 1e-6);
         if index >= loads.x_m.len() || (loads.x_m[index] - x).abs() > 1e-6 {
             return Err(Error::Numerics(format!(
@@ -1351,7 +1694,8 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
     Ok((peak, statics, wheel))
 }
 
-/// The represented rail in the `curves` (docs/settlement.md §9, [`represented_rail`]): the
+/// The represented rail in the curves (docs/settlement.md §9, [`represented_rail`]; the
+/// layout and, per sleeper of `sleeper_x_m`, whether it is the outer rail): the
 /// peak ballast force of every sleeper in a curve (per axle, `peak_n` with its static value
 /// `static_n`) and the peak wheel force (`wheel_n`, static `static_wheel_n` per axle) become
 /// that rail's, n F + (ΔQ/Q_0) F_static with ΔQ toward it
@@ -1360,19 +1704,19 @@ fn route_loads(result: &PassResult, sleepers: &Sleepers) -> Result<(Vec<f64>, Ve
 /// load: on a smooth curve A_eff = (n + ΔQ/Q_0) A_static.
 fn loaded_rail(
     loads: &CurveLoads,
-    curves: &RouteCurves,
+    (layout, outer_rail): (&Layout, &[bool]),
     sleeper_x_m: &[f64],
     static_wheel_n: &[f64],
     (peak_n, static_n, wheel_n): (&mut [f64], &[f64], &mut [f64]),
 ) {
     let axles = static_wheel_n.len();
     for (s, &x) in sleeper_x_m.iter().enumerate() {
-        let point = curves.layout.at(x);
+        let point = layout.at(x);
         // Straight track keeps the vertical pass's forces bit for bit.
         if point.curvature_per_m == 0.0 {
             continue;
         }
-        let rail = loads.rail(&point, curves.outer_rail[s]);
+        let rail = loads.rail(&point, outer_rail[s]);
         for (axle, &wheel_static) in static_wheel_n.iter().enumerate() {
             let k = s * axles + axle;
             peak_n[k] = rail.apply(peak_n[k], static_n[k]);
@@ -1519,6 +1863,24 @@ impl Track {
         track
     }
 
+    /// The windows of a local update after work changed the levels of the sleepers `changed`
+    /// (ascending) since `parts` were computed; `None` where the update runs over the whole
+    /// route: with the alignment channel (its forces come from the whole route's wheel-load
+    /// histories), on a route whose track changes along it, when an emergency mask was put on
+    /// or taken off since (or a worked section under one is to be checked), or when the
+    /// windows together would run over the whole route anyway.
+    fn local_windows(&self, route: Route, parts: &Parts, changed: &[usize]) -> Option<Vec<Window>> {
+        let masked: Vec<(usize, usize)> = (0..route.ranges.len())
+            .filter(|&k| self.maintenance[k].emergency)
+            .map(|k| route.ranges[k])
+            .collect();
+        let pending = self.maintenance.iter().any(|m| m.emergency_check);
+        if self.lateral.is_some() || pending || masked != parts.masked {
+            return None;
+        }
+        update_windows(route, &self.sleepers, changed)
+    }
+
     /// The running surface and the alignment after the sleepers changed.
     fn resurface(&mut self, route: Route) {
         surface(
@@ -1550,6 +1912,7 @@ impl Track {
         care: &mut Care,
         rng: &mut M,
         (outcome, tamped): (&mut Outcome, &mut [bool]),
+        local: Option<(&Parts, &[usize])>,
     ) -> Result<Loads> {
         let Route {
             profile,
@@ -1558,6 +1921,10 @@ impl Track {
             settings,
             ..
         } = route;
+        let mut windows = local.and_then(|(parts, changed)| {
+            self.local_windows(route, parts, changed)
+                .map(|windows| (parts, windows))
+        });
         let track = self;
         let mut treated = vec![false; ranges.len()];
         let mut renewed = vec![false; ranges.len()];
@@ -1574,17 +1941,31 @@ impl Track {
                 .filter(|&k| track.maintenance[k].emergency)
                 .map(|k| ranges[k])
                 .collect();
-            let error = match cycle_forces(
-                profile,
-                &track.vertical,
-                passes,
-                &track.sleepers,
-                ranges,
-                settings,
-                track.lateral.as_ref().map(|c| (c, c.passes())),
-                &masked,
-            ) {
-                Ok((line, lateral)) => {
+            let forces = match &windows {
+                Some((parts, windows)) => local_forces(
+                    profile,
+                    &track.vertical,
+                    passes,
+                    &track.sleepers,
+                    ranges,
+                    settings,
+                    parts,
+                    windows,
+                )
+                .map(|(line, parts)| (line, None, parts)),
+                None => cycle_parts(
+                    profile,
+                    &track.vertical,
+                    passes,
+                    &track.sleepers,
+                    ranges,
+                    settings,
+                    track.lateral.as_ref().map(|c| (c, c.passes())),
+                    &masked,
+                ),
+            };
+            let error = match forces {
+                Ok((line, lateral, parts)) => {
                     outcome.warnings.extend(line.step_warnings.iter().cloned());
                     care.forces_changed();
                     changed |= care.end_checked_restrictions(
@@ -1604,10 +1985,18 @@ impl Track {
                             track.lateral.as_ref(),
                         )?;
                     }
-                    return Ok(Loads { line, lateral });
+                    return Ok(Loads {
+                        line,
+                        lateral,
+                        parts,
+                    });
                 }
                 Err(error) => error,
             };
+            // A window a vehicle cannot run over: the full update, which takes the remedies.
+            if windows.take().is_some() && matches!(error, Error::Divergence { .. }) {
+                continue;
+            }
             let Error::Divergence { x_m, message } = error else {
                 return Err(error);
             };

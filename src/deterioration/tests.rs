@@ -37,6 +37,7 @@ fn settings(cycles: usize, feedback: bool) -> Settings {
         lateral: None,
         stretches: Vec::new(),
         replay: Vec::new(),
+        force_updates: ForceUpdates::Local,
     }
 }
 
@@ -1103,6 +1104,7 @@ fn a_cycle_of_mixed_traffic_settles_each_sleeper_by_the_laws_closed_form() {
     let forces = CycleForces {
         peak_n: types.iter().map(|k| k.2.to_vec()).collect(),
         static_n: types.iter().map(|k| k.1.to_vec()).collect(),
+        wheel_n: types.iter().map(|k| k.2.to_vec()).collect(),
         static_axle_n: types.iter().map(|k| k.0.to_vec()).collect(),
         section_wheel_n: vec![],
         section_ballast_n: vec![],
@@ -1747,4 +1749,271 @@ fn replayed_work_keeps_the_operating_rules_the_urgent_and_the_emergency_restrict
         "{:?}",
         outcome.warnings
     );
+}
+
+/// The pieces of the local-update tests: 480 m of track with a 6 mrad dipped weld every
+/// 18.3 m, 40 m sections, the wagon and a coach at 200 km/h that a 100 km/h limit from 300 m
+/// slows down (a stretch limit group), and sleepers settled unevenly (0 to 2 mm, the level a
+/// cycle's traffic leaves).
+struct LocalFixture {
+    profile: Profile,
+    base: Vec<f64>,
+    ranges: Vec<(usize, usize)>,
+    sleepers: Sleepers,
+    passes: Passes,
+    settings: Settings,
+}
+
+fn local_fixture() -> LocalFixture {
+    let welds: Vec<String> = (0..26)
+        .map(|i| {
+            let at_m = 9.0 + 18.3 * i as f64;
+            format!("dipped-weld:angle_mrad=6,length_m=1.0,at_m={at_m:.1}")
+        })
+        .collect();
+    let welds: Vec<&str> = welds.iter().map(String::as_str).collect();
+    let profile = flat_profile(480.0, &welds);
+    let mut settings = settings(1, true);
+    settings.section_m = 40.0;
+    settings.stretches = vec![
+        stretch(0.0, 300.0, 1.0, 0.0, None),
+        stretch(300.0, 480.0, 1.0, 0.0, Some(100.0 / 3.6)),
+    ];
+    let mut traffic = wagon(1.0);
+    traffic.push(Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 200.0 / 3.6,
+        vehicles_per_cycle: 1.0,
+    });
+    let solver = solver("hunt-standard");
+    let base = profile.vertical_with_defects();
+    let ranges = settings
+        .section_ranges(profile.len(), profile.dx_m)
+        .unwrap();
+    let mut rng = crate::rng::stream(3, &["local".into()]);
+    let mut sleepers =
+        route_sleepers(&profile, &solver, &base, &settings, &ranges, &mut rng).unwrap();
+    for (change, &x) in sleepers.change_m.iter_mut().zip(&sleepers.x_m) {
+        *change = -1e-3 * (1.0 + (x / 7.0).sin() * (x / 23.0).cos());
+    }
+    let passes = Passes::new(&solver, &traffic, profile.dx_m, None, &sleepers, None).unwrap();
+    LocalFixture {
+        profile,
+        base,
+        ranges,
+        sleepers,
+        passes,
+        settings,
+    }
+}
+
+impl LocalFixture {
+    fn route(&self) -> Route<'_> {
+        Route {
+            profile: &self.profile,
+            base: &self.base,
+            passes: &self.passes,
+            ranges: &self.ranges,
+            settings: &self.settings,
+        }
+    }
+
+    /// The running surface of the sleepers now.
+    fn vertical(&self) -> Vec<f64> {
+        let (mut vertical, mut settlement) = (self.base.clone(), self.base.clone());
+        surface(
+            &self.profile,
+            &self.base,
+            &self.sleepers,
+            &mut vertical,
+            &mut settlement,
+        );
+        vertical
+    }
+
+    /// The full update on the current geometry: merged forces and parts.
+    fn full(&self) -> (CycleForces, Parts) {
+        let vertical = self.vertical();
+        let (forces, _, parts) = cycle_parts(
+            &self.profile,
+            &vertical,
+            &self.passes,
+            &self.sleepers,
+            &self.ranges,
+            &self.settings,
+            None,
+            &[],
+        )
+        .unwrap();
+        (forces, parts)
+    }
+
+    /// Tamps `sections` back to the design level.
+    fn tamp(&mut self, sections: &[usize]) -> Vec<usize> {
+        let before = self.sleepers.change_m.clone();
+        for &k in sections {
+            let (a, b) = self.sleepers.spans[k];
+            self.sleepers.change_m[a..b].fill(0.0);
+        }
+        changed_sleepers(&before, &self.sleepers.change_m)
+    }
+}
+
+/// Largest relative difference of `a` against `b` over the entries `range`.
+fn largest_relative(a: &[f64], b: &[f64], range: std::ops::Range<usize>) -> f64 {
+    range
+        .map(|i| ((a[i] - b[i]) / b[i].abs().max(1.0)).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_local_update_gives_the_full_updates_forces_in_its_windows_and_keeps_the_rest() {
+    let mut fixture = local_fixture();
+    let (before, parts) = fixture.full();
+    // Section 0 (at the route's start: the window runs from the route's run-in) and section 8
+    // (320-360 m, in the limited stretch, the window reaching back into the line-speed one).
+    let changed = fixture.tamp(&[0, 8]);
+    let windows = update_windows(fixture.route(), &fixture.sleepers, &changed).unwrap();
+    assert_eq!(windows.len(), 2, "{windows:?}");
+    let (full, _) = fixture.full();
+    let vertical = fixture.vertical();
+    let f = &fixture;
+    let (local, _) = local_forces(
+        &f.profile,
+        &vertical,
+        &f.passes,
+        &f.sleepers,
+        &f.ranges,
+        &f.settings,
+        &parts,
+        &windows,
+    )
+    .unwrap();
+    let inside = |s: usize| windows.iter().any(|w| w.sleepers.contains(&s));
+    assert!(changed.iter().all(|&s| inside(s)));
+    let sleepers = f.sleepers.x_m.len();
+    let mut outside_change: f64 = 0.0;
+    for t in 0..2 {
+        let axles = full.static_axle_n[t].len();
+        for window in &windows {
+            let span = window.sleepers.start * axles..window.sleepers.end * axles;
+            for (name, a, b) in [
+                ("ballast", &local.peak_n[t], &full.peak_n[t]),
+                ("static", &local.static_n[t], &full.static_n[t]),
+            ] {
+                let error = largest_relative(a, b, span.clone());
+                assert!(error < 0.01, "type {t} {name}: {error} in {window:?}");
+            }
+            // The wheel force per sleeper, the largest over its axles: one axle's entry is
+            // the wheel's peak while it is the axle nearest the sleeper, which at a sleeper
+            // where that changes during a weld's P1 peak (the coach, 6.7 x its static force
+            // with contact loss) moves by several % between two step grids (the fast and the
+            // reference integrator's full passes differ by 7 % there), not by the window.
+            let largest = |values: &[f64], s: usize| {
+                values[s * axles..(s + 1) * axles]
+                    .iter()
+                    .fold(0.0_f64, |m, v| m.max(*v))
+            };
+            for s in window.sleepers.clone() {
+                let (x, y) = (largest(&local.wheel_n[t], s), largest(&full.wheel_n[t], s));
+                assert!(
+                    (x / y - 1.0).abs() < 0.01,
+                    "type {t} wheel at sleeper {s}: {x} vs {y}"
+                );
+            }
+        }
+        for s in (0..sleepers).filter(|&s| !inside(s)) {
+            let span = s * axles..(s + 1) * axles;
+            assert_eq!(
+                local.peak_n[t][span.clone()],
+                before.peak_n[t][span.clone()]
+            );
+            assert_eq!(
+                local.static_n[t][span.clone()],
+                before.static_n[t][span.clone()]
+            );
+            assert_eq!(
+                local.wheel_n[t][span.clone()],
+                before.wheel_n[t][span.clone()]
+            );
+            // How much the full update moves the forces outside the windows: what the
+            // run-out leaves out.
+            outside_change =
+                outside_change.max(largest_relative(&full.peak_n[t], &before.peak_n[t], span));
+        }
+    }
+    eprintln!("largest change of a full update outside the windows: {outside_change:.2e}");
+    assert!(outside_change < 0.01, "{outside_change}");
+    // Section maxima: the touched sections' from the spliced forces, the others unchanged.
+    for k in 0..f.ranges.len() {
+        let (a, b) = f.sleepers.spans[k];
+        let touched = (a..b).any(inside);
+        let reference = if touched { &full } else { &before };
+        for (name, x, y) in [
+            (
+                "wheel",
+                local.section_wheel_n[k],
+                reference.section_wheel_n[k],
+            ),
+            (
+                "ballast",
+                local.section_ballast_n[k],
+                reference.section_ballast_n[k],
+            ),
+            (
+                "coach wheel",
+                local.type_wheel_n[1][k],
+                reference.type_wheel_n[1][k],
+            ),
+        ] {
+            if touched {
+                assert!((x / y - 1.0).abs() < 0.01, "section {k} {name}: {x} vs {y}");
+            } else {
+                assert_eq!(x, y, "section {k} {name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn local_windows_merge_when_their_runs_overlap_and_stop_at_the_route_ends() {
+    let x_m: Vec<f64> = (0..1000).map(|i| 0.6 * i as f64).collect();
+    let reach = Reach {
+        back_m: 30.0,
+        ahead_m: 50.0,
+        lead_m: 40.0,
+        tail_m: 40.0,
+    };
+    // The pass geometry: -40 m to 640 m at 0.1 m.
+    let grid = (-40.0, 0.1, 6801);
+    let sleeper = |x: f64| (x / 0.6).round() as usize;
+    // Changes at 201 m and 351 m: the runs (change - 70 m to change + 90 m) overlap.
+    let merged = local_windows(&[sleeper(201.0), sleeper(351.0)], &x_m, reach, grid).unwrap();
+    assert_eq!(merged.len(), 1);
+    let w = &merged[0];
+    let (first, last) = (w.sleepers.start, w.sleepers.end - 1);
+    assert!(
+        x_m[first] >= 171.0 - 1e-9 && x_m[first - 1] < 171.0 - 1e-9,
+        "{w:?}"
+    );
+    assert!(
+        x_m[last] <= 401.0 + 1e-9 && x_m[last + 1] > 401.0 + 1e-9,
+        "{w:?}"
+    );
+    // Samples from 131 m to 441 m (the first at -40 m).
+    assert!(
+        w.samples.0.abs_diff(1710) <= 1 && w.samples.1.abs_diff(4810) <= 1,
+        "{w:?}"
+    );
+    // At 201 m and 371 m: two windows.
+    let two = local_windows(&[sleeper(201.0), sleeper(371.0)], &x_m, reach, grid).unwrap();
+    assert_eq!(two.len(), 2);
+    // At the start the window runs from the pass geometry's first sample.
+    let start = local_windows(&[0, 1], &x_m, reach, grid).unwrap();
+    assert_eq!((start[0].sleepers.start, start[0].samples.0), (0, 0));
+    let end = local_windows(&[999], &x_m, reach, grid).unwrap();
+    assert_eq!((end[0].sleepers.end, end[0].samples.1), (1000, 6800));
+    // Changes all along: no cheaper than the full update.
+    let everywhere: Vec<usize> = (0..1000).step_by(50).collect();
+    assert_eq!(local_windows(&everywhere, &x_m, reach, grid), None);
 }

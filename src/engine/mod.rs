@@ -36,7 +36,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::deterioration::{
-    self, LateralSettings, Outcome, Settings, Stretch, Traffic, Variability,
+    self, ForceUpdates, LateralSettings, Outcome, Settings, Stretch, Traffic, Variability,
 };
 use crate::error::{Error, Result};
 use crate::maintenance::Policy as MaintenancePolicy;
@@ -243,6 +243,7 @@ fn plan_policy(scenario: &Scenario, index: usize, file: &str) -> Result<PolicyPl
     let mut settings = Settings {
         stretches: stretches(scenario),
         section_pieces: scenario.section_pieces(),
+        force_updates: scenario.route.force_updates,
         ..settings(&inputs, &traffic, cycles, years_per_cycle)
     };
     if let Some(lateral) = settings.lateral.as_mut() {
@@ -316,6 +317,7 @@ pub fn settings(
         section_pieces: Vec::new(),
         stretches: Vec::new(),
         replay: Vec::new(),
+        force_updates: ForceUpdates::default(),
     }
 }
 

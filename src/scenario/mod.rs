@@ -17,6 +17,7 @@ pub use segments::{KmDirection, Segment, SegmentSpec};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
+use crate::deterioration::ForceUpdates;
 use crate::error::{Error, Result};
 use crate::maintenance::{Costs, Policy as MaintenancePolicy};
 use crate::profile::DefectSpec;
@@ -127,6 +128,12 @@ pub struct Route {
     /// so the hash of a scenario without the key is unchanged.
     #[serde(default, skip_serializing_if = "is_fast")]
     pub integrator: Integrator,
+    /// How the forces follow work on the track: `local` (passes over the changed stretch) or
+    /// `full` (over the whole route, the reference; `trackdet run --force-updates` overrides
+    /// it). Not serialised at its default, so the hash of a scenario without the key is
+    /// unchanged.
+    #[serde(default, skip_serializing_if = "is_local")]
+    pub force_updates: ForceUpdates,
     /// Segment table (CSV or Parquet, relative to the scenario file): read into `segment` when
     /// the scenario is loaded, so the effective scenario carries the rows.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -262,6 +269,10 @@ mod solver_key {
 
 fn is_fast(integrator: &Integrator) -> bool {
     *integrator == Integrator::Fast
+}
+
+fn is_local(updates: &ForceUpdates) -> bool {
+    *updates == ForceUpdates::Local
 }
 
 /// Random vertical irregularity of the route.
