@@ -2,7 +2,9 @@
 //! (issue 11): CPU-seconds per unit of work, one unit being 1 km of route x 1 cycle x 1 vehicle
 //! type x 1 item (a realisation of a policy: profile synthesis, every pass of every cycle,
 //! settlement, tamping, indices), the speed-up, and the extrapolated time of a network-scale
-//! forecast. A plain harness (no criterion): the figures are what is printed.
+//! forecast; and the fast integrator with the reference force updates after work (over the whole
+//! route, `route.force_updates = "full"`) against the local ones. A plain harness (no criterion):
+//! the figures are what is printed.
 //!
 //! CPU time is the thread's own (Linux `/proc/thread-self/schedstat`), so other processes on a
 //! shared machine do not inflate it; elsewhere the wall clock stands in for it.
@@ -10,6 +12,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use trackdet::deterioration::ForceUpdates;
 use trackdet::engine::{Item, plan};
 use trackdet::scenario::Scenario;
 use trackdet::solver::Integrator;
@@ -34,9 +37,10 @@ fn cpu_s(wall: &Instant) -> f64 {
 }
 
 /// CPU-seconds per (km x cycle x vehicle type x item) of the default scenario.
-fn cost_per_unit(integrator: Integrator) -> f64 {
+fn cost_per_unit(integrator: Integrator, updates: ForceUpdates) -> f64 {
     let (mut scenario, _) = Scenario::example("default").unwrap();
     scenario.route.integrator = integrator;
+    scenario.route.force_updates = updates;
     let km = scenario.route.length_m / 1000.0;
     let plan = plan(scenario, "default").unwrap();
     let wall = Instant::now();
@@ -61,14 +65,20 @@ fn main() {
         "default scenario (scenarios/default.toml), {REALISATIONS} realisations of each policy, \
          one thread"
     );
-    let reference = cost_per_unit(Integrator::Reference);
-    let fast = cost_per_unit(Integrator::Fast);
+    let reference = cost_per_unit(Integrator::Reference, ForceUpdates::Local);
+    let fast = cost_per_unit(Integrator::Fast, ForceUpdates::Local);
+    let full_updates = cost_per_unit(Integrator::Fast, ForceUpdates::Full);
     let units = NETWORK_KM * NETWORK_ITEMS * NETWORK_CYCLES * NETWORK_VEHICLE_TYPES;
     let hours = |per_unit: f64| per_unit * units / NETWORK_CORES / 3600.0;
     println!("CPU-seconds per (km x cycle x vehicle type x item):");
     println!("  reference integrator: {reference:.4} s");
     println!("  fast integrator:      {fast:.4} s");
     println!("  speed-up:             {:.2}x", reference / fast);
+    println!("  fast, full force updates after work: {full_updates:.4} s");
+    println!(
+        "  local force updates' speed-up:       {:.2}x",
+        full_updates / fast
+    );
     println!(
         "network scale (10 km x 1000 realisations x 3 policies x 30 years in 2-year cycles, \
          2 vehicle types, 2 cores): reference {:.1} h, fast {:.1} h",

@@ -2017,3 +2017,73 @@ fn local_windows_merge_when_their_runs_overlap_and_stop_at_the_route_ends() {
     let everywhere: Vec<usize> = (0..1000).step_by(50).collect();
     assert_eq!(local_windows(&everywhere, &x_m, reach, grid), None);
 }
+
+#[test]
+fn a_forecast_with_local_updates_keeps_the_full_updates_section_sds() {
+    // 480 m with welds, 40 m sections, the wagon and the coach, ballast variability and a
+    // section-SD policy inspecting every 3 months: 4 realisations (ballast and tamping
+    // streams of their own) with local and with full updates.
+    let fixture = local_fixture();
+    let mut s = fixture.settings.clone();
+    s.cycles = 4;
+    s.years_per_cycle = 1.0;
+    s.variability.cov = 0.3;
+    s.variability.correlation_m = 2.0;
+    s.maintenance = Some(sd_policy(0.6, 3.0, ""));
+    let mut traffic = wagon(15_000.0);
+    traffic.push(Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 200.0 / 3.6,
+        vehicles_per_cycle: 15_000.0,
+    });
+    let run_with = |updates: ForceUpdates, seed: u64| {
+        let settings = Settings {
+            force_updates: updates,
+            ..s.clone()
+        };
+        let rng = crate::rng::stream(seed, &["forecast".into()]);
+        run(
+            &fixture.profile,
+            &solver("hunt-standard"),
+            &traffic,
+            &settings,
+            &mut rng.clone(),
+            &mut rng.clone(),
+        )
+        .unwrap()
+    };
+    let horizon_sds_mm = |o: &Outcome| -> Vec<f64> {
+        o.rows
+            .iter()
+            .filter(|r| r.cycle == s.cycles)
+            .map(|r| 1e3 * r.quality.sd_d1_m)
+            .collect()
+    };
+    let (mut local, mut full, mut tampings) = (Vec::new(), Vec::new(), [0, 0]);
+    for seed in 1..=4 {
+        let (l, f) = (
+            run_with(ForceUpdates::Local, seed),
+            run_with(ForceUpdates::Full, seed),
+        );
+        tampings[0] += l.events.len();
+        tampings[1] += f.events.len();
+        local.extend(horizon_sds_mm(&l));
+        full.extend(horizon_sds_mm(&f));
+    }
+    assert!(tampings[1] >= 8, "{tampings:?}");
+    // The mean section SD at the horizon within the Monte-Carlo noise of comparing two
+    // forecasts of these realisations (two standard errors of the difference of the means).
+    let stats = |v: &[f64]| {
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        (mean, var / n)
+    };
+    let ((ml, vl), (mf, vf)) = (stats(&local), stats(&full));
+    let noise = 2.0 * (vl + vf).sqrt();
+    eprintln!(
+        "horizon section SD: local {ml:.4} mm, full {mf:.4} mm (noise {noise:.4}); \
+         tampings {tampings:?}"
+    );
+    assert!((ml - mf).abs() < noise, "{ml} vs {mf} mm, noise {noise}");
+}
