@@ -9,6 +9,14 @@
 //! `feedback = false` computes the forces once, on the initial geometry, for all cycles (Hunt's
 //! one-shot procedure).
 //!
+//! Force updates: at each cycle's start over the whole route; after work (and each re-sizing of
+//! a tamped section, `Cycles::retarget`) by default only over windows around the sleepers the
+//! work changed (`ForceUpdates::Local`, `local_forces`): each group of passes (line speed,
+//! each stretch limit) runs over the window, its forces on the window's sleepers are spliced
+//! into that group's forces in effect (`Parts`) and the groups are merged again, so sleepers
+//! outside keep theirs bit for bit. `ForceUpdates::Full` runs every update over the whole route
+//! (the reference). docs/settlement.md §9 says what the local updates change.
+//!
 //! Geometry: the route's own profile (random part, measured samples and defects) plus the level
 //! change of each sleeper (settlement down, tamping lift up) as the loaded rail sees it: the
 //! reaction-weighted mean of the support levels (Maxwell-Betti with the Hetényi reactions,
