@@ -1765,27 +1765,33 @@ struct LocalFixture {
 }
 
 fn local_fixture() -> LocalFixture {
-    let welds: Vec<String> = (0..26)
+    local_fixture_on(solver("hunt-standard"), 480.0, true)
+}
+
+/// [`local_fixture`] on `solver`'s track over `length_m`, with the coach or the wagon alone.
+fn local_fixture_on(solver: Solver, length_m: f64, coach: bool) -> LocalFixture {
+    let welds: Vec<String> = (0..(length_m / 18.3) as usize)
         .map(|i| {
             let at_m = 9.0 + 18.3 * i as f64;
             format!("dipped-weld:angle_mrad=6,length_m=1.0,at_m={at_m:.1}")
         })
         .collect();
     let welds: Vec<&str> = welds.iter().map(String::as_str).collect();
-    let profile = flat_profile(480.0, &welds);
+    let profile = flat_profile(length_m, &welds);
     let mut settings = settings(1, true);
     settings.section_m = 40.0;
-    settings.stretches = vec![
-        stretch(0.0, 300.0, 1.0, 0.0, None),
-        stretch(300.0, 480.0, 1.0, 0.0, Some(100.0 / 3.6)),
-    ];
     let mut traffic = wagon(1.0);
-    traffic.push(Traffic {
-        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
-        speed_m_s: 200.0 / 3.6,
-        vehicles_per_cycle: 1.0,
-    });
-    let solver = solver("hunt-standard");
+    if coach {
+        settings.stretches = vec![
+            stretch(0.0, 300.0, 1.0, 0.0, None),
+            stretch(300.0, length_m, 1.0, 0.0, Some(100.0 / 3.6)),
+        ];
+        traffic.push(Traffic {
+            vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+            speed_m_s: 200.0 / 3.6,
+            vehicles_per_cycle: 1.0,
+        });
+    }
     let base = profile.vertical_with_defects();
     let ranges = settings
         .section_ranges(profile.len(), profile.dx_m)
@@ -2086,4 +2092,41 @@ fn a_forecast_with_local_updates_keeps_the_full_updates_section_sds() {
          tampings {tampings:?}"
     );
     assert!((ml - mf).abs() < noise, "{ml} vs {mf} mm, noise {noise}");
+}
+
+#[test]
+fn a_local_update_on_the_beam_track_gives_the_full_updates_forces_in_its_window() {
+    let beam = Solver::new(
+        SolverKind::Beam,
+        Track::load("hunt-standard").unwrap(),
+        Options::default(),
+    );
+    let mut fixture = local_fixture_on(beam, 320.0, false);
+    let (before, parts) = fixture.full();
+    let changed = fixture.tamp(&[3]);
+    let windows = update_windows(fixture.route(), &fixture.sleepers, &changed).unwrap();
+    let (full, _) = fixture.full();
+    let vertical = fixture.vertical();
+    let f = &fixture;
+    let (local, _) = local_forces(
+        &f.profile,
+        &vertical,
+        &f.passes,
+        &f.sleepers,
+        &f.ranges,
+        &f.settings,
+        &parts,
+        &windows,
+    )
+    .unwrap();
+    let [window] = &windows[..] else {
+        panic!("{windows:?}")
+    };
+    let axles = full.static_axle_n[0].len();
+    let span = window.sleepers.start * axles..window.sleepers.end * axles;
+    let error = largest_relative(&local.peak_n[0], &full.peak_n[0], span.clone());
+    assert!(error < 0.01, "ballast {error} in {window:?}");
+    for i in (0..local.peak_n[0].len()).filter(|i| !span.contains(i)) {
+        assert_eq!(local.peak_n[0][i], before.peak_n[0][i]);
+    }
 }
