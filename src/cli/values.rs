@@ -191,7 +191,7 @@ value_enum!(Integrator {
 
 value_enum!(ForceUpdates {
     ForceUpdates::Local => "local":
-        "After work, passes only over a window around the changed sleepers (docs/settlement.md §7)",
+        "After work, passes only over a window around the changed sleepers (docs/settlement.md §9)",
     ForceUpdates::Full => "full":
         "After work, passes over the whole route: the reference the local updates are measured against",
 });
