@@ -738,6 +738,7 @@ impl Care {
                 index: section,
                 length_m,
                 levels_m: &mut levels,
+                design_m: &sleepers.base_m[a..b],
                 sleepers: &mut sleepers.states[a..b],
                 maintenance: &mut maintenance[section],
             },

@@ -400,13 +400,13 @@ impl LateralChannel {
             .map(|s| self.random_at_sleepers_m[s] + self.shift_m[s])
             .collect();
         let before_mm = metric(&levels) * 1e3;
-        let target_mm = policy
-            .recovery
-            .draw_sd_after_mm(before_mm, rng)
-            .min(before_mm);
+        let target_mm = policy.recovery.draw_sd_after_mm(before_mm, rng);
         let mut lift = vec![0.0; levels.len()];
+        // The liner keeps the section's own line (the alignment has no settled mean to undo).
+        let own_line = levels.clone();
         restore_section(
             &mut levels,
+            &own_line,
             target_mm * 1e-3,
             policy.memory_fraction,
             metric,

@@ -289,6 +289,9 @@ pub struct Section<'a> {
     pub length_m: f64,
     /// Sleeper levels, m, up positive (rail-top elevation at the sleepers).
     pub levels_m: &'a mut [f64],
+    /// The section's design levels at the sleepers, m (the as-built levels, before any
+    /// settlement): the work lifts the track back to their line ([`restore_section`]).
+    pub design_m: &'a [f64],
     /// The sleepers' settlement states, one per level.
     pub sleepers: &'a mut [SleeperState],
     /// The section's maintenance history, updated by the work.
@@ -577,8 +580,8 @@ impl Policy {
     /// and urgent); the loop lifts a speed restriction with
     /// [`SectionMaintenance::lift_restriction`].
     ///
-    /// Tamping: draws SD_after from the recovery model, restores the levels
-    /// ([`restore_section`], with this policy's memory fraction), gives every sleeper of the
+    /// Tamping: draws SD_after from the recovery model, restores the levels to the design
+    /// level ([`restore_section`], with this policy's memory fraction), gives every sleeper of the
     /// section the section's mean lift as Shenton's L, restarts consolidation and raises the deterioration factor
     /// ([`SleeperState::tamp`]). Renewal: restores to the renewal SD with no memory and resets
     /// the sleepers to new track ([`SleeperState::renew`]).
@@ -626,6 +629,7 @@ impl Policy {
         let mut lift_mm = vec![0.0; section.levels_m.len()];
         let restoration = restore_section(
             section.levels_m,
+            section.design_m,
             target_mm * 1e-3,
             memory,
             metric,

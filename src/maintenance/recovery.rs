@@ -53,11 +53,17 @@ impl Recovery {
         }
     }
 
-    /// A random SD after tamping, mm: mean + scatter × N(0, 1), clamped at 0 (a residual so
-    /// negative would make the SD negative; 0 leaves the section on its mean line).
+    /// A random SD after tamping, mm: mean + scatter × N(0, 1), clamped to [0, `sd_before_mm`]
+    /// (a residual so negative would make the SD negative; 0 leaves the section on its line).
+    /// Work does not leave a section rougher than it found it [M]: a linear regression with
+    /// slope below 1 crosses SD_after = SD_before at a / (1 − b) (0.53 mm for the
+    /// Soleimanmeigouni example), below the SDs of the tamped track it was fitted on, and a
+    /// large residual can cross it too; neither is data about work on such track.
     pub fn draw_sd_after_mm<R: Rng + ?Sized>(&self, sd_before_mm: f64, rng: &mut R) -> f64 {
         let residual: f64 = StandardNormal.sample(rng);
-        (self.mean_sd_after_mm(sd_before_mm) + self.scatter_mm() * residual).max(0.0)
+        (self.mean_sd_after_mm(sd_before_mm) + self.scatter_mm() * residual)
+            .min(sd_before_mm)
+            .max(0.0)
     }
 }
 

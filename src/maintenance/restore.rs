@@ -29,24 +29,27 @@ pub struct Restoration {
 /// Restores one section's sleeper levels to the SD `target_sd_m` (trackdet's reading of
 /// docs/settlement.md §10 [M]):
 ///
-/// 1. fit and remove the section's least-squares line (mean and trend): the tamper follows the
-///    longitudinal design, it does not move the section as a whole;
-/// 2. build the post-tamping shape from unit-metric parts: √m × (old deviations) +
-///    √(1 − m) × (fresh residual), with m = `memory_fraction` the share of the post-tamping
-///    variance carried by the pre-tamping shape ("track memory", Audley & Andrews) and the
-///    residual a correlated normal sequence along the sleepers ([`RESIDUAL_CORRELATION`]),
-///    detrended;
+/// 1. the tamper lifts the track back to its design level (Selig & Waters 1994, *Track
+///    Geotechnology and Substructure Management*, on tamping: the track is raised to the
+///    design level, the lift is the raise; Shenton's L is that lift): the new levels
+///    lie about the least-squares line (mean and trend) of `design_m`, the section's design
+///    levels (the loop passes the as-built levels, before any settlement; passing the levels
+///    themselves keeps the section's own line, as the lateral liner does);
+/// 2. build the post-tamping shape from unit-metric parts: √m × (old deviations from the
+///    levels' own line) + √(1 − m) × (fresh residual), with m = `memory_fraction` the share of
+///    the post-tamping variance carried by the pre-tamping shape ("track memory", Audley &
+///    Andrews) and the residual a correlated normal sequence along the sleepers
+///    ([`RESIDUAL_CORRELATION`]), detrended;
 /// 3. scale the shape so the metric of line + shape equals the target (homogeneity gives the
 ///    scale; a bracketed bisection corrects it if the metric is not exactly trend-free);
-/// 4. write the new levels, and into `lift_mm` the lift per sleeper for Shenton's L term:
-///    the level change plus the uniform raise that makes the smallest lift 0 (a tamper only
-///    lifts; the uniform raise itself is not applied to the levels, as ramps at the section
-///    ends blend it out and it does not change the geometry).
+/// 4. write the new levels, and into `lift_mm` the lift per sleeper for Shenton's L term
+///    ([`lifts_mm`]: the level change, raised uniformly where the tamper would have to lower).
 ///
 /// Allocates two scratch vectors (tamping is rare). Errors on fewer than 3 sleepers, a length
 /// mismatch, or non-finite levels or metric values.
 pub fn restore_section<R: Rng + ?Sized>(
     levels_m: &mut [f64],
+    design_m: &[f64],
     target_sd_m: f64,
     memory_fraction: f64,
     metric: SdMetric,
@@ -55,6 +58,7 @@ pub fn restore_section<R: Rng + ?Sized>(
 ) -> Result<Restoration> {
     let count = levels_m.len();
     check_section(count, lift_mm.len(), "lift", target_sd_m)?;
+    check_section(count, design_m.len(), "design level", target_sd_m)?;
     let sd_before_m = finite_metric(metric, levels_m)?;
     let line = Line::fit(levels_m);
     let mut shape: Vec<f64> = (0..count).map(|i| levels_m[i] - line.at(i)).collect();
@@ -83,7 +87,8 @@ pub fn restore_section<R: Rng + ?Sized>(
     for (value, noise) in shape.iter_mut().zip(&residual) {
         *value = keep * *value + fresh * noise;
     }
-    let base: Vec<f64> = (0..count).map(|i| line.at(i)).collect();
+    let design = Line::fit(design_m);
+    let base: Vec<f64> = (0..count).map(|i| design.at(i)).collect();
     let scale = find_scale(&base, &shape, target_sd_m, metric, &mut residual)?;
     for (i, value) in residual.iter_mut().enumerate() {
         *value = base[i] + scale * shape[i];
@@ -98,14 +103,16 @@ pub fn restore_section<R: Rng + ?Sized>(
 }
 
 /// The lift per sleeper of work that takes a section from `before_m` to `after_m` (m), in mm
-/// for Shenton's L term: the level change plus the uniform raise that makes the smallest lift
-/// 0 (a tamper only lifts; the raise itself is not applied to the levels, as ramps at the
-/// section ends blend it out and it does not change the geometry).
+/// for Shenton's L term: the level change, plus, where the work would lower a sleeper, the
+/// uniform raise that makes the smallest lift 0 (a tamper only lifts; the raise itself is not
+/// applied to the levels, as ramps at the section ends blend it out and it does not change
+/// the geometry). Work to the design level on settled track lifts every sleeper, so no raise
+/// is added: the lift is what the track settled since it was last at the design level.
 pub fn lifts_mm(before_m: &[f64], after_m: &[f64], lift_mm: &mut [f64]) {
     for ((lift, before), after) in lift_mm.iter_mut().zip(before_m).zip(after_m) {
         *lift = (after - before) * 1e3;
     }
-    let lowest = lift_mm.iter().copied().fold(f64::INFINITY, f64::min);
+    let lowest = lift_mm.iter().copied().fold(0.0, f64::min);
     for lift in lift_mm.iter_mut() {
         *lift -= lowest;
     }

@@ -156,6 +156,9 @@ fn audley_andrews_draws_have_the_models_mean_and_scatter() {
         recorded_after_days: 0.0,
     });
     assert_eq!(negative.draw_sd_after_mm(2.0, &mut generator), 0.0);
+    // Below the regression's crossing (a / (1 - b) = 0.91 mm) work would leave the section
+    // rougher than it found it: it leaves it as it was.
+    assert_eq!(model.draw_sd_after_mm(0.5, &mut generator), 0.5);
 }
 
 #[test]
@@ -167,6 +170,7 @@ fn restoration_hits_the_target_and_keeps_the_line() {
         let target = 0.6e-3;
         let result = restore_section(
             &mut levels,
+            &before,
             target,
             memory,
             &plain_sd,
@@ -194,12 +198,66 @@ fn restoration_hits_the_target_and_keeps_the_line() {
     }
 }
 
+/// The tamper lifts settled track back to the design level (docs/settlement.md §10): the new
+/// levels lie about the design's line, not about the settled section's own, and the lift is
+/// what the track settled (no uniform raise on top where every sleeper is lifted).
+#[test]
+fn restoration_lifts_settled_track_back_to_the_design_line() {
+    let design = rough_section(12);
+    // Settled by 20 mm in the middle, 5 mm at the ends: a bowl.
+    let settled: Vec<f64> = design
+        .iter()
+        .enumerate()
+        .map(|(i, d)| d - 5e-3 - 15e-3 * (std::f64::consts::PI * i as f64 / 39.0).sin())
+        .collect();
+    let mut levels = settled.clone();
+    let mut lift = vec![0.0; levels.len()];
+    let target = 0.3e-3;
+    restore_section(
+        &mut levels,
+        &design,
+        target,
+        0.0,
+        &detrended_sd,
+        &mut rng(13),
+        &mut lift,
+    )
+    .unwrap();
+    assert!((detrended_sd(&levels) - target).abs() < 1e-9 * target);
+    let (slope, intercept) = least_squares(&design);
+    let (new_slope, new_intercept) = least_squares(&levels);
+    assert!((new_slope - slope).abs() < 1e-12 && (new_intercept - intercept).abs() < 1e-12);
+    for i in 0..levels.len() {
+        assert!((lift[i] - 1e3 * (levels[i] - settled[i])).abs() < 1e-9);
+        assert!(lift[i] > 0.0, "{i}: {}", lift[i]);
+    }
+    // The mean lift is the mean settlement (the design's and the residual's lines have the
+    // mean of the design): 5 mm + 15 mm x the sine's mean over the section.
+    let mean_lift = lift.iter().sum::<f64>() / lift.len() as f64;
+    let settled_mean =
+        1e3 * design.iter().zip(&settled).map(|(d, s)| d - s).sum::<f64>() / design.len() as f64;
+    assert!(
+        (mean_lift - settled_mean).abs() < 1e-9,
+        "{mean_lift} vs {settled_mean}"
+    );
+    assert!(settled_mean > 14.0, "{settled_mean}");
+}
+
 #[test]
 fn full_memory_scales_the_old_shape_and_no_memory_forgets_it() {
     let old = rough_section(3);
     let mut kept = old.clone();
     let mut lift = vec![0.0; old.len()];
-    restore_section(&mut kept, 0.5e-3, 1.0, &plain_sd, &mut rng(4), &mut lift).unwrap();
+    restore_section(
+        &mut kept,
+        &old,
+        0.5e-3,
+        1.0,
+        &plain_sd,
+        &mut rng(4),
+        &mut lift,
+    )
+    .unwrap();
     let deviation = |values: &[f64], line: &[f64], i: usize| values[i] - line[i];
     let (slope, intercept) = least_squares(&old);
     let line: Vec<f64> = (0..old.len())
@@ -218,8 +276,10 @@ fn full_memory_scales_the_old_shape_and_no_memory_forgets_it() {
 
     let mut first = rough_section(5);
     let mut second = rough_section(6);
+    let own = first.clone();
     restore_section(
         &mut first,
+        &own,
         0.5e-3,
         0.0,
         &detrended_sd,
@@ -227,8 +287,10 @@ fn full_memory_scales_the_old_shape_and_no_memory_forgets_it() {
         &mut lift,
     )
     .unwrap();
+    let own = second.clone();
     restore_section(
         &mut second,
+        &own,
         0.5e-3,
         0.0,
         &detrended_sd,
@@ -341,6 +403,7 @@ fn tamping_restores_the_section_sets_lift_and_restarts_consolidation() {
     let policy = base_policy(Trigger::SectionSd { limit_mm: 1.0 });
     let law = Shenton::default();
     let mut levels = rough_section(9);
+    let design = levels.clone();
     let mut sleepers = vec![crate::settlement::SleeperState::default(); levels.len()];
     let load = EffectiveLoad::from_peak(25.0 * TONNE_FORCE_N, 8e4, 8e4, 1e-3).unwrap();
     for sleeper in sleepers.iter_mut() {
@@ -352,6 +415,7 @@ fn tamping_restores_the_section_sets_lift_and_restarts_consolidation() {
         length_m: 10.0,
         index: 3,
         levels_m: &mut levels,
+        design_m: &design,
         sleepers: &mut sleepers,
         maintenance: &mut maintenance,
     };
@@ -393,6 +457,7 @@ fn renewal_restores_new_track() {
         ..base_policy(Trigger::SectionSd { limit_mm: 1.0 })
     };
     let mut levels = rough_section(11);
+    let design = levels.clone();
     let mut sleepers = vec![crate::settlement::SleeperState::new(1.2); levels.len()];
     sleepers.iter_mut().for_each(|s| s.tamp(4.0, 1.3));
     let mut maintenance = SectionMaintenance {
@@ -403,6 +468,7 @@ fn renewal_restores_new_track() {
         length_m: 10.0,
         index: 0,
         levels_m: &mut levels,
+        design_m: &design,
         sleepers: &mut sleepers,
         maintenance: &mut maintenance,
     };
@@ -532,7 +598,17 @@ fn the_fresh_residual_is_correlated_along_the_sleepers() {
     // AR(1) coefficient, not the ~0 of white noise per sleeper.
     let mut levels: Vec<f64> = (0..4000).map(|i| 1e-3 * ((i * 7919) % 13) as f64).collect();
     let mut lift = vec![0.0; levels.len()];
-    restore_section(&mut levels, 1e-3, 0.0, &plain_sd, &mut rng(9), &mut lift).unwrap();
+    let own = levels.clone();
+    restore_section(
+        &mut levels,
+        &own,
+        1e-3,
+        0.0,
+        &plain_sd,
+        &mut rng(9),
+        &mut lift,
+    )
+    .unwrap();
     let mean = levels.iter().sum::<f64>() / levels.len() as f64;
     let var: f64 = levels.iter().map(|v| (v - mean).powi(2)).sum();
     let lag: f64 = levels
@@ -606,8 +682,10 @@ fn retargeting_leaves_the_target_after_the_settlement_and_keeps_the_line() {
     let mut restored = rough_section(5);
     let mut lift = vec![0.0; restored.len()];
     let target = 0.8e-3;
+    let own = restored.clone();
     restore_section(
         &mut restored,
+        &own,
         target,
         0.0,
         &detrended_sd,
