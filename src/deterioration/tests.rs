@@ -1527,6 +1527,84 @@ fn a_tamped_section_settles_into_its_untamped_neighbours_over_the_run_out() {
     );
 }
 
+/// The middle of three 40 m sections on flat track with variable ballast, tamped every half
+/// year (`tampings` times from half a year on) while its neighbours are left untouched, at a
+/// high settlement rate (scale 1.25): the tamping events and the middle section's inspections
+/// (its SD D1 at each half-yearly run, mm).
+fn retamped_middle_section(tampings: usize) -> (Vec<Event>, Vec<f64>) {
+    let profile = flat_profile(120.0, &[]);
+    let mut s = settings(tampings + 1, true);
+    s.section_m = 40.0;
+    s.years_per_cycle = 0.5;
+    s.settlement_scale = 1.25;
+    s.variability = Variability {
+        cov: 0.05,
+        correlation_m: 3.0,
+        ..Variability::default()
+    };
+    s.maintenance = Some(policy(
+        "trigger = { kind = \"section-sd\", limit_mm = 1e3 }\n\
+         recovery = { model = \"audley-andrews\", intercept_mm = 0.1, slope = 0.0, scatter_sd_mm = 0.0 }\n\
+         memory_fraction = 0.0\ninspection_interval_months = 6\nrun_out_m = 10\n",
+    ));
+    s.replay = (1..=tampings)
+        .map(|k| RecordedWork {
+            years: 0.5 * k as f64,
+            section: 1,
+            action: crate::maintenance::Action::Tamp,
+        })
+        .collect();
+    let outcome = timed_run(&profile, &s, 50_000.0);
+    let sds = outcome
+        .inspections
+        .iter()
+        .filter(|i| i.section == 1)
+        .map(|i| i.condition.sd_mm)
+        .collect();
+    let events = outcome
+        .events
+        .into_iter()
+        .filter(|e| e.kind == EventKind::Tamping)
+        .collect();
+    (events, sds)
+}
+
+/// A tamper lifts the track back to its design level (docs/settlement.md §10), so Shenton's L
+/// at each tamping is what the section settled since the last one; on a steady half-yearly
+/// cycle that lift tends to the law's fixed point L* = L_1 / (1 − g), g = scale K_s (A/20) l N^b
+/// the gain of a lift on the next half-year's settlement (< 1): the increments shrink (here
+/// 14.5, 21.4, 25.0, 27.2, 28.5, 29.6 mm), and so does the roughness each half-year leaves
+/// (SD D1 0.70-0.89 mm half a year after each tamping to 0.1 mm). Before, the lift was measured
+/// from the settled section's own line while the run-outs held its ends at the untouched
+/// neighbours' level: the section sank further with each tamping, the lift took in the whole
+/// bowl and grew without bound (0.9, 8.1, 17.9, 30.2, 44.2, 61.5 mm), and the section came back
+/// rougher than it was before each tamping (1.33, 2.75, 4.64, 6.97, 9.63, 13.2 mm).
+#[test]
+fn repeated_tamping_at_a_high_rate_keeps_the_lift_bounded_and_the_section_smooth() {
+    let (events, sds) = retamped_middle_section(6);
+    assert_eq!(events.len(), 6);
+    let lifts: Vec<f64> = events.iter().map(|e| e.mean_lift_mm).collect();
+    // L_2 = L_1 (1 + g): a gain in (0, 1), so a fixed point exists.
+    let gain = lifts[1] / lifts[0] - 1.0;
+    assert!(gain > 0.0 && gain < 1.0, "{lifts:?}");
+    for k in 2..lifts.len() {
+        assert!(
+            lifts[k] - lifts[k - 1] < lifts[k - 1] - lifts[k - 2],
+            "the lift's increments grow: {lifts:?} mm"
+        );
+    }
+    assert!(lifts[5] < 2.5 * lifts[0], "{lifts:?} mm");
+    // The section's SD half a year after each tamping (sds[k + 1] after tamping k) stays near
+    // that after the first: it grows with the lift towards L*, not with the tampings.
+    for k in 1..events.len() {
+        assert!(
+            sds[k + 1] < 1.5 * sds[1],
+            "SD D1 half a year after each tamping: {:?} mm",
+            &sds[1..]
+        );
+    }
+}
+
 /// An emergency speed restriction lasts until the traffic can run over the section at line
 /// speed again: a planned tamping that leaves the unrunnable weld as it was does not end it.
 /// Before, every tamping lifted it, the passes that followed failed again, two more out-of-plan
