@@ -13,16 +13,17 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tangent_n_per_m};
+use super::seat_peaks::SeatPeaks;
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
-    Histories, Integrator, Options, PassResult, SleeperLoads, StepSizes, Summary, TrackLayout,
-    check_contacts, check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue,
-    pass_extent, profile_step_bound, sleeper_grid, step_count, step_size,
-    track_acceleration_between,
+    Histories, Integrator, Options, PassResult, StepSizes, Summary, TrackLayout, check_contacts,
+    check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue, pass_extent,
+    profile_step_bound, sleeper_grid, step_count, step_size, track_acceleration_between,
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
+use crate::track::influence::InfluenceRows;
 use crate::track::lumped::JoinShare;
 use crate::track::{InfluenceLine, LumpedTrack, Track};
 use crate::vehicle::RailModel;
@@ -338,6 +339,7 @@ impl LumpedPass {
         let plan = self.step_plan(geometry, start, dt);
         let mut state = self.initial_state();
         let mut sleepers = sleeper_grid(geometry, self.along.layout.grid(), wheels);
+        let mut peaks = SeatPeaks::new(&sleepers);
         let mut summary = Summary::start(&self.static_loads, dt, steps);
         let mut histories = self
             .record_histories
@@ -360,7 +362,7 @@ impl LumpedPass {
             if let Some(h) = histories.as_mut() {
                 h.push_step(t, x_front, &state.contact);
             }
-            self.sleeper_forces(&mut state, &mut sleepers, &mut summary);
+            self.sleeper_forces(&mut state, &mut peaks);
             let coarse = ratio > plan.explicit_ratio;
             if coarse {
                 self.keep_implicit_terms(&mut state);
@@ -385,7 +387,8 @@ impl LumpedPass {
             taken += 1;
         }
         summary.steps = taken - 1;
-        sleepers.seats_from_ballast();
+        summary.peak_ballast_force_n = peaks.largest_n();
+        peaks.write_into(&mut sleepers);
         sleepers.finish();
         Ok(PassResult {
             summary,
@@ -498,7 +501,9 @@ impl LumpedPass {
             track_force: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
             implicit: vec![ImplicitTerms::default(); wheels],
+            tracks: vec![self.lumped; wheels],
             cursors: vec![Cursor::default(); wheels],
+            reach,
             dynamic_buffer: vec![0.0; span],
             static_buffer: vec![0.0; span],
         }
@@ -518,6 +523,7 @@ impl LumpedPass {
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
             let track = self.lumped_at(x);
+            state.tracks[j] = track;
             state.dampers[j].set_damping(track.damping_n_s_per_m);
             let y = state.y[j];
             let p = hertz_force_n(state.vehicle.current[wheel.dof] - y, g);
@@ -540,23 +546,18 @@ impl LumpedPass {
 
     /// Sleepers: every wheel's track force (and static load) superposed by the influence line,
     /// each sleeper attributed to the nearest axle.
-    fn sleeper_forces(
-        &self,
-        state: &mut LumpedState,
-        sleepers: &mut SleeperLoads,
-        summary: &mut Summary,
-    ) {
+    fn sleeper_forces(&self, state: &mut LumpedState, peaks: &mut SeatPeaks) {
         let grid = self.along.layout.grid();
-        let reach = self.along.reach() as i64;
         let LumpedState {
             axle_x,
             contact,
             track_force,
             dynamic_buffer,
             static_buffer,
+            reach,
             ..
         } = state;
-        let low = grid.floor_index(axle_x[axle_x.len() - 1]) - reach;
+        let low = grid.floor_index(axle_x[axle_x.len() - 1]) - *reach;
         dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
         static_buffer.iter_mut().for_each(|value| *value = 0.0);
         for ((&x, &force), &reference) in axle_x
@@ -599,31 +600,15 @@ impl LumpedPass {
                 }
                 continue;
             };
-            let end = start + width;
-            for ((dynamic, fixed), (&a, &b)) in dynamic_buffer[start..end]
-                .iter_mut()
-                .zip(&mut static_buffer[start..end])
-                .zip(rows.low.iter().zip(rows.high))
-            {
-                let weight = rows.weight(a, b);
-                *dynamic += weight * force;
-                *fixed += weight * reference;
-            }
+            spread(
+                &mut dynamic_buffer[start..start + width],
+                &mut static_buffer[start..start + width],
+                &rows,
+                force,
+                reference,
+            );
         }
-        // Slots run from the rear (x rising) and axles from the front, so the nearest axle
-        // only moves forward along the sweep: the same axle as `nearest_axle`, which the
-        // midpoints decide, without a search per slot.
-        let mut axle = axle_x.len() - 1;
-        sleepers.record_equal_seats(low, dynamic_buffer, static_buffer, contact, |index| {
-            axle = nearest_axle_from(axle, grid.x_m(index), axle_x);
-            axle
-        });
-        summary.peak_ballast_force_n =
-            dynamic_buffer
-                .iter()
-                .fold(summary.peak_ballast_force_n, |peak, &force| {
-                    if force > peak { force } else { peak }
-                });
+        peaks.record(grid, low, dynamic_buffer, static_buffer, contact, axle_x);
     }
 
     /// Before a coarse step: what [`LumpedPass::implicit_contact`] needs of the instants T and
@@ -640,8 +625,7 @@ impl LumpedPass {
                 compression_difference_m: compression_previous - 2.0 * compression,
                 track_difference_m: y_previous - 2.0 * y,
                 track_previous_m: y_previous,
-                damper_force_n: state.track_force[j]
-                    - self.lumped_at(state.axle_x[j]).stiffness_n_per_m * y,
+                damper_force_n: state.track_force[j] - state.tracks[j].stiffness_n_per_m * y,
             };
         }
     }
@@ -651,7 +635,7 @@ impl LumpedPass {
     /// lumped track under it and the terms kept before the step.
     fn implicit_contact(&self, state: &mut LumpedState, steps: StepSizes) {
         for (j, wheel) in self.model.wheels.iter().enumerate() {
-            let track = self.lumped_at(state.axle_x[j]);
+            let track = state.tracks[j];
             let (z, y) = implicit_contact_step(
                 ContactSubsystem {
                     wheel_mass_kg: self.model.dofs[wheel.dof].inertia,
@@ -673,7 +657,7 @@ impl LumpedPass {
     /// each wheel).
     fn advance_track(&self, state: &mut LumpedState, steps: StepSizes) {
         for j in 0..state.y.len() {
-            let mass = self.lumped_at(state.axle_x[j]).mass_kg;
+            let mass = state.tracks[j].mass_kg;
             let next = steps.central_difference(
                 state.y[j],
                 state.y_previous[j],
@@ -683,6 +667,27 @@ impl LumpedPass {
             state.y_previous[j] = state.y[j];
             state.y[j] = next;
         }
+    }
+}
+
+/// One wheel's track force `force` and static load `reference` added to the slots of its
+/// line's sleepers, weighted by the line's `rows`. Slices in arguments, so that the compiler
+/// knows they do not overlap.
+#[inline]
+fn spread(
+    dynamic: &mut [f64],
+    fixed: &mut [f64],
+    rows: &InfluenceRows,
+    force: f64,
+    reference: f64,
+) {
+    let n = rows.low.len();
+    let (dynamic, fixed) = (&mut dynamic[..n], &mut fixed[..n]);
+    let (low, high) = (&rows.low[..n], &rows.high[..n]);
+    for k in 0..n {
+        let weight = rows.weight(low[k], high[k]);
+        dynamic[k] += weight * force;
+        fixed[k] += weight * reference;
     }
 }
 
@@ -864,22 +869,16 @@ struct LumpedState {
     axle_x: Vec<f64>,
     /// Per wheel: the instants T and T-1 kept for a coarse step's implicit correction.
     implicit: Vec<ImplicitTerms>,
+    /// Per wheel: the lumped track under it at this instant ([`LumpedPass::lumped_at`]).
+    tracks: Vec<LumpedTrack>,
     /// Each wheel's place in the geometry (it only moves forward).
     cursors: Vec<Cursor>,
+    /// Ground sleepers on each side of a wheel that its influence line reaches
+    /// ([`Along::reach`]).
+    reach: i64,
     /// Dynamic and static sleeper forces around the vehicle.
     dynamic_buffer: Vec<f64>,
     static_buffer: Vec<f64>,
-}
-
-/// The axle nearest to `x_m` given the nearest axle `axle` of a sleeper behind it: step
-/// forward past every midpoint to the next axle that `x_m` has reached (the rule of
-/// `nearest_axle`, whose midpoints fall from front to rear).
-#[inline]
-fn nearest_axle_from(mut axle: usize, x_m: f64, axle_x: &[f64]) -> usize {
-    while axle > 0 && x_m >= 0.5 * (axle_x[axle - 1] + axle_x[axle]) {
-        axle -= 1;
-    }
-    axle
 }
 
 /// Time for the contact modes of `model` on `track` to ring down by [`RING_DOWN_DECADES`]:
@@ -1007,25 +1006,6 @@ fn highest_rates(model: &RailModel, track: &LumpedTrack, loads: &[f64]) -> (f64,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::nearest_axle;
-
-    #[test]
-    fn the_sweep_finds_the_nearest_axle_of_every_sleeper() {
-        // Bogie wagon axles (front to rear) and sleepers rising through and beyond them.
-        let axle_x = [30.0, 28.2, 18.8, 17.0];
-        let mut axle = axle_x.len() - 1;
-        for k in 0..400 {
-            let x = 10.0 + 0.07 * k as f64;
-            axle = nearest_axle_from(axle, x, &axle_x);
-            assert_eq!(axle, nearest_axle(x, &axle_x), "x = {x}");
-        }
-        // Exactly at a midpoint the axle in front is taken, as by the search.
-        let middle = 0.5 * (axle_x[1] + axle_x[2]);
-        assert_eq!(
-            nearest_axle_from(3, middle, &axle_x),
-            nearest_axle(middle, &axle_x)
-        );
-    }
 
     /// A wheel of 1200 kg on a lumped track (250 kg, 1e8 N/m, 1e5 N s/m) over a linear
     /// contact spring of 2.5e9 N/m: a contact mode near 540 Hz.

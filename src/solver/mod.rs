@@ -22,6 +22,7 @@ pub mod lateral;
 pub mod lateral_modes;
 pub mod layout;
 pub mod lumped;
+mod seat_peaks;
 pub mod statics;
 pub mod vehicle_state;
 
@@ -615,57 +616,6 @@ impl SleeperLoads {
         }
     }
 
-    /// [`SleeperLoads::record`] for one instant of a solver whose rail-seat and ballast forces
-    /// are equal (the lumped track, no sleeper mass), over the slots of grid indices `low..`:
-    /// slot k carries `forces[k]` and the static `statics[k]`, attributed to the axle
-    /// `axle_at(index)` (called for the slots on the grid, in rising order) with that axle's
-    /// wheel force from `wheel_n`. Only the ballast peaks are raised;
-    /// [`SleeperLoads::seats_from_ballast`] copies them to the rail seats after the pass
-    /// (the same values as recording both).
-    #[inline]
-    pub(crate) fn record_equal_seats(
-        &mut self,
-        low: i64,
-        forces: &[f64],
-        statics: &[f64],
-        wheel_n: &[f64],
-        mut axle_at: impl FnMut(i64) -> usize,
-    ) {
-        let slots = forces.len() as i64;
-        let from = (self.first_index - low).clamp(0, slots);
-        let to = (self.first_index + self.x_m.len() as i64 - low).clamp(from, slots);
-        let (from, to) = (from as usize, to as usize);
-        if from == to {
-            return;
-        }
-        let local = (low + from as i64 - self.first_index).max(0) as usize;
-        let rows = to - from;
-        let axles = self.axles;
-        let span = local * axles..(local + rows) * axles;
-        let peaks = self.peak_ballast_n[span.clone()]
-            .chunks_exact_mut(axles)
-            .zip(self.static_n[span.clone()].chunks_exact_mut(axles))
-            .zip(self.peak_wheel_n[span].chunks_exact_mut(axles))
-            .zip(&mut self.min_rail_seat_n[local..local + rows]);
-        let values = forces[from..to].iter().zip(&statics[from..to]);
-        for (slot, ((((ballast, fixed), wheel), minimum), (&force, &reference))) in
-            (from..to).zip(peaks.zip(values))
-        {
-            let axle = axle_at(low + slot as i64);
-            raise(&mut ballast[axle], force);
-            raise(&mut fixed[axle], reference);
-            raise(&mut wheel[axle], wheel_n[axle]);
-            if force < *minimum {
-                *minimum = force;
-            }
-        }
-    }
-
-    /// The rail-seat peaks of a solver that recorded with [`SleeperLoads::record_equal_seats`].
-    pub(crate) fn seats_from_ballast(&mut self) {
-        self.peak_rail_seat_n.clone_from(&self.peak_ballast_n);
-    }
-
     /// Peak over axles of sleeper `s` for one of the per-axle arrays.
     pub fn max_over_axles(&self, values: &[f64], s: usize) -> f64 {
         values[s * self.axles..(s + 1) * self.axles]
@@ -702,7 +652,8 @@ fn raise(peak: &mut f64, value: f64) {
 }
 
 /// Index of the axle nearest to `x_m`, given the axle positions from the front (decreasing x):
-/// the definition the lumped solver's sweep over sleepers is checked against.
+/// the definition the lumped solver's runs of sleepers by axle (`seat_peaks`) are checked
+/// against.
 #[cfg(test)]
 pub(crate) fn nearest_axle(x_m: f64, axle_x: &[f64]) -> usize {
     let mut best = 0;
@@ -828,45 +779,6 @@ mod tests {
         }
         // Without damping the undamped limit xi_0/ω.
         assert!((damped_stability_limit(2.0, 0.0, 1.61) - 0.805).abs() < 1e-12);
-    }
-
-    #[test]
-    fn recording_equal_seats_gives_the_loads_of_recording_each_slot() {
-        // Five sleepers from grid index 10, two axles; the slots run from 8 to 17, past both
-        // ends of the grid, over three instants.
-        let empty = SleeperLoads {
-            x_m: (10..15).map(|i| 0.6 * i as f64).collect(),
-            first_index: 10,
-            axles: 2,
-            peak_rail_seat_n: vec![f64::NEG_INFINITY; 10],
-            peak_ballast_n: vec![f64::NEG_INFINITY; 10],
-            static_n: vec![f64::NEG_INFINITY; 10],
-            min_rail_seat_n: vec![f64::INFINITY; 5],
-            peak_wheel_n: vec![f64::NEG_INFINITY; 10],
-        };
-        let (mut a, mut b) = (empty.clone(), empty);
-        for instant in 0..3 {
-            let low = 8 + instant;
-            let forces: Vec<f64> = (0..10)
-                .map(|k| ((k * 7 + instant) % 5) as f64 - 1.0)
-                .collect();
-            let statics: Vec<f64> = (0..10).map(|k| (k % 3) as f64).collect();
-            let wheel = [100.0 + instant as f64, 90.0 - instant as f64];
-            let axle = |index: i64| usize::from(index < 12 + instant);
-            a.record_equal_seats(low, &forces, &statics, &wheel, axle);
-            for (k, (&force, &reference)) in forces.iter().zip(&statics).enumerate() {
-                let index = low + k as i64;
-                let j = axle(index);
-                b.record(index, j, force, force, reference, wheel[j]);
-            }
-        }
-        a.seats_from_ballast();
-        assert_eq!(a, b);
-        // A span wholly off the grid records nothing.
-        let before = a.clone();
-        a.record_equal_seats(40, &[1e9; 4], &[1e9; 4], &[1e9, 1e9], |_| 0);
-        a.record_equal_seats(-40, &[1e9; 4], &[1e9; 4], &[1e9, 1e9], |_| 0);
-        assert_eq!(a, before);
     }
 
     #[test]
