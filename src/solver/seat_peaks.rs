@@ -125,7 +125,7 @@ impl SeatPeaks {
         for &force in forces[..from].iter().chain(&forces[to..]) {
             raise(&mut self.largest, force);
         }
-        for axle in 0..self.axles {
+        for (axle, &wheel) in wheel_n[..self.axles].iter().enumerate() {
             // Axle `axle` holds slots bounds[axle + 1]..bounds[axle] (the rear axle the first).
             let start = self.bounds[axle + 1].max(from);
             let end = self.bounds[axle].min(to).max(start);
@@ -141,7 +141,7 @@ impl SeatPeaks {
                 &mut self.minimum[local..local + n],
                 &forces[start..end],
                 &statics[start..end],
-                wheel_n[axle],
+                wheel,
             );
         }
     }
