@@ -316,8 +316,9 @@ pub fn all(run: &Run, axis: TimeAxis) -> Result<Vec<(&'static str, Chart)>> {
 
 /// A run of a calibrated scenario (`trackdet calibrate`): the recorded route-mean section SD
 /// (the history named in `[calibration]`, read again and checked against the sections)
-/// against the calibrated policy's SD D1 fan, in years (the record's time axis). `None` for
-/// other runs.
+/// against the calibrated policy's SD D1 fan at its inspections (what a recording car measures,
+/// before the decision; the cycle ends for runs without inspections), in years (the record's
+/// time axis). `None` for other runs.
 pub fn calibration(run: &Run) -> Result<Option<Chart>> {
     let Some(record) = &run.scenario.calibration else {
         return Ok(None);
@@ -342,7 +343,12 @@ pub fn calibration(run: &Run) -> Result<Option<Chart>> {
             _ => runs.push((r.years, r.sd_d1_mm, 1.0)),
         }
     }
-    let mut chart = sd_fan(run, &super::tables::route_sd(run)?, TimeAxis::Years);
+    // The record is of recording runs: the forecast's own inspections where it has them.
+    let forecast = match super::tables::route_sd_at_inspections(run)? {
+        Some(table) => table,
+        None => super::tables::route_sd(run)?,
+    };
+    let mut chart = sd_fan(run, &forecast, TimeAxis::Years);
     chart.series.retain(|s| s.label.starts_with(&record.policy));
     chart.title = format!(
         "{}: recorded SD D1 against the calibrated forecast ({})",

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use super::run::Run;
 use crate::engine::percentile;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::maintenance::CostKind;
 use crate::output::{Column, Table};
 
@@ -173,6 +173,64 @@ pub fn route_sd(run: &Run) -> Result<Table> {
     route_mean(run, &cycles, cycles.sd, "route_sd_d1")
 }
 
+/// The route-mean SD D1 at each inspection, as the recording car measured it (before that
+/// inspection's decision), for runs with `inspections.parquet` (`None` otherwise): `policy`,
+/// `inspection` (1 the first), `years`, `mgt`, `route_sd_d1_{mean,p10,p50,p90}_mm` over
+/// realisations of the length-weighted mean over sections. A record of recording runs compares
+/// with this, not with the cycle ends, which come after the decisions.
+pub fn route_sd_at_inspections(run: &Run) -> Result<Option<Table>> {
+    let Some(table) = &run.inspections else {
+        return Ok(None);
+    };
+    let f = "inspections.parquet";
+    let section = run.column(table, f, "section", Table::i64s)?;
+    let years = run.column(table, f, "years", Table::f64s)?;
+    let policy = run.column(table, f, "policy", Table::strs)?;
+    // Section lengths from the cycles (the inspections do not repeat them).
+    let cycles = Cycles::of(run)?;
+    let mut lengths: BTreeMap<i64, f64> = BTreeMap::new();
+    for (k, s) in cycles.section.iter().enumerate() {
+        lengths.insert(*s, cycles.end[k] - cycles.start[k]);
+    }
+    let length_m = section
+        .iter()
+        .map(|s| {
+            lengths.get(s).copied().ok_or_else(|| {
+                Error::input(format!(
+                    "{}: section {s} is not in cycles.parquet",
+                    run.dir.join(f).display()
+                ))
+            })
+        })
+        .collect::<Result<Vec<f64>>>()?;
+    // Each policy's inspections numbered in time order (the clock is the policy's).
+    let mut times: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    for (p, y) in policy.iter().zip(years) {
+        times.entry(p.as_str()).or_default().push(*y);
+    }
+    for list in times.values_mut() {
+        list.sort_by(f64::total_cmp);
+        list.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    }
+    let point: Vec<i64> = policy
+        .iter()
+        .zip(years)
+        .map(|(p, y)| times[p.as_str()].partition_point(|t| *t < y - 1e-9) as i64 + 1)
+        .collect();
+    let points = Points {
+        point_name: "inspection",
+        policy,
+        realisation: run.column(table, f, "realisation", Table::i64s)?,
+        point: &point,
+        length_m,
+        years,
+        mgt: run.column(table, f, "mgt", Table::f64s)?,
+    };
+    let sd = run.column(table, f, "sd_d1_mm", Table::f64s)?;
+    let table = route_mean_by(run, &points, sd, "route_sd_d1", &vec![0; sd.len()])?;
+    Ok(Some(name_groups(table, None)))
+}
+
 /// The route-mean alignment SD D1 per cycle, for runs with the lateral channel (`None`
 /// otherwise): as [`route_sd`] with `route_sd_lateral_d1_{mean,p10,p50,p90}_mm`.
 pub fn route_lateral_sd(run: &Run) -> Result<Option<Table>> {
@@ -197,13 +255,15 @@ pub fn route_sd_by_segment(run: &Run) -> Result<Option<Table>> {
         .iter()
         .map(|s| labels.iter().position(|l| l == s).unwrap_or(0))
         .collect();
-    let table = route_mean_by(run, &cycles, cycles.sd, "route_sd_d1", &group)?;
+    let points = Points::of_cycles(&cycles);
+    let table = route_mean_by(run, &points, cycles.sd, "route_sd_d1", &group)?;
     Ok(Some(name_groups(table, Some(&labels))))
 }
 
 /// Per (policy, cycle): spread over realisations of the length-weighted section mean of `values` (mm).
 fn route_mean(run: &Run, cycles: &Cycles, values: &[f64], stem: &str) -> Result<Table> {
-    let table = route_mean_by(run, cycles, values, stem, &vec![0; values.len()])?;
+    let points = Points::of_cycles(cycles);
+    let table = route_mean_by(run, &points, values, stem, &vec![0; values.len()])?;
     Ok(name_groups(table, None))
 }
 
@@ -231,26 +291,26 @@ type GroupKey = (usize, usize, i64);
 /// column after `policy`.
 fn route_mean_by(
     run: &Run,
-    cycles: &Cycles,
+    points: &Points,
     values: &[f64],
     stem: &str,
     group: &[usize],
 ) -> Result<Table> {
     let order = policy_index(run);
-    // (policy, group, cycle) -> realisation -> (sum, n); and the cycle's years and mgt.
+    // (policy, group, point) -> realisation -> (sum, n); and the point's years and mgt.
     let mut sums: BTreeMap<GroupKey, BTreeMap<i64, (f64, f64)>> = BTreeMap::new();
     let mut times: BTreeMap<GroupKey, (f64, f64)> = BTreeMap::new();
     for (row, value) in values.iter().enumerate() {
-        let key = (order(&cycles.policy[row]), group[row], cycles.cycle[row]);
+        let key = (order(&points.policy[row]), group[row], points.point[row]);
         let entry = sums
             .entry(key)
             .or_default()
-            .entry(cycles.realisation[row])
+            .entry(points.realisation[row])
             .or_default();
-        let length = cycles.end[row] - cycles.start[row];
+        let length = points.length_m[row];
         entry.0 += length * value;
         entry.1 += length;
-        times.insert(key, (cycles.years[row], cycles.mgt[row]));
+        times.insert(key, (points.years[row], points.mgt[row]));
     }
     let names = run.policies();
     let (mut policy, mut groups, mut cycle, mut years, mut mgt, mut stats) =
@@ -266,11 +326,44 @@ fn route_mean_by(
     let mut table = Table::new()
         .with("policy", Column::Str(policy))
         .with("group", Column::I64(groups))
-        .with("cycle", Column::I64(cycle))
+        .with(points.point_name, Column::I64(cycle))
         .with("years", Column::F64(years))
         .with("mgt", Column::F64(mgt));
     push_spread(&mut table, stem, "_mm", &stats);
     Ok(table)
+}
+
+/// The rows a route mean is taken over: per row (a section at a time point) its policy,
+/// realisation, time point (`point_name`: a cycle or an inspection), section length, years
+/// and MGT.
+struct Points<'a> {
+    point_name: &'static str,
+    policy: &'a [String],
+    realisation: &'a [i64],
+    point: &'a [i64],
+    length_m: Vec<f64>,
+    years: &'a [f64],
+    mgt: &'a [f64],
+}
+
+impl<'a> Points<'a> {
+    /// The rows of `cycles.parquet`, one time point per cycle.
+    fn of_cycles(cycles: &Cycles<'a>) -> Points<'a> {
+        Points {
+            point_name: "cycle",
+            policy: cycles.policy,
+            realisation: cycles.realisation,
+            point: cycles.cycle,
+            length_m: cycles
+                .end
+                .iter()
+                .zip(cycles.start)
+                .map(|(e, s)| e - s)
+                .collect(),
+            years: cycles.years,
+            mgt: cycles.mgt,
+        }
+    }
 }
 
 /// Peak ballast force along the route: `policy`, `section`, `start_m`, `end_m`,
@@ -511,7 +604,95 @@ pub fn cost_npv(run: &Run) -> Result<Option<Table>> {
 
 #[cfg(test)]
 mod tests {
-    use super::spread;
+    use super::{route_sd_at_inspections, spread};
+    use crate::output::{Column, Table};
+    use crate::planner::run::Run;
+    use crate::scenario::Scenario;
+
+    /// A run of the default scenario's first policy: two sections (200 m and a 100 m last one),
+    /// two realisations, the cycles' rows at the cycle ends and the inspections' between.
+    fn inspected_run() -> Run {
+        let (scenario, _) = Scenario::example("default").unwrap();
+        let policy = scenario.policies[0].name.clone();
+        let strs = |n: usize| Column::Str(vec![policy.clone(); n]);
+        // cycles: realisation, section, years; sd after the decisions.
+        let cycle_rows = [(0, 0, 2.0), (0, 1, 2.0), (1, 0, 2.0), (1, 1, 2.0)];
+        let cycles = Table::new()
+            .with("policy", strs(4))
+            .with(
+                "realisation",
+                Column::I64(cycle_rows.iter().map(|r| r.0).collect()),
+            )
+            .with("cycle", Column::I64(vec![1; 4]))
+            .with(
+                "section",
+                Column::I64(cycle_rows.iter().map(|r| r.1).collect()),
+            )
+            .with("years", Column::F64(vec![2.0; 4]))
+            .with("mgt", Column::F64(vec![40.0; 4]))
+            .with("start_m", Column::F64(vec![0.0, 200.0, 0.0, 200.0]))
+            .with("end_m", Column::F64(vec![200.0, 300.0, 200.0, 300.0]))
+            .with("sd_d1_mm", Column::F64(vec![0.5; 4]))
+            .with("peak_ballast_force_kn", Column::F64(vec![70.0; 4]));
+        // inspections at 1 and 2 years, rows out of time order.
+        let rows = [
+            (1, 1, 2.0, 1.6),
+            (0, 0, 1.0, 1.0),
+            (0, 1, 1.0, 1.3),
+            (1, 0, 1.0, 1.1),
+            (1, 1, 1.0, 1.4),
+            (0, 0, 2.0, 1.5),
+            (0, 1, 2.0, 1.8),
+            (1, 0, 2.0, 1.2),
+        ];
+        let inspections = Table::new()
+            .with("policy", strs(rows.len()))
+            .with(
+                "realisation",
+                Column::I64(rows.iter().map(|r| r.0).collect()),
+            )
+            .with("years", Column::F64(rows.iter().map(|r| r.2).collect()))
+            .with(
+                "mgt",
+                Column::F64(rows.iter().map(|r| 20.0 * r.2).collect()),
+            )
+            .with("section", Column::I64(rows.iter().map(|r| r.1).collect()))
+            .with("sd_d1_mm", Column::F64(rows.iter().map(|r| r.3).collect()));
+        Run {
+            dir: "run".into(),
+            scenario,
+            cycles,
+            events: Table::new(),
+            summary: Table::new(),
+            spectra: None,
+            inspections: Some(inspections),
+            costs: None,
+        }
+    }
+
+    /// The fan a record of recording runs is compared with: per inspection, the spread over
+    /// realisations of the length-weighted route mean of the measured section SDs (not the
+    /// cycle ends, after the decisions).
+    #[test]
+    fn the_route_sd_at_inspections_is_the_length_weighted_mean_of_what_was_measured() {
+        let table = route_sd_at_inspections(&inspected_run()).unwrap().unwrap();
+        assert_eq!(table.i64s("inspection").unwrap(), &[1, 2]);
+        assert_eq!(table.f64s("years").unwrap(), &[1.0, 2.0]);
+        assert_eq!(table.f64s("mgt").unwrap(), &[20.0, 40.0]);
+        let mean = table.f64s("route_sd_d1_mean_mm").unwrap();
+        // (200 sd0 + 100 sd1) / 300 per realisation, then the mean over the two.
+        let route = |a: f64, b: f64| (200.0 * a + 100.0 * b) / 300.0;
+        let expected = [
+            0.5 * (route(1.0, 1.3) + route(1.1, 1.4)),
+            0.5 * (route(1.5, 1.8) + route(1.2, 1.6)),
+        ];
+        for (got, want) in mean.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-12, "{mean:?} against {expected:?}");
+        }
+        let mut old = inspected_run();
+        old.inspections = None;
+        assert!(route_sd_at_inspections(&old).unwrap().is_none());
+    }
 
     #[test]
     fn spread_uses_type_7_percentiles() {
