@@ -1645,14 +1645,20 @@ fn an_emergency_restriction_lasts_in_one_piece_through_work_that_cannot_end_it()
     );
 }
 
-/// A tamping of the middle of three 40 m sections on flat track with variable ballast, 180 days
-/// after the start, and the section 60 days later: (its sleeper SD D1 then, the recovery
-/// model's SD after for the SD before), mm. The Soleimanmeigouni regression without scatter,
-/// read `days` after the work.
+/// The cycle (of 60 days) at whose end [`recorded_tamping`] tamps: late enough that the
+/// section's SD before (1.00 mm) lies above the regression's crossing of SD_after = SD_before
+/// (0.269 / (1 − 0.49) = 0.53 mm), so the model's SD after is not capped at the SD before, and
+/// that the SD the 60 days' settlement alone leaves (0.53 mm, of a mean 18 mm) stays below it.
+const TAMPED_CYCLE: usize = 24;
+
+/// A tamping of the middle of three 40 m sections on flat track with variable ballast,
+/// `TAMPED_CYCLE` × 60 days after the start, and the section 60 days later: (its sleeper SD D1
+/// then, the recovery model's SD after for the SD before), mm. The Soleimanmeigouni regression
+/// without scatter (capped at the SD before, as the loop draws it), read `days` after the work.
 fn recorded_tamping(days: f64) -> (f64, f64) {
     let profile = flat_profile(120.0, &[]);
     let delay_years = 60.0 / crate::maintenance::DAYS_PER_YEAR;
-    let mut s = settings(4, true);
+    let mut s = settings(TAMPED_CYCLE + 1, true);
     s.section_m = 40.0;
     s.years_per_cycle = delay_years;
     s.variability = Variability {
@@ -1669,7 +1675,7 @@ fn recorded_tamping(days: f64) -> (f64, f64) {
     // middle section's ends digs into it (run_out_m = 0).
     s.replay = (0..3)
         .map(|section| RecordedWork {
-            years: 3.0 * delay_years,
+            years: TAMPED_CYCLE as f64 * delay_years,
             section,
             action: crate::maintenance::Action::Tamp,
         })
@@ -1680,7 +1686,12 @@ fn recorded_tamping(days: f64) -> (f64, f64) {
         .iter()
         .find(|e| e.kind == EventKind::Tamping && e.section == 1)
         .unwrap();
-    let target_mm = 0.269 + 0.49 * tamping.sd_before_mm;
+    let target_mm = (0.269 + 0.49 * tamping.sd_before_mm).min(tamping.sd_before_mm);
+    assert!(
+        target_mm < tamping.sd_before_mm,
+        "the cap binds: SD before {} mm",
+        tamping.sd_before_mm
+    );
     // Flat track: a sleeper's level is minus its settlement. Section 1 holds the sleepers on
     // samples 400..800 (0.1 m).
     let x = &outcome.sleeper_x_m;
@@ -1693,14 +1704,16 @@ fn recorded_tamping(days: f64) -> (f64, f64) {
 
 /// The recovery model's SD after is what the recording car found at its first run after the
 /// work, which already holds the rapid settlement after tamping (docs/settlement.md §10):
-/// with `recorded_after_days` the section has the model's SD at that recording. Applied at the
-/// work (0 days, as before) the loop's own settlement of those 60 days comes on top of it.
-/// Since the tamper lifts to the design level (Shenton's L the whole half-year's settlement,
-/// 9 mm here) the recording finds 0.40 mm for the model's 0.46 mm (within 2 % when L was the
-/// raise to the highest sleeper, about 1 mm): the re-targeting's prediction of the 60 days
-/// misses by 13 % at that lift, for a reason not yet found (a third pass does not change it;
-/// with one section tamped and 10 m run-outs it finds 0.33 mm), as applied at the work it
-/// overshoots (0.52 mm): open, see docs/settlement.md §10.
+/// with `recorded_after_days` the section has the model's SD at that recording (0.773 mm for
+/// 0.759 mm: the second of the re-targeting's two passes reads the forces of the first one's
+/// levels, not its own, docs/settlement.md §10). Applied at the work (0 days, as
+/// before) the loop's own settlement of those 60 days comes on top of it. The fixture once
+/// tamped after 3 cycles: an SD before of 0.39 mm, below the regression's crossing (0.53 mm),
+/// so the loop capped the model's 0.46 mm at 0.39 mm (work does not roughen track) while the
+/// test compared with 0.46 mm, and the 60 days' settlement at the design-level lift (12 mm
+/// lift, 14 mm settled) alone left 0.40 mm: the re-targeting left the section on its line and the recording found
+/// the settlement's own roughness. The prediction of the 60 days was exact (every sleeper's
+/// predicted drop equal to the loop's).
 #[test]
 fn a_recovery_recorded_after_the_work_is_met_at_its_recording() {
     let (recorded_mm, target_mm) = recorded_tamping(60.0);
@@ -1708,7 +1721,7 @@ fn a_recovery_recorded_after_the_work_is_met_at_its_recording() {
     assert_eq!(target_mm, at_work_target_mm);
     let error_mm = recorded_mm - target_mm;
     assert!(
-        error_mm.abs() < 0.15 * target_mm,
+        error_mm.abs() < 0.02 * target_mm,
         "{recorded_mm} mm at the recording for {target_mm} mm"
     );
     assert!(
