@@ -1962,6 +1962,23 @@ impl LocalFixture {
         (forces, parts)
     }
 
+    /// The local update of `parts` over `windows` on the current geometry: merged forces.
+    fn local(&self, parts: &Parts, windows: &[Window]) -> CycleForces {
+        let vertical = self.vertical();
+        let (forces, _) = local_forces(
+            &self.profile,
+            &vertical,
+            &self.passes,
+            &self.sleepers,
+            &self.ranges,
+            &self.settings,
+            parts,
+            windows,
+        )
+        .unwrap();
+        forces
+    }
+
     /// Tamps `sections` back to the design level.
     fn tamp(&mut self, sections: &[usize]) -> Vec<usize> {
         let before = self.sleepers.change_m.clone();
@@ -1990,19 +2007,8 @@ fn a_local_update_gives_the_full_updates_forces_in_its_windows_and_keeps_the_res
     let windows = update_windows(fixture.route(), &fixture.sleepers, &changed).unwrap();
     assert_eq!(windows.len(), 2, "{windows:?}");
     let (full, _) = fixture.full();
-    let vertical = fixture.vertical();
     let f = &fixture;
-    let (local, _) = local_forces(
-        &f.profile,
-        &vertical,
-        &f.passes,
-        &f.sleepers,
-        &f.ranges,
-        &f.settings,
-        &parts,
-        &windows,
-    )
-    .unwrap();
+    let local = fixture.local(&parts, &windows);
     let inside = |s: usize| windows.iter().any(|w| w.sleepers.contains(&s));
     assert!(changed.iter().all(|&s| inside(s)));
     let sleepers = f.sleepers.x_m.len();
@@ -2214,19 +2220,7 @@ fn a_local_update_on_the_beam_track_gives_the_full_updates_forces_in_its_window(
     let changed = fixture.tamp(&[3]);
     let windows = update_windows(fixture.route(), &fixture.sleepers, &changed).unwrap();
     let (full, _) = fixture.full();
-    let vertical = fixture.vertical();
-    let f = &fixture;
-    let (local, _) = local_forces(
-        &f.profile,
-        &vertical,
-        &f.passes,
-        &f.sleepers,
-        &f.ranges,
-        &f.settings,
-        &parts,
-        &windows,
-    )
-    .unwrap();
+    let local = fixture.local(&parts, &windows);
     let [window] = &windows[..] else {
         panic!("{windows:?}")
     };

@@ -576,19 +576,30 @@ pub(crate) fn sleeper_grid(geometry: &Geometry, grid: &SleeperGrid, axles: usize
     let first = grid.ceil_index(geometry.start_m());
     let last = grid.floor_index(geometry.end_m());
     let count = (last - first + 1).max(0) as usize;
-    SleeperLoads {
-        x_m: (0..count).map(|k| grid.x_m(first + k as i64)).collect(),
-        first_index: first,
-        axles,
-        peak_rail_seat_n: vec![f64::NEG_INFINITY; count * axles],
-        peak_ballast_n: vec![f64::NEG_INFINITY; count * axles],
-        static_n: vec![f64::NEG_INFINITY; count * axles],
-        min_rail_seat_n: vec![f64::INFINITY; count],
-        peak_wheel_n: vec![f64::NEG_INFINITY; count * axles],
-    }
+    SleeperLoads::empty(grid, first, count, axles)
 }
 
 impl SleeperLoads {
+    /// No forces yet on the `count` sleepers of `grid` from ground index `first`, `axles` per
+    /// sleeper.
+    pub(crate) fn empty(
+        grid: &SleeperGrid,
+        first: i64,
+        count: usize,
+        axles: usize,
+    ) -> SleeperLoads {
+        SleeperLoads {
+            x_m: (0..count).map(|k| grid.x_m(first + k as i64)).collect(),
+            first_index: first,
+            axles,
+            peak_rail_seat_n: vec![f64::NEG_INFINITY; count * axles],
+            peak_ballast_n: vec![f64::NEG_INFINITY; count * axles],
+            static_n: vec![f64::NEG_INFINITY; count * axles],
+            min_rail_seat_n: vec![f64::INFINITY; count],
+            peak_wheel_n: vec![f64::NEG_INFINITY; count * axles],
+        }
+    }
+
     /// Records forces at sleeper `index` (track grid) attributed to `axle`, with that axle's
     /// wheel/rail force `wheel`.
     #[inline]

@@ -210,28 +210,13 @@ mod tests {
     use crate::solver::nearest_axle;
     use crate::track::Track;
 
-    /// Every sleeper from ground index `first` to `first + count - 1` of `grid`, two
-    /// sleeper-major load tables alike.
-    fn empty(grid: &SleeperGrid, first: i64, count: usize, axles: usize) -> SleeperLoads {
-        SleeperLoads {
-            x_m: (0..count).map(|k| grid.x_m(first + k as i64)).collect(),
-            first_index: first,
-            axles,
-            peak_rail_seat_n: vec![f64::NEG_INFINITY; count * axles],
-            peak_ballast_n: vec![f64::NEG_INFINITY; count * axles],
-            static_n: vec![f64::NEG_INFINITY; count * axles],
-            min_rail_seat_n: vec![f64::INFINITY; count],
-            peak_wheel_n: vec![f64::NEG_INFINITY; count * axles],
-        }
-    }
-
     /// A pass of bogie-wagon axles over `grid` sampled at many instants: the peaks equal
     /// those of `SleeperLoads::record` per slot with the axle of `nearest_axle`, and the
     /// largest force that of a fold over every slot.
     fn check_against_record(grid: &SleeperGrid) {
         let offsets = [0.0, 1.8, 10.0, 11.8];
         let (first, count) = (grid.ceil_index(5.0), 60);
-        let mut plain = empty(grid, first, count, offsets.len());
+        let mut plain = SleeperLoads::empty(grid, first, count, offsets.len());
         let mut peaks = SeatPeaks::new(&plain);
         let mut fold: f64 = 0.0;
         let width = 30;
@@ -252,7 +237,7 @@ mod tests {
                 fold = if force > fold { force } else { fold };
             }
         }
-        let mut written = empty(grid, first, count, offsets.len());
+        let mut written = SleeperLoads::empty(grid, first, count, offsets.len());
         peaks.write_into(&mut written);
         assert_eq!(written, plain);
         assert_eq!(peaks.largest_n(), fold);
@@ -280,7 +265,7 @@ mod tests {
         // Axles at sleepers 4 and 0 of a 0.7 m grid: the midpoint is sleeper 2.
         let track = Track::load("hunt-standard").unwrap();
         let grid = SleeperGrid::uniform(&track);
-        let loads = empty(&grid, 0, 6, 2);
+        let loads = SleeperLoads::empty(&grid, 0, 6, 2);
         let mut peaks = SeatPeaks::new(&loads);
         let axle_x = [grid.x_m(4), grid.x_m(0)];
         assert_eq!(grid.x_m(2), 0.5 * (axle_x[0] + axle_x[1]));
