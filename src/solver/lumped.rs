@@ -435,45 +435,15 @@ impl LumpedPass {
         }
         let ratio = ratio as usize;
         let explicit_ratio = ((self.explicit_limit_s / dt).floor() as usize).clamp(1, ratio);
-        let reach = v * dt * ratio as f64;
-        // A defect crossed in fewer coarse steps than a feature needs is fine all along.
-        let resolved = FAST_STEPS_PER_FEATURE * reach;
-        let jump = self
-            .model
-            .wheels
-            .iter()
-            .zip(&self.static_loads)
-            .map(|(wheel, load)| {
-                EVENT_FORCE_FRACTION * load / (self.model.dofs[wheel.dof].inertia * v * v)
-            })
-            .fold(f64::INFINITY, f64::min);
-        let events = geometry.vertical_events(resolved, jump);
-        let mut fine = Vec::with_capacity(events.len() * self.model.wheels.len());
-        let mut ends = Vec::with_capacity(fine.capacity() + 1);
-        ends.push(start_m);
-        for (from, to) in events {
-            for wheel in &self.model.wheels {
-                fine.push((from + wheel.offset_m - reach, to + wheel.offset_m));
-                ends.push(to + wheel.offset_m);
-            }
-        }
-        fine.sort_by(|a, b| a.0.total_cmp(&b.0));
-        ends.sort_by(f64::total_cmp);
-        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(fine.len());
-        for (from, to) in fine {
-            match merged.last_mut() {
-                Some(last) if from <= last.1 => last.1 = last.1.max(to),
-                _ => merged.push((from, to)),
-            }
-        }
-        StepPlan {
-            ratio,
-            explicit_ratio,
-            fine_m: v * dt,
-            fine: merged,
-            ends,
-            grown_m: graded_distances_m(ratio, v, self.ring_down_s),
-        }
+        StepPlan::around_events(
+            &self.model,
+            &self.static_loads,
+            geometry,
+            start_m,
+            (v, dt),
+            (ratio, explicit_ratio),
+            graded_distances_m(ratio, v, self.ring_down_s),
+        )
     }
 
     /// The static state with every buffer of the time loop allocated.
@@ -693,8 +663,9 @@ fn spread(
 
 /// Where a pass may take longer steps than its fine one `dt`, as front-axle positions: the
 /// intervals (sorted, disjoint) on the fine step, the instants after which the step grows
-/// again, and the longest step (in fine steps; 1: a uniform grid).
-struct StepPlan {
+/// again, and the longest step (in fine steps; 1: a uniform grid). Shared by the lumped and
+/// the beam fast paths.
+pub(super) struct StepPlan {
     ratio: usize,
     /// Longest step taken with every force explicit; longer ones take the contact implicitly.
     explicit_ratio: usize,
@@ -712,13 +683,70 @@ struct StepPlan {
 /// A pass's place in its [`StepPlan`]: the first fine interval not yet passed, the last end
 /// passed (both only move forward).
 #[derive(Debug, Default)]
-struct PlanCursor {
+pub(super) struct PlanCursor {
     fine: usize,
     end: usize,
 }
 
 impl StepPlan {
-    fn uniform() -> StepPlan {
+    /// The plan of a pass at `speed_m_s` on the fine step `dt` (`motion`) over `geometry`,
+    /// front axle from `start_m`, with the longest step of `ratio` fine steps and the longest
+    /// explicit one of `explicit_ratio` (`ratios`): the fine step from one longest step before
+    /// any wheel of `model` reaches an event (`Geometry::vertical_events`: kinks, curvature
+    /// jumps above [`EVENT_FORCE_FRACTION`] of the smallest of `static_loads`, a short defect's
+    /// whole support) until it leaves it; after each such end and the start, a step of k fine
+    /// steps from `grown_m[k]` on (k = 0..=ratio, non-decreasing).
+    pub(super) fn around_events(
+        model: &RailModel,
+        static_loads: &[f64],
+        geometry: &Geometry,
+        start_m: f64,
+        motion: (f64, f64),
+        ratios: (usize, usize),
+        grown_m: Vec<f64>,
+    ) -> StepPlan {
+        let ((v, dt), (ratio, explicit_ratio)) = (motion, ratios);
+        let reach = v * dt * ratio as f64;
+        // A defect crossed in fewer coarse steps than a feature needs is fine all along.
+        let resolved = FAST_STEPS_PER_FEATURE * reach;
+        let jump = model
+            .wheels
+            .iter()
+            .zip(static_loads)
+            .map(|(wheel, load)| {
+                EVENT_FORCE_FRACTION * load / (model.dofs[wheel.dof].inertia * v * v)
+            })
+            .fold(f64::INFINITY, f64::min);
+        let events = geometry.vertical_events(resolved, jump);
+        let mut fine = Vec::with_capacity(events.len() * model.wheels.len());
+        let mut ends = Vec::with_capacity(fine.capacity() + 1);
+        ends.push(start_m);
+        for (from, to) in events {
+            for wheel in &model.wheels {
+                fine.push((from + wheel.offset_m - reach, to + wheel.offset_m));
+                ends.push(to + wheel.offset_m);
+            }
+        }
+        fine.sort_by(|a, b| a.0.total_cmp(&b.0));
+        ends.sort_by(f64::total_cmp);
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(fine.len());
+        for (from, to) in fine {
+            match merged.last_mut() {
+                Some(last) if from <= last.1 => last.1 = last.1.max(to),
+                _ => merged.push((from, to)),
+            }
+        }
+        StepPlan {
+            ratio,
+            explicit_ratio,
+            fine_m: v * dt,
+            fine: merged,
+            ends,
+            grown_m,
+        }
+    }
+
+    pub(super) fn uniform() -> StepPlan {
         StepPlan {
             ratio: 1,
             explicit_ratio: 1,
@@ -734,7 +762,7 @@ impl StepPlan {
     /// next fine interval and within the pass; 1 inside a fine interval or when a wheel was
     /// out of contact at the last instant (`contact_n`).
     #[inline]
-    fn ratio_at(
+    pub(super) fn ratio_at(
         &self,
         place: &mut PlanCursor,
         x_front_m: f64,
@@ -777,7 +805,7 @@ impl StepPlan {
 /// amplitude times its period error then stays at the fine step's after
 /// [`GRADED_FINE_DECADES`]. Capped at the full ring-down, after which the coarse step is taken
 /// as before (the contact mode at rest to 10⁻³).
-fn graded_distances_m(ratio: usize, speed_m_s: f64, ring_down_s: f64) -> Vec<f64> {
+pub(super) fn graded_distances_m(ratio: usize, speed_m_s: f64, ring_down_s: f64) -> Vec<f64> {
     let per_decade_s = ring_down_s / RING_DOWN_DECADES;
     (0..=ratio)
         .map(|k| {
@@ -885,7 +913,7 @@ struct LumpedState {
 /// 3 ln 10/σ, σ = ζω the slowest decay among the damped modes (vehicle and lumped track
 /// linearised at the static loads, friction locked; `vehicle::modes::damped_modes`) above
 /// half the highest frequency. Infinite (no coarse steps) when that mode is undamped.
-fn ring_down_s(model: &RailModel, track: &LumpedTrack) -> f64 {
+pub(super) fn ring_down_s(model: &RailModel, track: &LumpedTrack) -> f64 {
     let modes = damped_modes(model, track, FrictionState::Locked);
     let highest = modes.iter().map(|m| m.0).fold(0.0, f64::max);
     let decay = modes
