@@ -31,9 +31,11 @@ fn pass(
 }
 
 /// Largest relative difference of `a` from `b` over the peak wheel forces, the peak ballast
-/// force and the per-sleeper ballast peaks (entries below a thousandth of the largest skipped:
-/// sleepers an axle never reached).
-fn worst_difference(a: &PassResult, b: &PassResult) -> (f64, f64, f64) {
+/// force and the per-sleeper ballast peaks, skipping the sleepers an axle never reached: its
+/// entries below a thousandth of the largest, and those ahead of where the axle is when the
+/// pass ends (front axle at `end_m`: there the peak is the force at the last step, still
+/// rising as the axle comes nearer).
+fn worst_difference(a: &PassResult, b: &PassResult, end_m: f64) -> (f64, f64, f64) {
     let relative = |x: f64, y: f64| (x / y - 1.0).abs();
     let wheel = a
         .summary
@@ -50,11 +52,15 @@ fn worst_difference(a: &PassResult, b: &PassResult) -> (f64, f64, f64) {
     assert_eq!(sa.len(), sb.len());
     assert_eq!(a.sleepers.first_index, b.sleepers.first_index);
     let largest = sb.iter().copied().fold(0.0, f64::max);
+    let axles = b.sleepers.axles;
+    let reached =
+        |entry: usize| b.sleepers.x_m[entry / axles] <= end_m - b.wheel_offsets_m[entry % axles];
     let sleepers = sa
         .iter()
         .zip(sb)
-        .filter(|(_, y)| y.abs() > 1e-3 * largest)
-        .map(|(&x, &y)| relative(x, y))
+        .enumerate()
+        .filter(|&(entry, (_, y))| y.abs() > 1e-3 * largest && reached(entry))
+        .map(|(_, (&x, &y))| relative(x, y))
         .fold(0.0, f64::max);
     (wheel, ballast, sleepers)
 }
@@ -104,8 +110,9 @@ fn check(label: &str, track: &str, vehicle: &str, speed: f64, geometry: &Geometr
         geometry,
         reference(Some(0.5 * reference_dt)),
     );
-    let (wheel, ballast, sleepers) = worst_difference(&fast, &same);
-    let (fine_wheel, fine_ballast, fine_sleepers) = worst_difference(&fast, &half);
+    let (wheel, ballast, sleepers) = worst_difference(&fast, &same, geometry.end_m());
+    let (fine_wheel, fine_ballast, fine_sleepers) =
+        worst_difference(&fast, &half, geometry.end_m());
     eprintln!(
         "{label}: fast (dt {:.2e} s; reference {reference_dt:.2e} s) vs reference at the same \
          step: wheel {wheel:.2e}, ballast {ballast:.2e}, sleepers {sleepers:.2e}; vs fine \
@@ -203,6 +210,99 @@ fn fast_beam_matches_the_reference_on_random_profiles() {
             250.0 / 3.6,
             &geometry,
             Fine::All,
+        );
+    }
+}
+
+/// The fast path's variable step against the same path on its fine grid (the same fine step
+/// as a user step, which takes no longer steps): peak wheel force (every wheel), peak ballast
+/// force and every per-sleeper ballast peak within 1 %, with at most `most_steps` of the fine
+/// grid's steps (so that the test fails if the plan stops taking longer steps). Returns the
+/// fraction of the fine grid's steps taken.
+fn check_variable(
+    label: &str,
+    track: &str,
+    vehicle: &str,
+    speed: f64,
+    geometry: &Geometry,
+    most_steps: f64,
+) -> f64 {
+    let vehicle = Vehicle::load(vehicle).unwrap();
+    let variable = pass(track, &vehicle, speed, geometry, Options::default());
+    let fine = pass(
+        track,
+        &vehicle,
+        speed,
+        geometry,
+        Options {
+            dt_s: Some(variable.summary.dt_s),
+            ..Options::default()
+        },
+    );
+    let (wheel, ballast, sleepers) = worst_difference(&variable, &fine, geometry.end_m());
+    let fraction = variable.summary.steps as f64 / fine.summary.steps as f64;
+    eprintln!(
+        "{label}: variable step ({} steps) vs its fine grid ({} steps, dt {:.2e} s; {fraction:.3} \
+         of them): wheel {wheel:.2e}, ballast {ballast:.2e}, sleepers {sleepers:.2e}",
+        variable.summary.steps, fine.summary.steps, fine.summary.dt_s
+    );
+    assert_eq!(variable.summary.step_halvings, 0, "{label}: diverged");
+    assert!(
+        wheel < 0.01 && ballast < 0.01 && sleepers < 0.01,
+        "{label}: {wheel:.2e} {ballast:.2e} {sleepers:.2e}"
+    );
+    assert!(fraction < most_steps, "{label}: {fraction}");
+    fraction
+}
+
+#[test]
+fn the_variable_step_of_the_fast_beam_matches_its_fine_grid() {
+    // Hunt's weld after 20 m of smooth track (the start and the approach on the coarse step).
+    let weld = defect("dipped-weld:angle_mrad=6,length_m=4.5,at_m=25", 40.0);
+    for mph in [40.0, 100.0] {
+        check_variable(
+            &format!("hunt-standard weld at {mph} mph"),
+            "hunt-standard",
+            "hunt-freight-25t",
+            mph * MPH,
+            &weld,
+            0.5,
+        );
+    }
+    // Smooth and welded random profiles (Hunt's vertical PSD, the route of the solver bench).
+    let spec = |defects: Vec<DefectSpec>| ProfileSpec {
+        length_m: 120.0,
+        dx_m: 0.1,
+        band: Band::new(1.0, 70.0).unwrap(),
+        vertical: builtin("hunt-vertical"),
+        lateral: None,
+        defects,
+        amplitudes: Amplitudes::Fixed,
+    };
+    let welds = DefectSpec::parse(
+        "periodic-welds:every_m=18.3,angle_mrad_mean=2,angle_mrad_sd=1,length_m=1",
+    )
+    .unwrap();
+    for seed in [1, 2] {
+        let smooth = generate(&spec(Vec::new()), seed, &[]).unwrap().geometry();
+        check_variable(
+            &format!("smooth hunt-vertical profile, seed {seed}"),
+            "hunt-standard",
+            "hunt-freight-25t",
+            96.0 / 3.6,
+            &smooth,
+            0.3,
+        );
+        let welded = generate(&spec(vec![welds.clone()]), seed, &[])
+            .unwrap()
+            .geometry();
+        check_variable(
+            &format!("welded hunt-vertical profile, seed {seed}"),
+            "hunt-standard",
+            "hunt-freight-25t",
+            96.0 / 3.6,
+            &welded,
+            0.6,
         );
     }
 }

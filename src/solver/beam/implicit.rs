@@ -51,12 +51,13 @@ pub(super) fn explicit_weights() -> (f64, f64) {
 
 impl ImplicitContact {
     /// For wheel shapes `wheel_shapes` (W x K row-major), the propagator's force gains `gain`
-    /// on q_k and step `dt_s`.
+    /// on q_k and the central difference's force gain on the wheels, `span_s2` / m_j (Δt² on
+    /// equal steps, h (h + h')/2 on uneven ones).
     pub(super) fn new(
         model: &RailModel,
         wheel_shapes: &[f64],
         gain: &[f64],
-        dt_s: f64,
+        span_s2: f64,
         static_loads: &[f64],
     ) -> ImplicitContact {
         let wheels = model.wheels.len();
@@ -77,7 +78,7 @@ impl ImplicitContact {
         let wheel_gain: Vec<f64> = model
             .wheels
             .iter()
-            .map(|wheel| BETA * dt_s * dt_s / model.dofs[wheel.dof].inertia)
+            .map(|wheel| BETA * span_s2 / model.dofs[wheel.dof].inertia)
             .collect();
         for (j, g) in wheel_gain.iter().enumerate() {
             compliance[j * wheels + j] += g;

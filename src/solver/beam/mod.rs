@@ -46,6 +46,8 @@ use self::kernels::avx2_available;
 use self::modal::{ModalRail, Propagator, stability_bound};
 use self::spectral::SleeperTransform;
 use self::statics::Coefficients;
+use self::variable::{MAX_COARSE_RATIO, StepTables};
+use super::lumped::ring_down_s;
 use super::statics::equilibrium;
 use super::{Integrator, Options, TrackLayout, damped_stability_limit, step_size};
 use crate::error::{Error, Result};
@@ -58,6 +60,7 @@ mod modal;
 mod spectral;
 mod statics;
 mod step;
+mod variable;
 
 /// Rail modes kept per sleeper bay of the window. The static compliance under a wheel varies
 /// across a bay through the rail's bending between the seats, whose first harmonic has the
@@ -142,6 +145,17 @@ pub struct BeamPass {
     transform: SleeperTransform,
     /// The fast path's implicit contact at `dt_s`.
     implicit: ImplicitContact,
+    /// The step was chosen from the model (no user `dt_s`): the fast path takes a variable
+    /// step ([`variable`]).
+    automatic_step: bool,
+    /// The fast path's longest step (s): `stability_safety` times the damped stability limit
+    /// of the explicit part (the Hertz contact implicit); zero for the reference.
+    coarse_limit_s: f64,
+    /// Time for the contact modes to ring down by `lumped::RING_DOWN_DECADES` (s), from
+    /// Hunt's equivalent lumped track of this track under the vehicle.
+    ring_down_s: f64,
+    /// The fast path's coefficients for the pairs of step sizes of its variable step.
+    tables: StepTables,
     record_histories: bool,
 }
 
@@ -198,21 +212,28 @@ impl BeamPass {
             return Ok(pass);
         }
         let mut dt_s = pass.dt_s;
+        let (mut coarse_limit_s, mut ring_down_s) = (pass.coarse_limit_s, pass.ring_down_s);
         for track in &layout.tracks()[1..] {
             let other =
                 BeamPass::uniform(model.clone(), track, speed_m_s, profile_dx_m, options, 1.0)?;
             dt_s = dt_s.min(other.dt_s);
+            coarse_limit_s = coarse_limit_s.min(other.coarse_limit_s);
+            ring_down_s = ring_down_s.max(other.ring_down_s);
             pass.static_lines.extend(other.static_lines);
         }
         pass.layout = layout.clone();
         if !grid.is_uniform() {
             pass.capacity = grid.most_within(pass.rail.length_m).max(pass.capacity);
         }
-        Ok(if dt_s < pass.dt_s {
+        let mut pass = if dt_s < pass.dt_s {
             pass.with_dt_s(dt_s)
         } else {
             pass
-        })
+        };
+        pass.coarse_limit_s = coarse_limit_s;
+        pass.ring_down_s = ring_down_s;
+        pass.tables = pass.step_tables();
+        Ok(pass)
     }
 
     /// A pass on `track` everywhere, with `density` times [`MODES_PER_BAY`] modes per bay.
@@ -281,6 +302,10 @@ impl BeamPass {
             integrator: options.integrator,
             transform,
             implicit: ImplicitContact::default(),
+            automatic_step: options.dt_s.is_none(),
+            coarse_limit_s: 0.0,
+            ring_down_s: f64::INFINITY,
+            tables: StepTables::default(),
             record_histories: options.record_histories,
             model,
         };
@@ -320,19 +345,27 @@ impl BeamPass {
         )?;
         pass.propagator = Propagator::new(&pass.rail, pass.dt_s);
         pass.implicit = pass.implicit_contact();
+        if pass.integrator == Integrator::Fast {
+            pass.coarse_limit_s = options.stability_safety * limit;
+            pass.ring_down_s = ring_down_s(&pass.model, &track.lumped());
+        }
+        pass.tables = pass.step_tables();
         pass.static_lines =
             vec![pass.static_rail_seat_line(&layout, &stiffness, margin, &context)?];
         Ok(pass)
     }
 
-    /// The same pass at another step (the rail propagator rebuilt for it).
+    /// The same pass at another step (the rail propagator rebuilt for it; the fast path's
+    /// longest step in proportion).
     pub fn with_dt_s(&self, dt_s: f64) -> BeamPass {
         let mut pass = BeamPass {
             dt_s,
             propagator: Propagator::new(&self.rail, dt_s),
+            coarse_limit_s: self.coarse_limit_s * dt_s / self.dt_s,
             ..self.clone()
         };
         pass.implicit = pass.implicit_contact();
+        pass.tables = pass.step_tables();
         pass
     }
 
@@ -342,8 +375,29 @@ impl BeamPass {
             &self.model,
             &self.wheel_shapes,
             &self.propagator.b1,
-            self.dt_s,
+            self.dt_s * self.dt_s,
             &self.static_loads,
+        )
+    }
+
+    /// The fast path's variable-step tables up to its longest step (none for the reference
+    /// or a user step).
+    fn step_tables(&self) -> StepTables {
+        let ratio = if self.integrator == Integrator::Fast
+            && self.automatic_step
+            && self.ring_down_s.is_finite()
+        {
+            ((self.coarse_limit_s / self.dt_s).floor() as usize).min(MAX_COARSE_RATIO)
+        } else {
+            1
+        };
+        StepTables::new(
+            &self.rail,
+            &self.model,
+            &self.wheel_shapes,
+            &self.static_loads,
+            self.dt_s,
+            ratio,
         )
     }
 

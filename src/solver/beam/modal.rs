@@ -110,6 +110,11 @@ pub(super) struct Propagator {
     /// First column of Δt² ψ(Δt Ω): (q,q), (w,q).
     pub(super) b1: Vec<f64>,
     pub(super) b2: Vec<f64>,
+    /// On uneven steps ([`Propagator::uneven`]) the factor of x_{n-1}, (q,q), (q,w), (w,w);
+    /// empty on equal steps, where it is the identity.
+    pub(super) m11: Vec<f64>,
+    pub(super) m12: Vec<f64>,
+    pub(super) m22: Vec<f64>,
 }
 
 impl Propagator {
@@ -121,6 +126,7 @@ impl Propagator {
             a22: Vec::with_capacity(modes),
             b1: Vec::with_capacity(modes),
             b2: Vec::with_capacity(modes),
+            ..Propagator::default()
         };
         for k in 0..modes {
             match rail.theory {
@@ -151,6 +157,85 @@ impl Propagator {
         }
         p
     }
+}
+
+impl Propagator {
+    /// The propagator of a step of `next_s` after one of `last_s` (the fast path's variable
+    /// step): per eigenmode each step is the exact step of the oscillator of its mapped
+    /// frequency ω̃ = ξ̃/h (ξ̃ as in [`Propagator::new`] at that step), with the velocity at t_n
+    /// shared by the two steps. From x_{n±1} = cos ξ̃ x_n ± (sin ξ̃/ω̃) ẋ_n + G F, G = (1 - cos ξ̃)/ω²
+    /// (exact for a force constant over the step), eliminating ẋ_n:
+    ///
+    /// x_{n+1} = (c + μ c') x_n - μ x_{n-1} + (G + μ G') F,   μ = (sin ξ̃/ω̃)/(sin ξ̃'/ω̃'),
+    ///
+    /// primes for the last step. On equal steps μ = 1 and this is [`Propagator::new`]; statics
+    /// stay exact (K x = F is a fixed point for any pair); exact-mapped modes are propagated
+    /// exactly for piecewise-constant forces.
+    pub(super) fn uneven(rail: &ModalRail, last_s: f64, next_s: f64) -> Propagator {
+        let modes = rail.modes;
+        let mut p = Propagator::default();
+        for k in 0..modes {
+            let (angle, l1, l2) = match rail.theory {
+                BeamTheory::Euler => (0.0, rail.a[k], 0.0),
+                BeamTheory::Timoshenko => {
+                    let (k11, k12, k22) = (rail.a[k], -rail.c[k], rail.b[k]);
+                    let theta = 0.5 * (2.0 * k12).atan2(k11 - k22);
+                    let (s, c) = theta.sin_cos();
+                    (
+                        theta,
+                        k11 * c * c + 2.0 * k12 * s * c + k22 * s * s,
+                        k11 * s * s - 2.0 * k12 * s * c + k22 * c * c,
+                    )
+                }
+            };
+            let branch = |lambda: f64| {
+                let (c_next, sigma_next, g_next) = one_step(lambda, next_s);
+                let (c_last, sigma_last, g_last) = one_step(lambda, last_s);
+                let mu = sigma_next / sigma_last;
+                (c_next + mu * c_last, mu, g_next + mu * g_last)
+            };
+            let (a1, m1, g1) = branch(l1);
+            if rail.theory == BeamTheory::Euler {
+                p.a11.push(a1);
+                p.a12.push(0.0);
+                p.a22.push(0.0);
+                p.m11.push(m1);
+                p.m12.push(0.0);
+                p.m22.push(0.0);
+                p.b1.push(g1);
+                p.b2.push(0.0);
+                continue;
+            }
+            let (a2, m2, g2) = branch(l2);
+            let (s, c) = angle.sin_cos();
+            p.a11.push(a1 * c * c + a2 * s * s);
+            p.a12.push((a1 - a2) * s * c);
+            p.a22.push(a1 * s * s + a2 * c * c);
+            p.m11.push(m1 * c * c + m2 * s * s);
+            p.m12.push((m1 - m2) * s * c);
+            p.m22.push(m1 * s * s + m2 * c * c);
+            p.b1.push(g1 * c * c + g2 * s * s);
+            p.b2.push((g1 - g2) * s * c);
+        }
+        p
+    }
+}
+
+/// (cos ξ̃, sin ξ̃/ω̃, (1 - cos ξ̃)/ω²) of one eigenmode ω² = `lambda` over a step `h`, ξ̃ the
+/// mapped ξ = ωh of [`mapped`] and ω̃ = ξ̃/h.
+fn one_step(lambda: f64, h: f64) -> (f64, f64, f64) {
+    let omega = lambda.max(0.0).sqrt();
+    let xi = omega * h;
+    if xi == 0.0 {
+        return (1.0, h, 0.5 * h * h);
+    }
+    let mapped = if xi <= XI_EXACT {
+        xi
+    } else {
+        2.0 * (0.5 * xi).atan()
+    };
+    let (sin, cos) = mapped.sin_cos();
+    (cos, sin * h / mapped, (1.0 - cos) / lambda)
 }
 
 /// (2 cos ξ̃, Δt² ψ) of one eigenmode ω² = `lambda`: exact map up to `XI_EXACT`, trapezoidal

@@ -4,22 +4,27 @@
 //! records, mode advance, vehicle advance and the one finiteness check. In the reference
 //! integrator every force is explicit: the stages read step n and the two advances write step
 //! n + 1. The fast integrator takes the sleeper sums by FFT and closes the step with the
-//! implicit contact ([`super::implicit`]). Nothing allocates in the loop.
+//! implicit contact ([`super::implicit`]); with an automatic step it takes the variable step of
+//! [`super::variable`] (instants on the grid of the fine step, steps of whole fine steps, every
+//! two-step recursion in its uneven form). Nothing allocates in the loop.
 
 use std::f64::consts::PI;
 
 use super::BeamPass;
-use super::implicit::{ContactScratch, explicit_weights};
+use super::implicit::{ContactScratch, ImplicitContact, explicit_weights};
 use super::kernels::{LANES, axpy, backward, dot, forward};
+use super::modal::Propagator;
 use super::spectral::Spectrum;
 use super::statics::mean;
 use crate::error::{Error, Result};
-use crate::profile::Geometry;
+use crate::profile::{Cursor, Geometry};
 use crate::solver::elements::hertz_force_n;
+use crate::solver::lumped::{PlanCursor, StepPlan, graded_distances_m};
 use crate::solver::vehicle_state::VehicleState;
 use crate::solver::{
-    BeamTheory, Histories, Integrator, PassResult, SleeperLoads, Summary, check_contacts,
-    check_vehicle, divergence, sleeper_grid, step_count, track_acceleration,
+    BeamTheory, Histories, Integrator, PassResult, SleeperLoads, StepSizes, Summary,
+    check_contacts, check_vehicle, divergence, profile_step_bound, sleeper_grid, step_count,
+    track_acceleration, track_acceleration_between,
 };
 use crate::track::Seat;
 
@@ -62,6 +67,8 @@ struct BeamState {
     contact_scratch: ContactScratch,
     acceleration: Vec<f64>,
     axle_x: Vec<f64>,
+    /// Fast path: each wheel's place in the geometry (it only moves forward).
+    cursors: Vec<Cursor>,
     /// Modal coordinates q (and w), current and previous, and the modal force of this step.
     q: Vec<f64>,
     q_previous: Vec<f64>,
@@ -144,6 +151,59 @@ fn coupling(k_left: f64, k_right: f64, z: f64, left: f64, right: f64) -> f64 {
     }
 }
 
+/// The two-step forms of the seat stage around instant n: three-point backward velocities
+/// over the last two steps h₁, h₂ and the central difference over the last and the next step
+/// h', h. On the fine grid each is evaluated as the uniform formula (the reference's bits);
+/// otherwise v = a₀ z_n + a₁ z_{n-1} + a₂ z_{n-2}, a₀ = (2h₁ + h₂)/(h₁(h₁ + h₂)),
+/// a₁ = -(h₁ + h₂)/(h₁h₂), a₂ = h₁/(h₂(h₁ + h₂)) (exact for quadratics), and
+/// z_{n+1} = z_n + (h/h')(z_n - z_{n-1}) + h(h + h')/2 Q/m (`docs/numerics.md` §11).
+#[derive(Debug, Clone, Copy)]
+struct Differences {
+    uniform: bool,
+    inverse_2dt: f64,
+    velocity: [f64; 3],
+    /// h/h' and h(h + h')/(2Δt²) (the factor on `SeatStep`'s Δt²/m).
+    ratio: f64,
+    span: f64,
+}
+
+impl Differences {
+    /// Steps of `sizes` (s) on a grid of fine step `dt` (the step of `SeatStep`'s Δt²/m).
+    fn new(sizes: StepSizes, dt: f64) -> Differences {
+        let (h, last, before) = (sizes.next_s, sizes.last_s, sizes.before_s);
+        Differences {
+            uniform: h == dt && last == dt && before == dt,
+            inverse_2dt: 1.0 / (2.0 * dt),
+            velocity: [
+                (2.0 * last + before) / (last * (last + before)),
+                -(last + before) / (last * before),
+                last / (before * (last + before)),
+            ],
+            ratio: h / last,
+            span: 0.5 * h * (h + last) / (dt * dt),
+        }
+    }
+
+    #[inline]
+    fn velocity(&self, now: f64, previous: f64, older: f64) -> f64 {
+        if self.uniform {
+            (3.0 * now - 4.0 * previous + older) * self.inverse_2dt
+        } else {
+            self.velocity[0] * now + self.velocity[1] * previous + self.velocity[2] * older
+        }
+    }
+
+    /// z_{n+1} from z_n, z_{n-1} and the force times `step` = Δt²/m.
+    #[inline]
+    fn advance(&self, now: f64, previous: f64, step: f64, force: f64) -> f64 {
+        if self.uniform {
+            2.0 * now - previous + step * force
+        } else {
+            now + self.ratio * (now - previous) + self.span * step * force
+        }
+    }
+}
+
 impl BeamState {
     /// Rotates the ground-indexed levels: next becomes current.
     fn rotate_levels(&mut self) {
@@ -154,13 +214,16 @@ impl BeamState {
 }
 
 impl BeamPass {
-    /// Runs the pass over `geometry`.
+    /// Runs the pass over `geometry`. Instants lie on the grid of the step `dt_s`; the fast
+    /// path with an automatic step takes steps of `ratio` of them where its [`StepPlan`]
+    /// allows ([`BeamPass::step_plan`]), the reference always one.
     pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         let model = &self.model;
         let wheels = model.wheels.len();
         let (v, dt) = (self.speed_m_s, self.dt_s);
         let course = self.course(geometry)?;
         let steps = course.steps;
+        let plan = self.step_plan(geometry, course.start);
         let mut state = self.initial_state(&course);
         let mut sleepers = sleeper_grid(geometry, self.layout.grid(), wheels);
         let mut summary = Summary::start(&self.static_loads, dt, steps);
@@ -169,10 +232,22 @@ impl BeamPass {
             .then(|| Histories::with_capacity(steps, wheels));
         let limit = 20.0 * self.static_loads.iter().copied().fold(0.0, f64::max);
 
-        for step in 0..=steps {
+        let mut place = PlanCursor::default();
+        // Steps (fine steps) next, last and before: the start is at rest (z_{-1} = z_0).
+        let mut ratios = (1, 1, 1);
+        let mut taken = 0;
+        let mut step = 0;
+        while step <= steps {
             let t = step as f64 * dt;
             let x_front = course.start + v * t;
-            self.contact_forces(&mut state, geometry, x_front, &mut summary);
+            let next = plan.ratio_at(&mut place, x_front, steps - step, &state.contact);
+            ratios = (next, ratios.1, ratios.2);
+            let sizes = StepSizes {
+                next_s: ratios.0 as f64 * dt,
+                last_s: ratios.1 as f64 * dt,
+                before_s: ratios.2 as f64 * dt,
+            };
+            self.contact_forces(&mut state, geometry, x_front, sizes, &mut summary);
             if let Some(h) = histories.as_mut() {
                 h.push_step(t, x_front, &state.contact);
             }
@@ -186,23 +261,33 @@ impl BeamPass {
                 &mut state.window_s,
             );
             self.rail_at_sleepers(&mut state, &window);
-            self.seat_forces(&mut state, &window, dt, &mut summary);
+            let differences = Differences::new(sizes, dt);
+            self.seat_forces(&mut state, &window, differences, &mut summary);
             self.pads_on_modes(&mut state, &window);
             self.record_sleepers(&mut state, &window, &mut sleepers);
-            self.advance_modes(&mut state);
+            let (propagator, implicit) = self
+                .tables
+                .get(ratios.1, ratios.0)
+                .unwrap_or((&self.propagator, &self.implicit));
+            self.advance_modes(&mut state, propagator);
             state.rotate_levels();
             if self.integrator == Integrator::Fast {
                 state
                     .vehicle
-                    .step(model, &state.contact_mean, &state.acceleration, dt);
-                self.implicit_contact_forces(&mut state, x_front)?;
+                    .step_between(model, &state.contact_mean, &state.acceleration, sizes);
+                let ratio = ratios.0 as f64 / ratios.1 as f64;
+                self.implicit_contact_forces(&mut state, x_front, ratio, propagator, implicit)?;
             } else {
                 state
                     .vehicle
                     .step(model, &state.contact, &state.acceleration, dt);
             }
-            self.check_finite(&state, step, x_front, limit)?;
+            self.check_finite(&state, taken, x_front, limit)?;
+            step += ratios.0;
+            taken += 1;
+            ratios = (0, ratios.0, ratios.1);
         }
+        summary.steps = taken - 1;
         sleepers.finish();
         Ok(PassResult {
             summary,
@@ -210,6 +295,32 @@ impl BeamPass {
             histories,
             sleepers,
         })
+    }
+
+    /// Where the fast path with an automatic step may take longer steps over `geometry`
+    /// (front axle from `start_m`): the lumped fast path's plan (`lumped::StepPlan`), with the
+    /// longest step the coarse limit of the explicit part and the profile's bound allow, the
+    /// fine step around each event and a step that grows with the contact modes' ring-down
+    /// after it (`docs/numerics.md` §7). Every step is taken with the contact implicit. The
+    /// reference, a user step or a longest step under two fine ones give the uniform grid.
+    fn step_plan(&self, geometry: &Geometry, start_m: f64) -> StepPlan {
+        let (v, dt) = (self.speed_m_s, self.dt_s);
+        let coarse = self
+            .coarse_limit_s
+            .min(profile_step_bound(geometry.dx_m(), v));
+        let ratio = ((coarse / dt).floor() as usize).min(self.tables.ratio());
+        if ratio < 2 {
+            return StepPlan::uniform();
+        }
+        StepPlan::around_events(
+            &self.model,
+            &self.static_loads,
+            geometry,
+            start_m,
+            (v, dt),
+            (ratio, ratio),
+            graded_distances_m(ratio, v, self.ring_down_s),
+        )
     }
 
     /// Starts where the ground sleepers sit at the reference phase (mid-bay) of the window.
@@ -287,6 +398,7 @@ impl BeamPass {
             contact_scratch: self.implicit.scratch(),
             acceleration: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
+            cursors: vec![Cursor::default(); wheels],
             q: static_q.to_vec(),
             q_previous: static_q.to_vec(),
             w: static_w.to_vec(),
@@ -347,6 +459,7 @@ impl BeamPass {
         state: &mut BeamState,
         geometry: &Geometry,
         x_front: f64,
+        sizes: StepSizes,
         summary: &mut Summary,
     ) {
         let modes = self.rail.modes;
@@ -361,7 +474,11 @@ impl BeamPass {
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
             summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
             summary.contact_loss |= p == 0.0;
-            state.acceleration[j] = track_acceleration(geometry, x, v, self.dt_s);
+            state.acceleration[j] = if self.integrator == Integrator::Fast {
+                track_acceleration_between(geometry, &mut state.cursors[j], x, v, sizes)
+            } else {
+                track_acceleration(geometry, x, v, self.dt_s)
+            };
         }
     }
 
@@ -483,9 +600,15 @@ impl BeamPass {
     /// Pads, sleepers and ballast of the window sleepers: forces from step n (three-point
     /// backward velocities), displacements at n + 1 by central difference. The rail velocity at
     /// a moving sleeper is the backward difference of z_r following it, ∂z_r/∂t - v ∂z_r/∂s.
-    fn seat_forces(&self, state: &mut BeamState, window: &Window, dt: f64, summary: &mut Summary) {
+    fn seat_forces(
+        &self,
+        state: &mut BeamState,
+        window: &Window,
+        differences: Differences,
+        summary: &mut Summary,
+    ) {
         let has_ballast = self.seat.ballast_mass_kg > 0.0;
-        let inverse_2dt = 1.0 / (2.0 * dt);
+        let d = differences;
         let count = window.count;
         let range = window.base..window.base + count;
         let seats = &state.seats[..];
@@ -513,17 +636,16 @@ impl BeamPass {
         let rail_z = &state.rail_z[..count];
         let pad_force = &mut state.pad_force[..count];
         let ballast_force = &mut state.ballast_force[..count];
-        let ballast_velocity = |n: usize| -> f64 {
-            (3.0 * zb_now[n] - 4.0 * zb_previous[n] + zb_older[n]) * inverse_2dt
-        };
+        let ballast_velocity =
+            |n: usize| -> f64 { d.velocity(zb_now[n], zb_previous[n], zb_older[n]) };
         for n in 0..count {
             // Each sleeper's seat is its own track's (`TrackLayout`).
             let seat = &seats[track[n]];
             let rail_now = rail_z[n];
             zr_now[n] = rail_now;
-            let rail_dz = (3.0 * rail_now - 4.0 * zr_previous[n] + zr_older[n]) * inverse_2dt;
+            let rail_dz = d.velocity(rail_now, zr_previous[n], zr_older[n]);
             let sleeper_z = zs_now[n];
-            let sleeper_dz = (3.0 * sleeper_z - 4.0 * zs_previous[n] + zs_older[n]) * inverse_2dt;
+            let sleeper_dz = d.velocity(sleeper_z, zs_previous[n], zs_older[n]);
             let pad = seat.kp * (rail_now - sleeper_z) + seat.cp * (rail_dz - sleeper_dz);
             let (ballast_z, ballast_dz) = if has_ballast {
                 (zb_now[n], ballast_velocity(n))
@@ -533,7 +655,7 @@ impl BeamPass {
             let ballast = seat.kb * (sleeper_z - ballast_z) + seat.cb * (sleeper_dz - ballast_dz);
             pad_force[n] = pad;
             ballast_force[n] = ballast;
-            zs_next[n] = 2.0 * sleeper_z - zs_previous[n] + seat.sleeper_step * (pad - ballast);
+            zs_next[n] = d.advance(sleeper_z, zs_previous[n], seat.sleeper_step, pad - ballast);
             if has_ballast {
                 // Neighbours outside the window are held at zero (through the seat's own
                 // spring); a spring between two seats is the mean of theirs.
@@ -562,8 +684,12 @@ impl BeamPass {
                 let shear = coupling(kl, kr, ballast_z, left, right)
                     + coupling(cl, cr, ballast_dz, left_dz, right_dz);
                 let ground = seat.kf * ballast_z + seat.cf * ballast_dz;
-                zb_next[n] = 2.0 * ballast_z - zb_previous[n]
-                    + seat.ballast_step * (ballast - ground - shear);
+                zb_next[n] = d.advance(
+                    ballast_z,
+                    zb_previous[n],
+                    seat.ballast_step,
+                    ballast - ground - shear,
+                );
             }
             summary.peak_ballast_force_n = summary.peak_ballast_force_n.max(ballast);
         }
@@ -637,9 +763,9 @@ impl BeamPass {
         }
     }
 
-    /// Advances the rail modes with the exact two-step propagator.
-    fn advance_modes(&self, state: &mut BeamState) {
-        let p = &self.propagator;
+    /// Advances the rail modes with the exact two-step propagator `p` (on uneven steps its
+    /// factor of x_{n-1}, [`Propagator::uneven`]).
+    fn advance_modes(&self, state: &mut BeamState, p: &Propagator) {
         let BeamState {
             q,
             q_previous,
@@ -655,7 +781,18 @@ impl BeamPass {
             &mut w_previous[..],
         );
         let modal_force = &modal_force[..];
-        if self.rail.theory == BeamTheory::Timoshenko {
+        if !p.m11.is_empty() {
+            for k in 0..self.rail.modes {
+                let (qk, wk, f) = (q[k], w[k], modal_force[k]);
+                let (q_old, w_old) = (q_previous[k], w_previous[k]);
+                q[k] = p.a11[k] * qk + p.a12[k] * wk - p.m11[k] * q_old - p.m12[k] * w_old
+                    + p.b1[k] * f;
+                w[k] = p.a12[k] * qk + p.a22[k] * wk - p.m12[k] * q_old - p.m22[k] * w_old
+                    + p.b2[k] * f;
+                q_previous[k] = qk;
+                w_previous[k] = wk;
+            }
+        } else if self.rail.theory == BeamTheory::Timoshenko {
             for k in 0..self.rail.modes {
                 let (qk, wk, f) = (q[k], w[k], modal_force[k]);
                 let q_next = p.a11[k] * qk + p.a12[k] * wk - q_previous[k] + p.b1[k] * f;
@@ -677,20 +814,32 @@ impl BeamPass {
     /// Fast path: P_{n+1} from the explicitly advanced wheels and modes (δ̃), then its share
     /// β P_{n+1} added to both ([`super::implicit`]); the next step's contact stage evaluates
     /// the Hertz law at the corrected state, which returns this P_{n+1}.
-    fn implicit_contact_forces(&self, state: &mut BeamState, x_front: f64) -> Result<()> {
+    /// `ratio` is the next step over the last (the extrapolated start), `propagator` and
+    /// `implicit` this step's.
+    fn implicit_contact_forces(
+        &self,
+        state: &mut BeamState,
+        x_front: f64,
+        ratio: f64,
+        propagator: &Propagator,
+        implicit: &ImplicitContact,
+    ) -> Result<()> {
         let modes = self.rail.modes;
         let model = &self.model;
         for (j, wheel) in model.wheels.iter().enumerate() {
             let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
             state.contact_scratch.delta[j] =
                 state.vehicle.current[wheel.dof] - dot(shape, &state.q);
-            state.contact_next[j] = (2.0 * state.contact[j] - state.contact_previous[j]).max(0.0);
+            let (now, last) = (state.contact[j], state.contact_previous[j]);
+            let guess = if ratio == 1.0 {
+                2.0 * now - last
+            } else {
+                now + ratio * (now - last)
+            };
+            state.contact_next[j] = guess.max(0.0);
         }
         let g = model.hertz_coefficient_m_per_n_2_3;
-        if !self
-            .implicit
-            .solve(g, &mut state.contact_scratch, &mut state.contact_next)
-        {
+        if !implicit.solve(g, &mut state.contact_scratch, &mut state.contact_next) {
             return Err(divergence(
                 model,
                 self.speed_m_s,
@@ -699,7 +848,7 @@ impl BeamPass {
                 state.contact_next.iter().copied().fold(0.0, f64::max),
             ));
         }
-        let beta = self.implicit.beta();
+        let beta = implicit.beta();
         state.modal_force.iter_mut().for_each(|f| *f = 0.0);
         for (j, wheel) in model.wheels.iter().enumerate() {
             let p = state.contact_next[j];
@@ -708,9 +857,8 @@ impl BeamPass {
                 &self.wheel_shapes[j * modes..(j + 1) * modes],
                 &mut state.modal_force,
             );
-            state.vehicle.current[wheel.dof] -= self.implicit.wheel_gain(j) * p;
+            state.vehicle.current[wheel.dof] -= implicit.wheel_gain(j) * p;
         }
-        let propagator = &self.propagator;
         for (k, &f) in state.modal_force.iter().enumerate() {
             state.q[k] += propagator.b1[k] * f;
         }
