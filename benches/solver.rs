@@ -129,6 +129,8 @@ fn per_km(_: &mut Criterion) {
     let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
     let speed = 96.0 / 3.6;
     let mut seconds = std::collections::BTreeMap::new();
+    let mut taken = std::collections::BTreeMap::new();
+    let mut beam_fine_s = None;
     for (name, kind, integrator) in [
         ("lumped-fast", SolverKind::Lumped, Integrator::Fast),
         (
@@ -137,10 +139,17 @@ fn per_km(_: &mut Criterion) {
             Integrator::Reference,
         ),
         ("beam-fast", SolverKind::Beam, Integrator::Fast),
+        // The fast path on its fine grid (its fine step as a user step: no longer steps).
+        ("beam-fast-fine", SolverKind::Beam, Integrator::Fast),
         ("beam-reference", SolverKind::Beam, Integrator::Reference),
     ] {
         let options = Options {
             integrator,
+            dt_s: if name == "beam-fast-fine" {
+                beam_fine_s
+            } else {
+                None
+            },
             ..Options::default()
         };
         let solver = Solver::new(kind, Track::load("hunt-standard").unwrap(), options);
@@ -158,8 +167,18 @@ fn per_km(_: &mut Criterion) {
             1e9 * cpu / steps as f64,
             1e9 * cpu / (steps as f64 * dofs as f64)
         );
+        if name == "beam-fast" {
+            beam_fine_s = Some(prepared.dt_s());
+        }
         seconds.insert(name, per_km);
+        taken.insert(name, steps as f64);
     }
+    println!(
+        "per-km beam-fast variable step: {:.3} of its fine grid's steps, {:.2}x faster than on \
+         its fine grid",
+        taken["beam-fast"] / taken["beam-fast-fine"],
+        seconds["beam-fast-fine"] / seconds["beam-fast"],
+    );
     println!(
         "per-km beam-fast / lumped-fast {:.2}, beam-fast / lumped-reference {:.2}; speed-up over \
          the reference integrator: beam {:.2}x, lumped {:.2}x (0.1.0, issue 11: beam 3.1 s, \

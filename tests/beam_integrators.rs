@@ -306,3 +306,32 @@ fn the_variable_step_of_the_fast_beam_matches_its_fine_grid() {
         );
     }
 }
+
+#[test]
+fn the_variable_step_of_the_fast_beam_runs_a_kilometre_of_welds_without_a_retry() {
+    // A long route changes step at every weld (about 220 times per km for the wagon): the
+    // changes must not pump the rail modes (a 600 m pass once diverged at 439 m), and the
+    // pass must not fall back to the halved step.
+    let spec = DefectSpec::parse(
+        "periodic-welds:every_m=18.3,angle_mrad_mean=2,angle_mrad_sd=1,length_m=1",
+    )
+    .unwrap();
+    let mut rng = trackdet::rng::stream(0, &[]);
+    let geometry = Geometry::flat(1000.0, 0.1, &spec.realise(1000.0, &mut rng));
+    let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
+    let result = pass(
+        "hunt-standard",
+        &vehicle,
+        96.0 / 3.6,
+        &geometry,
+        Options::default(),
+    );
+    let fine_steps = (1000.0 / (96.0 / 3.6 * result.summary.dt_s)).round();
+    eprintln!(
+        "1 km of welds: {} steps, {:.3} of the fine grid's",
+        result.summary.steps,
+        result.summary.steps as f64 / fine_steps
+    );
+    assert_eq!(result.summary.step_halvings, 0);
+    assert!((result.summary.steps as f64) < 0.5 * fine_steps);
+}

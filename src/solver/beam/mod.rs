@@ -32,7 +32,9 @@
 //!   the same sums regrouped) and the Hertz contact implicitly, as Newmark's average-
 //!   acceleration mean solved by Newton at each step ([`implicit`]), so the contact spring on
 //!   the rail's modal masses no longer bounds stability; the accuracy bound on ω_e is kept
-//!   ([`FAST_ACCURACY_XI`]; `docs/numerics.md` §7).
+//!   ([`FAST_ACCURACY_XI`]; `docs/numerics.md` §7). With an automatic step it takes that fine
+//!   step only around abrupt changes of the forcing and a coarse step of whole fine steps
+//!   elsewhere, up to the stability limit of the explicit part ([`variable`]).
 //! * The reference's per-step cost is the shape table Z_k(s_n) of the moving sleepers
 //!   ([`kernels`]).
 //! * Static state: Newton on vehicle + modes + sleepers with the sleepers at mid-bay phase; each
@@ -83,7 +85,8 @@ const ACCURACY_XI: f64 = 0.45;
 /// included): with the contact implicit this is its only bound below the stability limit. The
 /// step studies (`docs/numerics.md` §7) found no longer step that keeps Xiao's short weld shapes
 /// and the per-sleeper ballast peaks of Hunt's 6 mrad weld at 100 mph as accurate (1.78 times
-/// the step: 2.4 % on one of them), so it is the reference's.
+/// the step: 2.4 % on one of them), so it is the reference's; the fast path takes longer
+/// steps only where the forcing is smooth (its variable step, [`variable`]).
 const FAST_ACCURACY_XI: f64 = ACCURACY_XI;
 
 /// The smallest n >= `bays` whose prime factors are 2, 3 and 5: the fast path's window, so
@@ -500,6 +503,96 @@ mod tests {
             let x = run_free(&p, k, [1.0, 0.0], [(omega * dt).cos(), 0.0], steps);
             let expected = (omega * dt * steps as f64).cos();
             assert!((x[0] - expected).abs() < 1e-9, "Euler mode {k}");
+        }
+    }
+
+    #[test]
+    fn the_uneven_propagator_is_exact_on_a_variable_grid_and_keeps_statics() {
+        // Steps of 1, 3, 2, 5, 1, 4 fine steps repeated: a free bending-branch mode sampled
+        // at the grid's instants stays exact (x(t) = cos(ω t) e) as long as it is exact-mapped
+        // at the longest step; every mode, stiff ones included, keeps K x = F a fixed point.
+        let dt = 1.0e-5;
+        let ratios = [1usize, 3, 2, 5, 1, 4];
+        let (_, rail) = rail(BeamTheory::Timoshenko);
+        let propagators: Vec<Vec<Propagator>> = (1..=5)
+            .map(|last| {
+                (1..=5)
+                    .map(|next| {
+                        if last == next {
+                            Propagator::new(&rail, next as f64 * dt)
+                        } else {
+                            Propagator::uneven(&rail, last as f64 * dt, next as f64 * dt)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let step = |p: &Propagator, k: usize, x: [f64; 2], old: [f64; 2], f: f64| {
+            let (m11, m12, m22) = if p.m11.is_empty() {
+                (1.0, 0.0, 1.0)
+            } else {
+                (p.m11[k], p.m12[k], p.m22[k])
+            };
+            [
+                p.a11[k] * x[0] + p.a12[k] * x[1] - m11 * old[0] - m12 * old[1] + p.b1[k] * f,
+                p.a12[k] * x[0] + p.a22[k] * x[1] - m12 * old[0] - m22 * old[1] + p.b2[k] * f,
+            ]
+        };
+        for k in [0, 20, 40] {
+            let (w2, _) = timoshenko_branches(&rail, k);
+            let omega = w2.sqrt();
+            assert!(
+                omega * 5.0 * dt <= XI_EXACT,
+                "mode {k} should be exact-mapped"
+            );
+            let (a, c) = (rail.a[k], rail.c[k]);
+            let norm = (c * c + (a - w2).powi(2)).sqrt();
+            let e = [c / norm, (a - w2) / norm];
+            let (mut t, mut last) = (0.0, 1);
+            let (mut x, mut old) = (e, [e[0] * (omega * dt).cos(), e[1] * (omega * dt).cos()]);
+            for n in 0..600 {
+                let next = ratios[n % ratios.len()];
+                let new = step(&propagators[last - 1][next - 1], k, x, old, 0.0);
+                (old, x, last) = (x, new, next);
+                t += next as f64 * dt;
+            }
+            let expected = (omega * t).cos();
+            for i in 0..2 {
+                assert!((x[i] - expected * e[i]).abs() < 1e-9, "mode {k}: {x:?}");
+            }
+        }
+        for k in [0, 60, 77] {
+            // K x = (F, 0): x = K⁻¹ (F, 0) for the block [a, -c; -c, b].
+            let (a, b, c) = (rail.a[k], rail.b[k], rail.c[k]);
+            let f = 1.0;
+            let det = a * b - c * c;
+            let statics = [b * f / det, c * f / det];
+            let (mut x, mut old, mut last) = (statics, statics, 1);
+            for n in 0..60 {
+                let next = ratios[n % ratios.len()];
+                let new = step(&propagators[last - 1][next - 1], k, x, old, f);
+                (old, x, last) = (x, new, next);
+            }
+            for i in 0..2 {
+                let scale = statics[0].abs().max(statics[1].abs());
+                assert!(
+                    (x[i] - statics[i]).abs() < 1e-9 * scale,
+                    "mode {k}: {x:?} vs {statics:?}"
+                );
+            }
+        }
+        // On equal steps the uneven form is the uniform one.
+        let (even, uniform) = (
+            Propagator::uneven(&rail, 3.0 * dt, 3.0 * dt),
+            Propagator::new(&rail, 3.0 * dt),
+        );
+        for k in 0..rail.modes {
+            assert!((even.a11[k] - uniform.a11[k]).abs() < 1e-12, "{k}");
+            assert!(
+                (even.m11[k] - 1.0).abs() < 1e-12 && even.m12[k].abs() < 1e-12,
+                "{k}"
+            );
+            assert!((even.b1[k] / uniform.b1[k] - 1.0).abs() < 1e-10, "{k}");
         }
     }
 

@@ -162,15 +162,19 @@ impl Propagator {
 impl Propagator {
     /// The propagator of a step of `next_s` after one of `last_s` (the fast path's variable
     /// step): per eigenmode each step is the exact step of the oscillator of its mapped
-    /// frequency ω̃ = ξ̃/h (ξ̃ as in [`Propagator::new`] at that step), with the velocity at t_n
-    /// shared by the two steps. From x_{n±1} = cos ξ̃ x_n ± (sin ξ̃/ω̃) ẋ_n + G F, G = (1 - cos ξ̃)/ω²
-    /// (exact for a force constant over the step), eliminating ẋ_n:
+    /// frequency ω̃ = ξ̃/h (ξ̃ as in [`Propagator::new`] at that step) for a force constant over
+    /// the step, x_{n±1} = cos ξ̃ x_n ± sin ξ̃ u_n + G F, G = (1 - cos ξ̃)/ω², with the scaled
+    /// velocity u_n = ẋ_n/ω̃ shared by the two steps (the oscillation's amplitude and phase carry
+    /// over the change of step). Eliminating u_n:
     ///
-    /// x_{n+1} = (c + μ c') x_n - μ x_{n-1} + (G + μ G') F,   μ = (sin ξ̃/ω̃)/(sin ξ̃'/ω̃'),
+    /// x_{n+1} = (c + μ c') x_n - μ x_{n-1} + (G + μ G') F,   μ = sin ξ̃/sin ξ̃',
     ///
-    /// primes for the last step. On equal steps μ = 1 and this is [`Propagator::new`]; statics
-    /// stay exact (K x = F is a fixed point for any pair); exact-mapped modes are propagated
-    /// exactly for piecewise-constant forces.
+    /// primes for the last step. A mode exact-mapped at both steps (ξ̃ = ωh) is propagated
+    /// exactly; on equal steps μ = 1 and this is [`Propagator::new`]; statics stay exact (K x = F
+    /// is a fixed point for any pair). Sharing ẋ_n itself instead would change the amplitude
+    /// of a mode mapped at one step and not the other by ω̃/ω̃' at each change; the product
+    /// over the changes of a long welded route then grew without bound (a 600 m pass diverged
+    /// at 439 m).
     pub(super) fn uneven(rail: &ModalRail, last_s: f64, next_s: f64) -> Propagator {
         let modes = rail.modes;
         let mut p = Propagator::default();
@@ -221,8 +225,8 @@ impl Propagator {
     }
 }
 
-/// (cos ξ̃, sin ξ̃/ω̃, (1 - cos ξ̃)/ω²) of one eigenmode ω² = `lambda` over a step `h`, ξ̃ the
-/// mapped ξ = ωh of [`mapped`] and ω̃ = ξ̃/h.
+/// (cos ξ̃, sin ξ̃/ω, (1 - cos ξ̃)/ω²) of one eigenmode ω² = `lambda` over a step `h`, ξ̃ the
+/// mapped ξ = ωh of [`mapped`] (the common factor 1/ω of the middle term cancels in μ).
 fn one_step(lambda: f64, h: f64) -> (f64, f64, f64) {
     let omega = lambda.max(0.0).sqrt();
     let xi = omega * h;
@@ -234,8 +238,13 @@ fn one_step(lambda: f64, h: f64) -> (f64, f64, f64) {
     } else {
         2.0 * (0.5 * xi).atan()
     };
-    let (sin, cos) = mapped.sin_cos();
-    (cos, sin * h / mapped, (1.0 - cos) / lambda)
+    // 1 - cos ξ̃ as 2 sin²(ξ̃/2): no cancellation for the slow modes.
+    let half = (0.5 * mapped).sin();
+    (
+        mapped.cos(),
+        mapped.sin() / omega,
+        2.0 * half * half / lambda,
+    )
 }
 
 /// (2 cos ξ̃, Δt² ψ) of one eigenmode ω² = `lambda`: exact map up to `XI_EXACT`, trapezoidal

@@ -898,3 +898,34 @@ impl BeamPass {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_seat_stage_differences_are_exact_for_quadratics_on_uneven_steps() {
+        // z(t) = 1 + 2t + 3t² (seconds) at t_n = 0 after steps h₂, h₁ and before h: the
+        // backward velocity is 2 + 6 t_n and the central difference with m z̈ = 6m lands on
+        // z(t_n + h); on the fine grid both are the uniform formulas.
+        let dt = 1e-3;
+        let z = |t: f64| 1.0 + 2.0 * t + 3.0 * t * t;
+        for (next, last, before) in [(3.0, 1.0, 1.0), (1.0, 4.0, 2.0), (2.0, 2.0, 5.0)] {
+            let sizes = StepSizes {
+                next_s: next * dt,
+                last_s: last * dt,
+                before_s: before * dt,
+            };
+            let d = Differences::new(sizes, dt);
+            assert!(!d.uniform);
+            let (now, previous, older) = (z(0.0), z(-last * dt), z(-(last + before) * dt));
+            assert!((d.velocity(now, previous, older) - 2.0).abs() < 1e-9);
+            let mass = 5.0;
+            let advanced = d.advance(now, previous, dt * dt / mass, 6.0 * mass);
+            assert!((advanced - z(next * dt)).abs() < 1e-12, "{advanced}");
+        }
+        let fine = Differences::new(StepSizes::uniform(dt), dt);
+        assert!(fine.uniform);
+        assert!((fine.velocity(z(0.0), z(-dt), z(-2.0 * dt)) - 2.0).abs() < 1e-9);
+    }
+}
