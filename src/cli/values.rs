@@ -192,6 +192,8 @@ value_enum!(Integrator {
 value_enum!(ForceUpdates {
     ForceUpdates::Local => "local":
         "After work, passes only over a window around the changed sleepers (docs/settlement.md §9)",
+    ForceUpdates::LocalPasses => "local-passes":
+        "As local, with a pass after the last re-sizing of a tamped section too (docs/settlement.md §10): the reference its extrapolated forces are measured against",
     ForceUpdates::Full => "full":
         "After work, passes over the whole route: the reference the local updates are measured against",
 });

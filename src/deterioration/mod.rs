@@ -159,8 +159,14 @@ pub enum ForceUpdates {
     /// Passes only over a window around the sleepers the work changed (see `local_windows`),
     /// spliced into the forces in effect; the whole route where a window cannot be exact (the
     /// alignment channel, a change of track along the route, a change of emergency masks).
+    /// The last re-sizing of a tamped section before its recording takes its forces from the
+    /// two passes before it, linear in the tamper's shape size ([`extrapolated_loads`]), in
+    /// place of a third pass.
     #[default]
     Local,
+    /// As `Local`, with a pass after every re-sizing too: the reference the extrapolated
+    /// forces of the last re-sizing are measured against.
+    LocalPasses,
     /// Passes over the whole route after every piece of work: the reference the local
     /// updates are measured against.
     Full,
@@ -488,6 +494,18 @@ struct Loads {
     parts: Parts,
 }
 
+impl Loads {
+    /// A copy of the vertical forces for [`Cycles::extrapolated`]; `None` with the lateral
+    /// channel (whose forces are not extrapolated).
+    fn clone_vertical(&self) -> Option<Loads> {
+        self.lateral.is_none().then(|| Loads {
+            line: self.line.clone(),
+            lateral: None,
+            parts: self.parts.clone(),
+        })
+    }
+}
+
 /// The forces of each group of passes before they are merged ([`overlay`]): the line-speed
 /// passes and those at each stretch limit (`Passes::limited`, in order), each over the route,
 /// and the emergency masks they ran with. A local update splices a window's forces into each
@@ -529,7 +547,7 @@ impl Cycles<'_> {
         rng: &mut M,
     ) -> Result<()> {
         let local = changed
-            .filter(|_| self.route.settings.force_updates == ForceUpdates::Local)
+            .filter(|_| self.route.settings.force_updates != ForceUpdates::Full)
             .map(|changed| (&self.loads.parts, changed));
         self.loads = self.track.runnable_forces(
             point,
@@ -738,7 +756,9 @@ impl Cycles<'_> {
         } else {
             1
         };
-        for _ in 0..passes {
+        // The levels and forces before the last re-sizing's update and the one before it.
+        let mut before: Option<(Vec<f64>, Loads)> = None;
+        for pass in 0..passes {
             let levels = self.track.sleepers.change_m.clone();
             let drop_m = predicted_drop(
                 &self.track.sleepers,
@@ -753,12 +773,76 @@ impl Cycles<'_> {
             self.track.resurface(self.route);
             if settings.feedback {
                 let changed = changed_sleepers(&levels, &self.track.sleepers.change_m);
-                self.update_forces(point, Some(&changed), tamped, rng)?;
+                let last = pass + 1 == passes;
+                let extrapolated = match (&before, last) {
+                    (Some((earlier, forces)), true) => self.extrapolated(
+                        &spans,
+                        (earlier.as_slice(), &forces.parts),
+                        &levels,
+                        &changed,
+                    ),
+                    _ => None,
+                };
+                match extrapolated {
+                    Some(loads) => {
+                        self.loads = loads;
+                        self.care.forces_changed();
+                    }
+                    None => {
+                        let kept = self.loads.clone_vertical();
+                        self.update_forces(point, Some(&changed), tamped, rng)?;
+                        before = kept.map(|loads| (levels, loads));
+                    }
+                }
             }
             self.refresh_decisions()?;
         }
         self.care.retargeted();
         Ok(())
+    }
+
+    /// The forces of the last re-sizing of [`Cycles::retarget`] without a pass
+    /// (`ForceUpdates::Local`): extrapolated per sleeper from the forces at the levels of the
+    /// two re-sizings before (`earlier` with its parts, and `levels` with the forces in effect),
+    /// along the re-sizing of the nearest tamped section of `spans`
+    /// ([`extrapolated_parts`]). `None` (a pass is needed) where a local update would not be
+    /// used (see [`Track::local_windows`]), where anything but those sections' levels changed
+    /// between the three (out-of-plan work) or a section's re-sizing is not close enough to
+    /// the one before to extrapolate ([`EXTRAPOLATION_RANGE`]).
+    fn extrapolated(
+        &self,
+        spans: &[(usize, usize)],
+        (earlier, earlier_parts): (&[f64], &Parts),
+        levels: &[f64],
+        changed: &[usize],
+    ) -> Option<Loads> {
+        if self.route.settings.force_updates != ForceUpdates::Local
+            || self.loads.lateral.is_some()
+            || earlier_parts.masked != self.loads.parts.masked
+        {
+            return None;
+        }
+        if self
+            .track
+            .local_windows(self.route, &self.loads.parts, changed)
+            .is_none()
+        {
+            return None;
+        }
+        let now = &self.track.sleepers.change_m;
+        let weights = resizing_weights(spans, [earlier, levels, now])?;
+        let (line, parts) = extrapolated_parts(
+            earlier_parts,
+            &self.loads.parts,
+            &weights,
+            self.route.passes,
+            &self.track.sleepers.spans,
+        );
+        Some(Loads {
+            line,
+            lateral: None,
+            parts,
+        })
     }
 
     /// Stage: the rows of `cycle` (cycle 0: the line-speed forces of the initial geometry,
@@ -1487,6 +1571,91 @@ fn update_windows(route: Route, sleepers: &Sleepers, changed: &[usize]) -> Optio
     local_windows(changed, &sleepers.x_m, reach, grid)
 }
 
+/// How far the last re-sizing of [`Cycles::retarget`] may lie from the one before, as a
+/// multiple of the step between the two before it, for its forces to be extrapolated from
+/// theirs ([`resizing_weights`]). The re-sizing converges on its fixed point (the second step
+/// a small fraction of the first, of the opposite sign), so the last level lies between the two
+/// before; past this range a pass runs.
+const EXTRAPOLATION_RANGE: std::ops::RangeInclusive<f64> = -1.0..=1.0;
+
+/// Per sleeper, the step t of the last of three level states `[l0, l1, l2]` (m per sleeper)
+/// along the one before it, l2 - l1 ≈ t (l1 - l0), on the nearest tamped section of `spans`
+/// (sleeper index ranges): t of a section is the least-squares fit over its sleepers (exactly
+/// (k2 - k1)/(k1 - k0) for levels line + k shape). `None` when a level outside the sections
+/// changed between the states, or a section's t is not finite or lies outside
+/// [`EXTRAPOLATION_RANGE`].
+fn resizing_weights(spans: &[(usize, usize)], [l0, l1, l2]: [&[f64]; 3]) -> Option<Vec<f64>> {
+    let inside = |s: usize| spans.iter().any(|&(a, b)| (a..b).contains(&s));
+    let outside_changed = (0..l2.len()).any(|s| !inside(s) && (l0[s] != l1[s] || l1[s] != l2[s]));
+    if outside_changed || spans.is_empty() {
+        return None;
+    }
+    let mut steps = Vec::with_capacity(spans.len());
+    for &(a, b) in spans {
+        let (mut along, mut norm) = (0.0, 0.0);
+        for s in a..b {
+            let first = l1[s] - l0[s];
+            along += (l2[s] - l1[s]) * first;
+            norm += first * first;
+        }
+        let step = if norm > 0.0 { along / norm } else { 0.0 };
+        if !(step.is_finite() && EXTRAPOLATION_RANGE.contains(&step)) {
+            return None;
+        }
+        steps.push(step);
+    }
+    let distance = |s: usize, (a, b): (usize, usize)| {
+        if s < a {
+            a - s
+        } else {
+            s.saturating_sub(b - 1)
+        }
+    };
+    let weights = (0..l2.len())
+        .map(|s| {
+            let nearest = (0..spans.len())
+                .min_by_key(|&j| distance(s, spans[j]))
+                .expect("spans is not empty");
+            steps[nearest]
+        })
+        .collect();
+    Some(weights)
+}
+
+/// The forces at the last of three level states from those at the two before (`p0`, `p1`),
+/// linear per sleeper: F2 = F1 + t (F1 - F0) with each sleeper's step t (`weights`,
+/// [`resizing_weights`]), for every group of passes, then each group's section maxima
+/// (sleeper ranges `spans`) and the merge as after a pass ([`local_forces`]). Where the two
+/// agree (outside the windows of the update between them) the forces stay bit for bit.
+fn extrapolated_parts(
+    p0: &Parts,
+    p1: &Parts,
+    weights: &[f64],
+    passes: &Passes,
+    spans: &[(usize, usize)],
+) -> (CycleForces, Parts) {
+    let group = |f0: &CycleForces, f1: &CycleForces| {
+        let mut forces = f1.extrapolated(f0, weights);
+        forces.refresh_sections(spans, 0..spans.len());
+        forces
+    };
+    let parts = Parts {
+        line: group(&p0.line, &p1.line),
+        limited: p0
+            .limited
+            .iter()
+            .zip(&p1.limited)
+            .map(|(f0, f1)| group(f0, f1))
+            .collect(),
+        masked: p1.masked.clone(),
+    };
+    let mut merged = parts.line.clone();
+    for (group, slow) in passes.limited.iter().zip(&parts.limited) {
+        overlay(&mut merged, slow, &group.in_zone, &group.sections);
+    }
+    (merged, parts)
+}
+
 /// The sleepers whose level differs between `before` and `after` (ascending).
 fn changed_sleepers(before: &[f64], after: &[f64]) -> Vec<usize> {
     (0..after.len())
@@ -1571,6 +1740,32 @@ fn touched_sections(sleepers: &Sleepers, span: std::ops::Range<usize>) -> std::o
 }
 
 impl CycleForces {
+    /// These forces (F1) moved on per sleeper by `weights[s]` times their change since `f0`:
+    /// F1 + t (F1 - F0) for the peak and static ballast and the peak wheel forces (the wheel
+    /// force at least 0, as a pass reports it); section maxima are left for
+    /// [`CycleForces::refresh_sections`], step warnings empty (no pass ran).
+    fn extrapolated(&self, f0: &CycleForces, weights: &[f64]) -> CycleForces {
+        let along = |v1: &[f64], v0: &[f64], axles: usize| -> Vec<f64> {
+            v1.iter()
+                .zip(v0)
+                .enumerate()
+                .map(|(i, (&a, &b))| a + weights[i / axles] * (a - b))
+                .collect()
+        };
+        let mut forces = self.clone();
+        forces.step_warnings.clear();
+        for t in 0..self.peak_n.len() {
+            let axles = self.static_axle_n[t].len();
+            forces.peak_n[t] = along(&self.peak_n[t], &f0.peak_n[t], axles);
+            forces.static_n[t] = along(&self.static_n[t], &f0.static_n[t], axles);
+            forces.wheel_n[t] = along(&self.wheel_n[t], &f0.wheel_n[t], axles)
+                .into_iter()
+                .map(|w| w.max(0.0))
+                .collect();
+        }
+        forces
+    }
+
     /// The per-sleeper forces of `part` (a pass over sleepers from `first` on) in place of
     /// these; the section maxima are left for [`CycleForces::refresh_sections`].
     fn splice(&mut self, part: &CycleForces, first: usize) {

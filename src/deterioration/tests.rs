@@ -2232,3 +2232,200 @@ fn a_local_update_on_the_beam_track_gives_the_full_updates_forces_in_its_window(
         assert_eq!(local.peak_n[0][i], before.peak_n[0][i]);
     }
 }
+
+/// The fixture's sleepers of `sections` set to k times a tamper's residual shape about the
+/// design level (0.5 mm, levels line + k shape with the line at 0), as the re-sizing of
+/// [`Cycles::retarget`] leaves them; returns the sleepers whose level changed.
+fn resize(fixture: &mut LocalFixture, sections: &[usize], k: f64) -> Vec<usize> {
+    let before = fixture.sleepers.change_m.clone();
+    for &j in sections {
+        let (a, b) = fixture.sleepers.spans[j];
+        for s in a..b {
+            let x = fixture.sleepers.x_m[s];
+            fixture.sleepers.change_m[s] = k * 0.5e-3 * ((x / 3.1).sin() + 0.5 * (x / 1.3).cos());
+        }
+    }
+    changed_sleepers(&before, &fixture.sleepers.change_m)
+}
+
+#[test]
+fn the_last_resizings_extrapolated_forces_match_a_pass_at_its_levels() {
+    let mut fixture = local_fixture();
+    let (_, mut parts) = fixture.full();
+    // Section 2 at line speed, section 8 in the limited stretch; sizes 1 (after the work),
+    // then 0.7 and 0.79: the second step -0.3 times the first, as the default scenario's
+    // re-sizings take it (-0.21 to -0.46).
+    let sections = [2, 8];
+    let spans: Vec<(usize, usize)> = sections
+        .iter()
+        .map(|&j| fixture.sleepers.spans[j])
+        .collect();
+    let mut states = Vec::new();
+    for k in [1.0, 0.7, 0.79] {
+        let changed = resize(&mut fixture, &sections, k);
+        let windows = update_windows(fixture.route(), &fixture.sleepers, &changed).unwrap();
+        let vertical = fixture.vertical();
+        let (forces, next) = local_forces(
+            &fixture.profile,
+            &vertical,
+            &fixture.passes,
+            &fixture.sleepers,
+            &fixture.ranges,
+            &fixture.settings,
+            &parts,
+            &windows,
+        )
+        .unwrap();
+        parts = next.clone();
+        states.push((fixture.sleepers.change_m.clone(), forces, next, windows));
+    }
+    let levels: Vec<&[f64]> = states.iter().map(|s| &s.0[..]).collect();
+    let weights = resizing_weights(&spans, [levels[0], levels[1], levels[2]]).unwrap();
+    for &w in &weights {
+        assert!((w + 0.3).abs() < 1e-9, "{w}");
+    }
+    let (extrapolated, _) = extrapolated_parts(
+        &states[0].2,
+        &states[1].2,
+        &weights,
+        &fixture.passes,
+        &fixture.sleepers.spans,
+    );
+    let (pass, previous) = (&states[2].1, &states[1].1);
+    let windows = &states[1].3;
+    let inside = |s: usize| windows.iter().any(|w| w.sleepers.contains(&s));
+    let (mut error, mut stale) = (0.0_f64, 0.0_f64);
+    for t in 0..2 {
+        let axles = pass.static_axle_n[t].len();
+        let n = pass.peak_n[t].len();
+        error = error.max(largest_relative(
+            &extrapolated.peak_n[t],
+            &pass.peak_n[t],
+            0..n,
+        ));
+        stale = stale.max(largest_relative(&previous.peak_n[t], &pass.peak_n[t], 0..n));
+        let largest = |values: &[f64], s: usize| {
+            values[s * axles..(s + 1) * axles]
+                .iter()
+                .fold(0.0_f64, |m, v| m.max(*v))
+        };
+        for s in 0..fixture.sleepers.x_m.len() {
+            let (x, y) = (
+                largest(&extrapolated.wheel_n[t], s),
+                largest(&pass.wheel_n[t], s),
+            );
+            assert!(
+                (x / y - 1.0).abs() < 0.01,
+                "type {t} wheel at {s}: {x} vs {y}"
+            );
+            if !inside(s) {
+                let span = s * axles..(s + 1) * axles;
+                assert_eq!(
+                    extrapolated.peak_n[t][span.clone()],
+                    previous.peak_n[t][span]
+                );
+            }
+        }
+    }
+    for k in 0..fixture.ranges.len() {
+        let (x, y) = (extrapolated.section_ballast_n[k], pass.section_ballast_n[k]);
+        assert!((x / y - 1.0).abs() < 0.002, "section {k}: {x} vs {y}");
+    }
+    eprintln!(
+        "ballast forces after the last re-sizing: extrapolated {error:.2e}, \
+         the forces before it {stale:.2e} off a pass"
+    );
+    assert!(
+        stale > 0.002,
+        "the last re-sizing should move the forces: {stale}"
+    );
+    assert!(error < 0.5 * stale && error < 0.002, "{error} vs {stale}");
+    // Out-of-plan work elsewhere, or a step too far, needs a pass.
+    let mut elsewhere = levels[2].to_vec();
+    elsewhere[fixture.sleepers.spans[5].0] += 1e-4;
+    assert!(resizing_weights(&spans, [levels[0], levels[1], &elsewhere]).is_none());
+    let far: Vec<f64> = (0..elsewhere.len())
+        .map(|s| 3.0 * levels[1][s] - 2.0 * levels[0][s])
+        .collect();
+    assert!(resizing_weights(&spans, [levels[0], levels[1], &far]).is_none());
+}
+
+#[test]
+fn a_forecast_with_extrapolated_resizing_forces_keeps_the_passes_section_sds() {
+    // The forecast of a_forecast_with_local_updates_keeps_the_full_updates_section_sds,
+    // with each tamping's last re-sizing taking extrapolated forces against a pass.
+    let fixture = local_fixture();
+    let mut s = fixture.settings.clone();
+    s.cycles = 4;
+    s.years_per_cycle = 1.0;
+    s.variability.cov = 0.3;
+    s.variability.correlation_m = 2.0;
+    // The recovery read 60 days after the work, so every tamping is re-sized twice.
+    s.maintenance = Some(policy(
+        "trigger = { kind = \"section-sd\", limit_mm = 0.6 }\n\
+         recovery = { model = \"audley-andrews\", intercept_mm = 0.2, slope = 0.2, \
+         scatter_sd_mm = 0.0, recorded_after_days = 60 }\n\
+         memory_fraction = 0.3\ninspection_interval_months = 3\n",
+    ));
+    let mut traffic = wagon(15_000.0);
+    traffic.push(Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 200.0 / 3.6,
+        vehicles_per_cycle: 15_000.0,
+    });
+    let run_with = |updates: ForceUpdates, seed: u64| {
+        let settings = Settings {
+            force_updates: updates,
+            ..s.clone()
+        };
+        let rng = crate::rng::stream(seed, &["forecast".into()]);
+        run(
+            &fixture.profile,
+            &solver("hunt-standard"),
+            &traffic,
+            &settings,
+            &mut rng.clone(),
+            &mut rng.clone(),
+        )
+        .unwrap()
+    };
+    let (mut largest, mut differ, mut tampings) = (0.0_f64, false, [0, 0]);
+    let (mut extrapolated, mut passes) = (Vec::new(), Vec::new());
+    for seed in 1..=4 {
+        let (x, p) = (
+            run_with(ForceUpdates::Local, seed),
+            run_with(ForceUpdates::LocalPasses, seed),
+        );
+        tampings[0] += x.events.len();
+        tampings[1] += p.events.len();
+        differ |= x.rows != p.rows;
+        for (a, b) in x.rows.iter().zip(&p.rows) {
+            largest = largest.max((a.quality.sd_d1_m - b.quality.sd_d1_m).abs());
+            if a.cycle == s.cycles {
+                extrapolated.push(1e3 * a.quality.sd_d1_m);
+                passes.push(1e3 * b.quality.sd_d1_m);
+            }
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (me, mp) = (mean(&extrapolated), mean(&passes));
+    // The Monte-Carlo noise of two forecasts of these realisations, as in the test above.
+    let noise = 2.0 * (variance_of_mean(&extrapolated) + variance_of_mean(&passes)).sqrt();
+    eprintln!(
+        "horizon section SD: extrapolated {me:.4} mm, passes {mp:.4} mm (noise {noise:.4}); \
+         largest section SD difference {:.4} mm; tampings {tampings:?}",
+        1e3 * largest
+    );
+    assert!(
+        tampings[1] >= 8 && differ,
+        "{tampings:?} tampings, differ {differ}"
+    );
+    assert!((me - mp).abs() < noise, "{me} vs {mp} mm, noise {noise}");
+}
+
+/// The variance of the mean of `values` (the sample variance over their count).
+fn variance_of_mean(values: &[f64]) -> f64 {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    values.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n
+}
