@@ -3,7 +3,8 @@
 //! type x 1 item (a realisation of a policy: profile synthesis, every pass of every cycle,
 //! settlement, tamping, indices), the speed-up, and the extrapolated time of a network-scale
 //! forecast; and the fast integrator with the reference force updates after work (over the whole
-//! route, `route.force_updates = "full"`) against the local ones. A plain harness (no criterion):
+//! route, `route.force_updates = "full"`) and with a pass after every re-sizing of a tamped
+//! section (`"local-passes"`) against the local ones. A plain harness (no criterion):
 //! the figures are what is printed.
 //!
 //! CPU time is the thread's own (Linux `/proc/thread-self/schedstat`), so other processes on a
@@ -68,6 +69,7 @@ fn main() {
     let reference = cost_per_unit(Integrator::Reference, ForceUpdates::Local);
     let fast = cost_per_unit(Integrator::Fast, ForceUpdates::Local);
     let full_updates = cost_per_unit(Integrator::Fast, ForceUpdates::Full);
+    let resizing_passes = cost_per_unit(Integrator::Fast, ForceUpdates::LocalPasses);
     let units = NETWORK_KM * NETWORK_ITEMS * NETWORK_CYCLES * NETWORK_VEHICLE_TYPES;
     let hours = |per_unit: f64| per_unit * units / NETWORK_CORES / 3600.0;
     println!("CPU-seconds per (km x cycle x vehicle type x item):");
@@ -78,6 +80,11 @@ fn main() {
     println!(
         "  local force updates' speed-up:       {:.2}x",
         full_updates / fast
+    );
+    println!("  fast, a pass after every re-sizing (local-passes): {resizing_passes:.4} s");
+    println!(
+        "  extrapolated last re-sizing's speed-up: {:.2}x",
+        resizing_passes / fast
     );
     println!(
         "network scale (10 km x 1000 realisations x 3 policies x 30 years in 2-year cycles, \

@@ -822,13 +822,9 @@ impl Cycles<'_> {
         {
             return None;
         }
-        if self
-            .track
-            .local_windows(self.route, &self.loads.parts, changed)
-            .is_none()
-        {
-            return None;
-        }
+        // Where a local update would not be used, neither are extrapolated forces.
+        self.track
+            .local_windows(self.route, &self.loads.parts, changed)?;
         let now = &self.track.sleepers.change_m;
         let weights = resizing_weights(spans, [earlier, levels, now])?;
         let (line, parts) = extrapolated_parts(
