@@ -41,7 +41,8 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub integrator: Option<Integrator>,
     /// How the forces follow work on the track (feedback on): `local` re-runs the passes only
-    /// over a window around the changed sleepers, `full` over the whole route (the reference,
+    /// over a window around the changed sleepers, `local-passes` as local with a pass after
+    /// every re-sizing of a tamped section too, `full` over the whole route (the reference,
     /// kept to measure the local updates' speed-up and accuracy against); overrides the
     /// scenario's `route.force_updates` (default local).
     #[arg(long, value_enum)]

@@ -128,7 +128,8 @@ pub struct Route {
     /// so the hash of a scenario without the key is unchanged.
     #[serde(default, skip_serializing_if = "is_fast")]
     pub integrator: Integrator,
-    /// How the forces follow work on the track: `local` (passes over the changed stretch) or
+    /// How the forces follow work on the track: `local` (passes over the changed stretch),
+    /// `local-passes` (as local, with a pass after every re-sizing of a tamped section too) or
     /// `full` (over the whole route, the reference; `trackdet run --force-updates` overrides
     /// it). Not serialised at its default, so the hash of a scenario without the key is
     /// unchanged.
