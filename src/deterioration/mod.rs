@@ -160,8 +160,8 @@ pub enum ForceUpdates {
     /// spliced into the forces in effect; the whole route where a window cannot be exact (the
     /// alignment channel, a change of track along the route, a change of emergency masks).
     /// The last re-sizing of a tamped section before its recording takes its forces from the
-    /// two passes before it, linear in the tamper's shape size ([`extrapolated_loads`]), in
-    /// place of a third pass.
+    /// two updates before it, linear in the size of the tamper's shape (`extrapolated_parts`,
+    /// docs/settlement.md §10), in place of a third pass.
     #[default]
     Local,
     /// As `Local`, with a pass after every re-sizing too: the reference the extrapolated
@@ -756,7 +756,8 @@ impl Cycles<'_> {
         } else {
             1
         };
-        // The levels and forces before the last re-sizing's update and the one before it.
+        // The levels and the forces before the latest update, which with those after it give
+        // the line the last re-sizing's forces are extrapolated on.
         let mut before: Option<(Vec<f64>, Loads)> = None;
         for pass in 0..passes {
             let levels = self.track.sleepers.change_m.clone();
@@ -1570,8 +1571,8 @@ fn update_windows(route: Route, sleepers: &Sleepers, changed: &[usize]) -> Optio
 /// How far the last re-sizing of [`Cycles::retarget`] may lie from the one before, as a
 /// multiple of the step between the two before it, for its forces to be extrapolated from
 /// theirs ([`resizing_weights`]). The re-sizing converges on its fixed point (the second step
-/// a small fraction of the first, of the opposite sign), so the last level lies between the two
-/// before; past this range a pass runs.
+/// a fraction of the first, of the opposite sign: t = -0.21 to -0.46 on the default scenario),
+/// so the last levels lie between the two before; past this range a pass runs.
 const EXTRAPOLATION_RANGE: std::ops::RangeInclusive<f64> = -1.0..=1.0;
 
 /// Per sleeper, the step t of the last of three level states `[l0, l1, l2]` (m per sleeper)
