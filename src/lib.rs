@@ -17,7 +17,7 @@
 //! | | [`psd`] | PSD families, wavenumber units, band integrals |
 //! | edges | [`output`] | every file format in and out (CSV, Parquet, XLSX, TOML); atomic writes |
 //! | | [`plot`] | PNG/SVG line charts with fans (plotters, embedded font) |
-//! | support | [`rng`], [`error`] | seeded random streams; the error type |
+//! | support | [`rng`], [`rounding`], [`error`] | seeded random streams; integer floor and ceiling for the hot loops; the error type |
 //!
 //! # Examples
 //!
@@ -68,6 +68,7 @@ pub mod plot;
 pub mod profile;
 pub mod psd;
 pub mod rng;
+pub mod rounding;
 pub mod scenario;
 pub mod settlement;
 pub mod solver;

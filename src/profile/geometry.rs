@@ -7,6 +7,7 @@
 //! place; this module does not know about vehicles.
 
 use super::defects::{Channel, Defect, Kink};
+use crate::rounding::floor_i64;
 
 /// Value, slope and curvature of the geometry at one point.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -87,7 +88,7 @@ impl SampledChannel {
     #[inline]
     fn bay_index(&self, x_m: f64) -> isize {
         let position = (x_m - self.x0_m) / self.dx_m;
-        (position.floor() as isize).min(self.values_m.len() as isize - 2)
+        (floor_i64(position) as isize).min(self.values_m.len() as isize - 2)
     }
 
     /// The two overlapping parabolas of bay `bay` (samples bay - 1 ..= bay + 2).
@@ -99,16 +100,21 @@ impl SampledChannel {
             self.at(bay + 1),
             self.at(bay + 2),
         );
+        let (a1, b1) = ((z1 - 2.0 * z0 + zm) / (2.0 * l * l), (z1 - zm) / (2.0 * l));
+        let (a2, b2) = ((z2 - 2.0 * z1 + z0) / (2.0 * l * l), (z2 - z0) / (2.0 * l));
         Bay {
             index: bay,
             start_m: self.x0_m + bay as f64 * l,
             l,
             z0,
             z1,
-            a1: (z1 - 2.0 * z0 + zm) / (2.0 * l * l),
-            b1: (z1 - zm) / (2.0 * l),
-            a2: (z2 - 2.0 * z1 + z0) / (2.0 * l * l),
-            b2: (z2 - z0) / (2.0 * l),
+            a1,
+            b1,
+            a2,
+            b2,
+            curvature_start: 2.0 * a1 - 4.0 * a2,
+            curvature_rise: a2 - a1,
+            curvature_slopes: 2.0 * (b2 - b1) / l,
         }
     }
 }
@@ -127,6 +133,12 @@ struct Bay {
     b1: f64,
     a2: f64,
     b2: f64,
+    /// The parts of the blended curvature that stay over the bay, each the value its place
+    /// in [`Bay::curvature_per_m`]'s formula gives (so the same bits, computed once per bay
+    /// instead of per call): 2 a1 - 4 a2, a2 - a1 and 2 (b2 - b1)/l.
+    curvature_start: f64,
+    curvature_rise: f64,
+    curvature_slopes: f64,
 }
 
 impl Bay {
@@ -155,14 +167,12 @@ impl Bay {
         }
     }
 
-    /// The blended curvature (the `curvature_per_m` of `sample`).
+    /// The blended curvature (the `curvature_per_m` of `sample`),
+    /// 2 a1 - 4 a2 + 6 u (a2 - a1)/l + 2 (b2 - b1)/l, evaluated in that order.
     #[inline]
     fn curvature_per_m(&self, x_m: f64) -> f64 {
-        let Bay {
-            l, a1, b1, a2, b2, ..
-        } = *self;
         let u = x_m - self.start_m;
-        2.0 * a1 - 4.0 * a2 + 6.0 * u * (a2 - a1) / l + 2.0 * (b2 - b1) / l
+        self.curvature_start + 6.0 * u * self.curvature_rise / self.l + self.curvature_slopes
     }
 }
 
@@ -473,5 +483,31 @@ impl Geometry {
     /// The sampled vertical part (m).
     pub fn vertical_samples(&self) -> &[f64] {
         &self.vertical.values_m
+    }
+}
+
+#[cfg(test)]
+mod bay_tests {
+    use super::*;
+
+    #[test]
+    fn a_bays_kept_curvature_terms_give_the_bits_of_the_formula() {
+        // A rough sampled channel; every bay, many points across each.
+        let values: Vec<f64> = (0..200)
+            .map(|j| 1e-3 * ((j * 7919 % 101) as f64 / 50.0 - 1.0))
+            .collect();
+        let channel = SampledChannel::new(-3.0, 0.1, values);
+        for index in 0..198 {
+            let bay = channel.bay(index);
+            let Bay {
+                l, a1, b1, a2, b2, ..
+            } = bay;
+            for k in 0..=16 {
+                let x = bay.start_m + l * k as f64 / 16.0;
+                let u = x - bay.start_m;
+                let formula = 2.0 * a1 - 4.0 * a2 + 6.0 * u * (a2 - a1) / l + 2.0 * (b2 - b1) / l;
+                assert_eq!(bay.curvature_per_m(x).to_bits(), formula.to_bits(), "{x}");
+            }
+        }
     }
 }

@@ -15,6 +15,7 @@
 //! sleepers that close would be one wide sleeper, not two), so every gap is at least half the
 //! smaller spacing of its two sides.
 
+use crate::rounding::{ceil_i64, floor_i64};
 use crate::track::Track;
 
 /// One uniform run of sleepers: ground index i (from `from` on) at
@@ -163,7 +164,7 @@ impl SleeperGrid {
     pub fn floor_index(&self, x_m: f64) -> i64 {
         let r = self.run_at(x_m);
         let run = &self.runs[r];
-        let index = ((x_m - run.offset_m) / run.spacing_m).floor() as i64 - run.shift;
+        let index = floor_i64((x_m - run.offset_m) / run.spacing_m) - run.shift;
         match self.runs.get(r + 1) {
             Some(next) => index.clamp(run.from, next.from - 1),
             None => index.max(run.from),
@@ -175,7 +176,7 @@ impl SleeperGrid {
     pub fn ceil_index(&self, x_m: f64) -> i64 {
         let r = self.run_at(x_m);
         let run = &self.runs[r];
-        let index = ((x_m - run.offset_m) / run.spacing_m).ceil() as i64 - run.shift;
+        let index = ceil_i64((x_m - run.offset_m) / run.spacing_m) - run.shift;
         match self.runs.get(r + 1) {
             Some(next) => index.clamp(run.from, next.from),
             None => index.max(run.from),

@@ -10,6 +10,8 @@
 
 use std::f64::consts::PI;
 
+use crate::rounding::floor_i64;
+
 /// Sleeper weights around a wheel as a function of the wheel's phase in its bay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InfluenceLine {
@@ -103,12 +105,15 @@ impl InfluenceLine {
     #[inline]
     pub fn rows(&self, x_m: f64) -> InfluenceRows<'_> {
         let position = (x_m - self.offset_m) / self.spacing_m;
-        let behind = position.floor();
-        let fraction = (position - behind) * self.phases as f64;
-        let row = (fraction.floor() as usize).min(self.phases - 1);
+        // `position.floor()` without libm's call (crate::rounding; positions are far inside
+        // the i64 range).
+        let behind = floor_i64(position);
+        let fraction = (position - behind as f64) * self.phases as f64;
+        // fraction >= 0, so truncation is its floor.
+        let row = (fraction as usize).min(self.phases - 1);
         let width = 2 * self.reach + 2;
         InfluenceRows {
-            first: behind as i64 - self.reach as i64,
+            first: behind - self.reach as i64,
             low: &self.weights[row * width..(row + 1) * width],
             high: &self.weights[(row + 1) * width..(row + 2) * width],
             t: fraction - row as f64,
