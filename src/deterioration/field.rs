@@ -91,6 +91,8 @@ mod tests {
 /// settled more than its neighbours lowers the loaded rail over about 1/b either side instead
 /// of making a sleeper-scale kink (the rail cannot follow one; docs/settlement.md §7 asks for an
 /// interpolation that respects rail bending). Supports are assumed to stay in contact (no voids).
+/// A run that evaluates it again and again over the same sleepers and grid keeps their
+/// [`SurfaceWeights`] instead (the same bits).
 pub fn loaded_surface(
     sleeper_x_m: &[f64],
     change_m: &[f64],
@@ -99,36 +101,152 @@ pub fn loaded_surface(
     dx_m: f64,
     out: &mut [f64],
 ) {
-    let reach = 5.0 / beta_per_m;
-    let mut first = 0;
-    for (j, value) in out.iter_mut().enumerate() {
-        let x = x0_m + j as f64 * dx_m;
-        while first < sleeper_x_m.len() && sleeper_x_m[first] < x - reach {
-            first += 1;
-        }
-        let (mut sum, mut weights) = (0.0, 0.0);
-        for (&xs, &c) in sleeper_x_m[first..].iter().zip(&change_m[first..]) {
-            if xs > x + reach {
-                break;
-            }
-            let xi = beta_per_m * (x - xs).abs();
-            let w = (-xi).exp() * (xi.cos() + xi.sin());
-            sum += w * c;
-            weights += w;
-        }
-        *value = if weights > 0.0 {
-            sum / weights
-        } else {
-            // Beyond the sleepers: hold the nearest level.
-            let nearest = first.min(change_m.len().saturating_sub(1));
-            change_m.get(nearest).copied().unwrap_or(0.0)
+    SurfaceWeights::new(sleeper_x_m, beta_per_m, x0_m, dx_m, out.len()).apply(change_m, out);
+}
+
+/// The reaction weights of [`loaded_surface`] for one set of sleepers and one sample grid: per
+/// sample the sleepers within 5/b of it, their weights R_j(x) and the weights' sum. The
+/// sleepers of a run do not move, so a run computes these once (the exp, sin and cos per
+/// sample and sleeper) and each surface after a settlement step or a tamping is a weighted
+/// sum: the same products and sums in the same order as computing the weights afresh, so the
+/// same bits. Memory: about 2 x 5/b / spacing weights per sample (11 for the vertical
+/// surface of BR track at 0.1 m, 0.9 MB per km).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceWeights {
+    /// Per sample: the first sleeper not further than 5/b behind it.
+    first: Vec<usize>,
+    /// Sample j's weights are `weights[offsets[j]..offsets[j + 1]]`, of sleepers
+    /// `first[j]..`.
+    offsets: Vec<usize>,
+    weights: Vec<f64>,
+    /// Per sample: the sum of its weights, in their order.
+    totals: Vec<f64>,
+    /// The number of sleepers.
+    sleepers: usize,
+}
+
+impl SurfaceWeights {
+    /// The weights of the sleepers at `sleeper_x_m` (ascending) at wavenumber `beta_per_m`
+    /// (1/m) for the `samples` samples at `x0_m + j dx_m`.
+    pub fn new(
+        sleeper_x_m: &[f64],
+        beta_per_m: f64,
+        x0_m: f64,
+        dx_m: f64,
+        samples: usize,
+    ) -> SurfaceWeights {
+        let reach = 5.0 / beta_per_m;
+        let mut table = SurfaceWeights {
+            first: Vec::with_capacity(samples),
+            offsets: Vec::with_capacity(samples + 1),
+            weights: Vec::new(),
+            totals: Vec::with_capacity(samples),
+            sleepers: sleeper_x_m.len(),
         };
+        table.offsets.push(0);
+        let mut first = 0;
+        for j in 0..samples {
+            let x = x0_m + j as f64 * dx_m;
+            while first < sleeper_x_m.len() && sleeper_x_m[first] < x - reach {
+                first += 1;
+            }
+            let mut total = 0.0;
+            for &xs in &sleeper_x_m[first..] {
+                if xs > x + reach {
+                    break;
+                }
+                let xi = beta_per_m * (x - xs).abs();
+                let w = (-xi).exp() * (xi.cos() + xi.sin());
+                table.weights.push(w);
+                total += w;
+            }
+            table.first.push(first);
+            table.offsets.push(table.weights.len());
+            table.totals.push(total);
+        }
+        table
+    }
+
+    /// The loaded surface of the sleepers' level changes `change_m` (one per sleeper, m) into
+    /// `out` (one per sample): [`loaded_surface`]'s values.
+    pub fn apply(&self, change_m: &[f64], out: &mut [f64]) {
+        debug_assert_eq!(change_m.len(), self.sleepers);
+        debug_assert_eq!(out.len(), self.totals.len());
+        for (j, value) in out.iter_mut().enumerate() {
+            let first = self.first[j];
+            let weights = &self.weights[self.offsets[j]..self.offsets[j + 1]];
+            let mut sum = 0.0;
+            for (&w, &c) in weights.iter().zip(&change_m[first..]) {
+                sum += w * c;
+            }
+            let total = self.totals[j];
+            *value = if total > 0.0 {
+                sum / total
+            } else {
+                // Beyond the sleepers: hold the nearest level.
+                let nearest = first.min(change_m.len().saturating_sub(1));
+                change_m.get(nearest).copied().unwrap_or(0.0)
+            };
+        }
     }
 }
 
 #[cfg(test)]
 mod surface_tests {
-    use super::loaded_surface;
+    use super::{SurfaceWeights, loaded_surface};
+
+    /// The loaded surface evaluated directly, every weight computed where it is used (the
+    /// function before its weights were kept): what [`SurfaceWeights`] must reproduce.
+    fn direct(xs: &[f64], change: &[f64], beta: f64, x0: f64, dx: f64, out: &mut [f64]) {
+        let reach = 5.0 / beta;
+        let mut first = 0;
+        for (j, value) in out.iter_mut().enumerate() {
+            let x = x0 + j as f64 * dx;
+            while first < xs.len() && xs[first] < x - reach {
+                first += 1;
+            }
+            let (mut sum, mut weights) = (0.0, 0.0);
+            for (&s, &c) in xs[first..].iter().zip(&change[first..]) {
+                if s > x + reach {
+                    break;
+                }
+                let xi = beta * (x - s).abs();
+                let w = (-xi).exp() * (xi.cos() + xi.sin());
+                sum += w * c;
+                weights += w;
+            }
+            *value = if weights > 0.0 {
+                sum / weights
+            } else {
+                let nearest = first.min(change.len().saturating_sub(1));
+                change.get(nearest).copied().unwrap_or(0.0)
+            };
+        }
+    }
+
+    #[test]
+    fn kept_weights_give_the_bits_of_the_direct_surface() {
+        // 0.7 m sleepers, then 0.6 m from 30 m (a change of spacing), samples from 10 m
+        // before the first sleeper to beyond the last, at two wavenumbers (vertical, lateral).
+        let mut xs: Vec<f64> = (0..43).map(|i| 0.35 + 0.7 * i as f64).collect();
+        xs.extend((0..40).map(|i| 30.2 + 0.6 * i as f64));
+        for beta in [1.306, 0.61] {
+            let table = SurfaceWeights::new(&xs, beta, -10.0, 0.1, 800);
+            for draw in 0..3 {
+                let change: Vec<f64> = (0..xs.len())
+                    .map(|i| -1e-3 * (((i * 37 + draw * 11) % 17) as f64 / 7.0 - 0.4))
+                    .collect();
+                let (mut kept, mut fresh) = (vec![0.0; 800], vec![0.0; 800]);
+                table.apply(&change, &mut kept);
+                direct(&xs, &change, beta, -10.0, 0.1, &mut fresh);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&kept), bits(&fresh), "beta {beta}, draw {draw}");
+                // Before and beyond the sleepers the nearest level is held.
+                assert_eq!(kept[0], change[0]);
+                assert_eq!(kept[799], change[xs.len() - 1]);
+            }
+        }
+    }
 
     #[test]
     fn uniform_changes_stay_uniform_and_a_single_sleeper_is_spread() {

@@ -154,7 +154,9 @@ pub(super) struct LateralChannel {
     states: Vec<SleeperState>,
     /// The same sleepers under the same passes at L/P = 0 (the law's zero-force shift).
     baseline: Vec<SleeperState>,
-    beta_per_m: f64,
+    /// The loaded-surface weights of the sleepers on the profile's grid at the track's
+    /// lateral wavenumber ([`field::loaded_surface`]; the sleepers do not move).
+    surface: field::SurfaceWeights,
     /// Current alignment on the grid (m).
     pub alignment_m: Vec<f64>,
 }
@@ -195,6 +197,13 @@ impl LateralChannel {
         let spacing = solver.track.spacing_m();
         let factors =
             field::lognormal_factors(sleeper_x_m.len(), spacing, settings.cov, correlation_m, rng);
+        let surface = field::SurfaceWeights::new(
+            sleeper_x_m,
+            solver.track.lateral().beta_per_m,
+            profile.x0_m,
+            profile.dx_m,
+            base_m.len(),
+        );
         Ok(LateralChannel {
             passes,
             law: settings.law.clone(),
@@ -204,7 +213,7 @@ impl LateralChannel {
             shift_m: vec![0.0; sleeper_x_m.len()],
             baseline: factors.iter().map(|&f| SleeperState::new(f)).collect(),
             states: factors.into_iter().map(SleeperState::new).collect(),
-            beta_per_m: solver.track.lateral().beta_per_m,
+            surface,
         })
     }
 
@@ -369,16 +378,9 @@ impl LateralChannel {
     }
 
     /// Rebuilds the alignment from the sleeper shifts.
-    pub fn update_alignment(&mut self, profile: &Profile, sleeper_x_m: &[f64]) {
+    pub fn update_alignment(&mut self) {
         let mut shift = vec![0.0; self.alignment_m.len()];
-        field::loaded_surface(
-            sleeper_x_m,
-            &self.shift_m,
-            self.beta_per_m,
-            profile.x0_m,
-            profile.dx_m,
-            &mut shift,
-        );
+        self.surface.apply(&self.shift_m, &mut shift);
         for ((a, b), s) in self.alignment_m.iter_mut().zip(&self.base_m).zip(&shift) {
             *a = b + s;
         }

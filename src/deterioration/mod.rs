@@ -624,12 +624,7 @@ impl Cycles<'_> {
     /// Stage: settle `fraction` of the cycle's passes with the cycle's loads, then the
     /// running surface (and alignment) they leave.
     fn settle_interval(&mut self, cycle: usize, fraction: f64) -> Result<()> {
-        let Route {
-            profile,
-            base,
-            settings,
-            ..
-        } = self.route;
+        let Route { base, settings, .. } = self.route;
         for (step, full) in self.step_traffic.iter_mut().zip(self.traffic) {
             step.vehicles_per_cycle = full.vehicles_per_cycle * fraction;
         }
@@ -651,11 +646,11 @@ impl Cycles<'_> {
                 &track.sleepers.x_m,
                 cycle,
             )?;
-            channel.update_alignment(profile, &track.sleepers.x_m);
+            channel.update_alignment();
         }
         self.cycles_done += fraction;
         surface(
-            profile,
+            &track.surface,
             base,
             &track.sleepers,
             &mut track.vertical,
@@ -1847,6 +1842,8 @@ struct Track {
     vertical: Vec<f64>,
     settlement: Vec<f64>,
     sleepers: Sleepers,
+    /// The loaded surface's weights of the sleepers on the profile's grid (they do not move).
+    surface: field::SurfaceWeights,
     maintenance: Vec<SectionMaintenance>,
     lateral: Option<LateralChannel>,
 }
@@ -1857,12 +1854,13 @@ impl Track {
         let mut track = Track {
             vertical: route.base.to_vec(),
             settlement: vec![0.0; route.base.len()],
+            surface: surface_weights(route.profile, &sleepers, route.base.len()),
             sleepers,
             maintenance: vec![SectionMaintenance::default(); route.ranges.len()],
             lateral,
         };
         surface(
-            route.profile,
+            &track.surface,
             route.base,
             &track.sleepers,
             &mut track.vertical,
@@ -1892,14 +1890,14 @@ impl Track {
     /// The running surface and the alignment after the sleepers changed.
     fn resurface(&mut self, route: Route) {
         surface(
-            route.profile,
+            &self.surface,
             route.base,
             &self.sleepers,
             &mut self.vertical,
             &mut self.settlement,
         );
         if let Some(channel) = self.lateral.as_mut() {
-            channel.update_alignment(route.profile, &self.sleepers.x_m);
+            channel.update_alignment();
         }
     }
     /// The line-speed forces on the current geometry. A pass that diverges at every step (see
@@ -2126,22 +2124,32 @@ enum Remedy {
     Restrict(usize),
 }
 
-/// The running surface: base profile plus the loaded-rail level of the sleeper level changes.
-fn surface(
+/// The weights of the loaded surface ([`field::loaded_surface`]) of `sleepers` on the
+/// `samples` samples of `profile`'s grid.
+fn surface_weights(
     profile: &Profile,
+    sleepers: &Sleepers,
+    samples: usize,
+) -> field::SurfaceWeights {
+    field::SurfaceWeights::new(
+        &sleepers.x_m,
+        sleepers.beta_per_m,
+        profile.x0_m,
+        profile.dx_m,
+        samples,
+    )
+}
+
+/// The running surface: base profile plus the loaded-rail level of the sleeper level changes
+/// (`weights`: [`surface_weights`] of the sleepers).
+fn surface(
+    weights: &field::SurfaceWeights,
     base: &[f64],
     sleepers: &Sleepers,
     vertical: &mut [f64],
     settlement: &mut [f64],
 ) {
-    field::loaded_surface(
-        &sleepers.x_m,
-        &sleepers.change_m,
-        sleepers.beta_per_m,
-        profile.x0_m,
-        profile.dx_m,
-        settlement,
-    );
+    weights.apply(&sleepers.change_m, settlement);
     for ((v, s), b) in vertical.iter_mut().zip(settlement.iter_mut()).zip(base) {
         *v = b + *s;
         *s = -*s;

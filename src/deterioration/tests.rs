@@ -1936,7 +1936,7 @@ impl LocalFixture {
     fn vertical(&self) -> Vec<f64> {
         let (mut vertical, mut settlement) = (self.base.clone(), self.base.clone());
         surface(
-            &self.profile,
+            &surface_weights(&self.profile, &self.sleepers, self.base.len()),
             &self.base,
             &self.sleepers,
             &mut vertical,
