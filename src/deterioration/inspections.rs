@@ -32,7 +32,7 @@ use crate::maintenance::{
     retarget_section,
 };
 use crate::profile::Profile;
-use crate::profile::quality;
+use crate::profile::quality::QualityMeter;
 use crate::settlement::SleeperState;
 use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
@@ -78,6 +78,8 @@ pub(super) struct Care {
     /// Sample ranges of the sections on the route's grid, and its spacing (m).
     ranges: Vec<(usize, usize)>,
     dx_m: f64,
+    /// The recording car's indices, its filter kept from one inspection to the next.
+    meter: QualityMeter,
     /// Recorded work to replay, by time (empty: the policy decides), and the next one's index.
     replay: Vec<RecordedWork>,
     replayed: usize,
@@ -205,6 +207,7 @@ impl Care {
             years_per_cycle: settings.years_per_cycle,
             ranges: ranges.to_vec(),
             dx_m: profile.dx_m,
+            meter: QualityMeter::new(profile.len(), profile.dx_m),
             replay,
             replayed: 0,
             recorded: Vec::new(),
@@ -669,18 +672,14 @@ impl Care {
     /// What the recording car measures per section: the outputs' indices on the loaded
     /// surface (D1) and, with the lateral channel, the alignment SD.
     fn conditions(
-        &self,
+        &mut self,
         profile: &Profile,
         vertical: &[f64],
         lateral: Option<&LateralChannel>,
     ) -> Result<Vec<SectionCondition>> {
-        let indices = quality::sections_over(
-            vertical,
-            profile.x0_m,
-            profile.dx_m,
-            &self.ranges,
-            Default::default(),
-        );
+        let indices =
+            self.meter
+                .sections_over(vertical, profile.x0_m, &self.ranges, Default::default());
         let lateral_sd_mm = lateral.map(|channel| channel.section_sd_mm(profile, &self.ranges));
         Ok(indices
             .iter()

@@ -13,9 +13,10 @@
 //! differently, and results must be bit-identical on every node of a cluster.
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
-use rustfft::FftPlannerScalar;
 use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlannerScalar};
 
 use crate::error::{Error, Result};
 use crate::psd::Band;
@@ -63,39 +64,112 @@ pub fn detrend(values: &mut [f64]) {
     }
 }
 
-/// Band-passed copies of `values` (sampled at `dx_m`) for each band, sharing one forward FFT.
+/// Band-passed copies of `values` (sampled at `dx_m`) for each band, sharing one forward FFT
+/// ([`BandPass`] made for this one record).
 pub fn band_pass_many(values: &[f64], dx_m: f64, bands: &[Band]) -> Vec<Vec<f64>> {
-    let n = values.len();
-    if n < 2 {
-        return bands.iter().map(|_| vec![0.0; n]).collect();
+    BandPass::new(values.len(), dx_m, bands)
+        .filter(values)
+        .to_vec()
+}
+
+/// The band-pass filter of the module doc for records of one length and sample spacing and a
+/// set of bands: the FFT plans of the mirrored record, each band's gain per bin and the
+/// buffers, made once. A run that measures the same route again and again (every inspection)
+/// keeps one: planning (twiddle factors), the gains (a logarithm and up to two sines per bin
+/// and band) and the buffers are then paid once, and each record costs its FFTs alone. The
+/// same operations on the same values as making them afresh, so the same bits.
+pub struct BandPass {
+    len: usize,
+    dx_m: f64,
+    bands: Vec<Band>,
+    forward: Arc<dyn Fft<f64>>,
+    inverse: Arc<dyn Fft<f64>>,
+    /// Per band, the gain of each bin k = 0..2n (frequency min(k, 2n - k)/(2n dx)).
+    gains: Vec<Vec<f64>>,
+    spectrum: Vec<Complex64>,
+    filtered: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+    line: Vec<f64>,
+    /// The band-passed records, one per band.
+    outputs: Vec<Vec<f64>>,
+}
+
+impl BandPass {
+    /// The filter for records of `len` samples at `dx_m` into `bands`.
+    pub fn new(len: usize, dx_m: f64, bands: &[Band]) -> BandPass {
+        let points = 2 * len;
+        let mut planner = FftPlannerScalar::new();
+        let forward = planner.plan_fft_forward(points);
+        let inverse = planner.plan_fft_inverse(points);
+        let dn = 1.0 / (points as f64 * dx_m);
+        let gains = bands
+            .iter()
+            .map(|band| {
+                (0..points)
+                    .map(|k| {
+                        let bin = k.min(points - k) as f64;
+                        band_gain(band, bin * dn)
+                    })
+                    .collect()
+            })
+            .collect();
+        let scratch = forward
+            .get_inplace_scratch_len()
+            .max(inverse.get_inplace_scratch_len());
+        BandPass {
+            len,
+            dx_m,
+            bands: bands.to_vec(),
+            forward,
+            inverse,
+            gains,
+            spectrum: vec![Complex64::default(); points],
+            filtered: vec![Complex64::default(); points],
+            scratch: vec![Complex64::default(); scratch],
+            line: vec![0.0; len],
+            outputs: vec![vec![0.0; len]; bands.len()],
+        }
     }
-    let mut line = values.to_vec();
-    detrend(&mut line);
-    let points = 2 * n;
-    let mut spectrum: Vec<Complex64> = line
-        .iter()
-        .chain(line.iter().rev())
-        .map(|&v| Complex64::new(v, 0.0))
-        .collect();
-    let mut planner = FftPlannerScalar::new();
-    planner.plan_fft_forward(points).process(&mut spectrum);
-    let inverse = planner.plan_fft_inverse(points);
-    let dn = 1.0 / (points as f64 * dx_m);
-    bands
-        .iter()
-        .map(|band| {
-            let mut filtered: Vec<Complex64> = spectrum
-                .iter()
-                .enumerate()
-                .map(|(k, &c)| {
-                    let bin = k.min(points - k) as f64;
-                    c * band_gain(band, bin * dn)
-                })
-                .collect();
-            inverse.process(&mut filtered);
-            filtered[..n].iter().map(|c| c.re / points as f64).collect()
-        })
-        .collect()
+
+    /// The band-passed copies of `values`, one per band: detrended, mirrored, the spectrum
+    /// times each band's gain, transformed back. A record of another length than the last
+    /// makes the filter for its length first.
+    pub fn filter(&mut self, values: &[f64]) -> &[Vec<f64>] {
+        if values.len() != self.len {
+            *self = BandPass::new(values.len(), self.dx_m, &self.bands);
+        }
+        let n = self.len;
+        if n < 2 {
+            self.outputs.iter_mut().for_each(|o| o.fill(0.0));
+            return &self.outputs;
+        }
+        self.line.copy_from_slice(values);
+        detrend(&mut self.line);
+        let points = 2 * n;
+        for (slot, &v) in self
+            .spectrum
+            .iter_mut()
+            .zip(self.line.iter().chain(self.line.iter().rev()))
+        {
+            *slot = Complex64::new(v, 0.0);
+        }
+        // Scratch zeroed as a fresh `Fft::process` makes it.
+        self.scratch.fill(Complex64::default());
+        self.forward
+            .process_with_scratch(&mut self.spectrum, &mut self.scratch);
+        for (gains, output) in self.gains.iter().zip(&mut self.outputs) {
+            for ((slot, &c), &gain) in self.filtered.iter_mut().zip(&self.spectrum).zip(gains) {
+                *slot = c * gain;
+            }
+            self.scratch.fill(Complex64::default());
+            self.inverse
+                .process_with_scratch(&mut self.filtered, &mut self.scratch);
+            for (out, c) in output.iter_mut().zip(&self.filtered[..n]) {
+                *out = c.re / points as f64;
+            }
+        }
+        &self.outputs
+    }
 }
 
 /// Band-passed copy of `values` (sampled at `dx_m`).
@@ -248,22 +322,53 @@ pub fn sections_over(
     ranges: &[(usize, usize)],
     limits: Limits,
 ) -> Vec<SectionQuality> {
-    let filtered = band_pass_many(values, dx_m, &[Band::D1, Band::D2]);
-    let (d1, d2) = (&filtered[0], &filtered[1]);
-    ranges
-        .iter()
-        .enumerate()
-        .map(|(section, &(a, b))| SectionQuality {
-            section,
-            start_m: x0_m + a as f64 * dx_m,
-            end_m: x0_m + b as f64 * dx_m,
-            sd_d1_m: standard_deviation(&d1[a..b]),
-            sd_d2_m: standard_deviation(&d2[a..b]),
-            max_abs_d1_m: d1[a..b].iter().fold(0.0, |m: f64, v| m.max(v.abs())),
-            alert_exceedances: excursions(&d1[a..b], limits.alert_m),
-            intervention_exceedances: excursions(&d1[a..b], limits.intervention_m),
-        })
-        .collect()
+    QualityMeter::new(values.len(), dx_m).sections_over(values, x0_m, ranges, limits)
+}
+
+/// The quality indices of records of one length and spacing (a route's, measured at every
+/// inspection), the D1 and D2 filter kept between records ([`BandPass`]); the values of
+/// [`sections_over`].
+pub struct QualityMeter {
+    dx_m: f64,
+    filter: BandPass,
+}
+
+impl QualityMeter {
+    /// The meter for records of `len` samples at `dx_m`.
+    pub fn new(len: usize, dx_m: f64) -> QualityMeter {
+        QualityMeter {
+            dx_m,
+            filter: BandPass::new(len, dx_m, &[Band::D1, Band::D2]),
+        }
+    }
+
+    /// Quality indices of `values` (its first sample at `x0_m`) over the sample `ranges` of
+    /// its sections.
+    pub fn sections_over(
+        &mut self,
+        values: &[f64],
+        x0_m: f64,
+        ranges: &[(usize, usize)],
+        limits: Limits,
+    ) -> Vec<SectionQuality> {
+        let dx_m = self.dx_m;
+        let filtered = self.filter.filter(values);
+        let (d1, d2) = (&filtered[0], &filtered[1]);
+        ranges
+            .iter()
+            .enumerate()
+            .map(|(section, &(a, b))| SectionQuality {
+                section,
+                start_m: x0_m + a as f64 * dx_m,
+                end_m: x0_m + b as f64 * dx_m,
+                sd_d1_m: standard_deviation(&d1[a..b]),
+                sd_d2_m: standard_deviation(&d2[a..b]),
+                max_abs_d1_m: d1[a..b].iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+                alert_exceedances: excursions(&d1[a..b], limits.alert_m),
+                intervention_exceedances: excursions(&d1[a..b], limits.intervention_m),
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -274,6 +379,69 @@ mod tests {
         (0..samples)
             .map(|j| amplitude * (2.0 * PI * j as f64 * dx / wavelength).sin())
             .collect()
+    }
+
+    /// The band pass made afresh for one record, gains computed per bin (the function before
+    /// its filter was kept): what a kept [`BandPass`] must reproduce.
+    fn direct(values: &[f64], dx_m: f64, bands: &[Band]) -> Vec<Vec<f64>> {
+        let n = values.len();
+        let mut line = values.to_vec();
+        detrend(&mut line);
+        let points = 2 * n;
+        let mut spectrum: Vec<Complex64> = line
+            .iter()
+            .chain(line.iter().rev())
+            .map(|&v| Complex64::new(v, 0.0))
+            .collect();
+        let mut planner = FftPlannerScalar::new();
+        planner.plan_fft_forward(points).process(&mut spectrum);
+        let inverse = planner.plan_fft_inverse(points);
+        let dn = 1.0 / (points as f64 * dx_m);
+        bands
+            .iter()
+            .map(|band| {
+                let mut filtered: Vec<Complex64> = spectrum
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &c)| c * band_gain(band, (k.min(points - k) as f64) * dn))
+                    .collect();
+                inverse.process(&mut filtered);
+                filtered[..n].iter().map(|c| c.re / points as f64).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_kept_filter_gives_the_bits_of_a_fresh_one_record_after_record() {
+        let bits = |v: &[Vec<f64>]| {
+            v.iter()
+                .map(|b| b.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        let bands = [Band::D1, Band::D2];
+        // 2 x 1001 points (7 x 11 x 13 x 2: mixed radices), then 2 x 1201, then 1001 again.
+        let mut filter = BandPass::new(1001, 0.1, &bands);
+        for (record, len) in [1001, 1001, 1201, 1001].into_iter().enumerate() {
+            let values: Vec<f64> = (0..len)
+                .map(|j| 1e-3 * (((j * 31 + record * 7) % 97) as f64 / 48.0 - 1.0))
+                .collect();
+            let kept = filter.filter(&values).to_vec();
+            assert_eq!(bits(&kept), bits(&direct(&values, 0.1, &bands)), "{record}");
+        }
+        // The sections' indices through a kept meter are those of a fresh one.
+        let values = sine(12.0, 2e-3, 3000, 0.1);
+        let ranges = section_ranges(3000, 0.1, 50.0).unwrap();
+        let mut meter = QualityMeter::new(3000, 0.1);
+        meter.sections_over(
+            &sine(30.0, 1e-3, 3000, 0.1),
+            0.0,
+            &ranges,
+            Limits::default(),
+        );
+        assert_eq!(
+            meter.sections_over(&values, 0.0, &ranges, Limits::default()),
+            sections_over(&values, 0.0, 0.1, &ranges, Limits::default())
+        );
     }
 
     #[test]
