@@ -162,6 +162,17 @@ impl SleeperGrid {
     /// The largest index with x_i <= `x_m` (uniform: floor((x - offset)/spacing)).
     #[inline]
     pub fn floor_index(&self, x_m: f64) -> i64 {
+        if let [run] = &self.runs[..] {
+            // One run, from i64::MIN: the general path's value without its search and clamp
+            // (small enough to inline into the solvers' steps).
+            return floor_i64((x_m - run.offset_m) / run.spacing_m) - run.shift;
+        }
+        self.floor_index_of_runs(x_m)
+    }
+
+    /// [`SleeperGrid::floor_index`] on several runs.
+    #[inline(never)]
+    fn floor_index_of_runs(&self, x_m: f64) -> i64 {
         let r = self.run_at(x_m);
         let run = &self.runs[r];
         let index = floor_i64((x_m - run.offset_m) / run.spacing_m) - run.shift;
@@ -174,6 +185,16 @@ impl SleeperGrid {
     /// The smallest index with x_i >= `x_m` (uniform: ceil((x - offset)/spacing)).
     #[inline]
     pub fn ceil_index(&self, x_m: f64) -> i64 {
+        if let [run] = &self.runs[..] {
+            // As in `floor_index`.
+            return ceil_i64((x_m - run.offset_m) / run.spacing_m) - run.shift;
+        }
+        self.ceil_index_of_runs(x_m)
+    }
+
+    /// [`SleeperGrid::ceil_index`] on several runs.
+    #[inline(never)]
+    fn ceil_index_of_runs(&self, x_m: f64) -> i64 {
         let r = self.run_at(x_m);
         let run = &self.runs[r];
         let index = ceil_i64((x_m - run.offset_m) / run.spacing_m) - run.shift;

@@ -700,7 +700,30 @@ pub(crate) fn divergence(
 
 /// The contact guard of the vertical solvers: every wheel/rail force finite and below `limit_n`
 /// (the first offending wheel named, at its position in `axle_x`).
+#[inline]
 pub(crate) fn check_contacts(
+    model: &RailModel,
+    speed: f64,
+    axle_x: &[f64],
+    contact_n: &[f64],
+    limit_n: f64,
+) -> Result<()> {
+    // Every step passes: one test of every wheel without a branch each, the search for the
+    // wheel to name only when one fails.
+    let inside = contact_n
+        .iter()
+        .fold(true, |inside, p| inside & p.is_finite() & (*p < limit_n));
+    if inside {
+        Ok(())
+    } else {
+        contact_divergence(model, speed, axle_x, contact_n, limit_n)
+    }
+}
+
+/// The error of [`check_contacts`] (`Ok` if no wheel fails).
+#[cold]
+#[inline(never)]
+fn contact_divergence(
     model: &RailModel,
     speed: f64,
     axle_x: &[f64],
@@ -724,7 +747,30 @@ pub(crate) fn check_contacts(
 
 /// The vehicle guard of the vertical solvers: every DOF within 0.1 (m or rad) of its static
 /// value `static_dofs`, not NaN.
+#[inline]
 pub(crate) fn check_vehicle(
+    model: &RailModel,
+    speed: f64,
+    x_front_m: f64,
+    dofs: &[f64],
+    static_dofs: &[f64],
+) -> Result<()> {
+    // As in `check_contacts`; !(|dz| < 0.1) is the search's condition, NaN included.
+    let inside = dofs
+        .iter()
+        .zip(static_dofs)
+        .fold(true, |inside, (z, z0)| inside & ((z - z0).abs() < 0.1));
+    if inside {
+        Ok(())
+    } else {
+        vehicle_divergence(model, speed, x_front_m, dofs, static_dofs)
+    }
+}
+
+/// The error of [`check_vehicle`] (`Ok` if no DOF fails).
+#[cold]
+#[inline(never)]
+fn vehicle_divergence(
     model: &RailModel,
     speed: f64,
     x_front_m: f64,
