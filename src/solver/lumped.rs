@@ -23,7 +23,7 @@ use super::{
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
-use crate::track::influence::InfluenceRows;
+use crate::track::influence::{InfluenceRows, Phase};
 use crate::track::lumped::JoinShare;
 use crate::track::{InfluenceLine, LumpedTrack, Track};
 use crate::vehicle::RailModel;
@@ -504,6 +504,7 @@ impl LumpedPass {
             tracks: vec![self.lumped; wheels],
             cursors: vec![Cursor::default(); wheels],
             reach,
+            phases: vec![Phase::default(); wheels],
             dynamic_buffer: vec![0.0; span],
             static_buffer: vec![0.0; span],
         }
@@ -552,21 +553,28 @@ impl LumpedPass {
             axle_x,
             contact,
             track_force,
+            phases,
             dynamic_buffer,
             static_buffer,
             reach,
             ..
         } = state;
+        // Every wheel's place on its line first: the divisions of independent wheels overlap
+        // instead of each waiting behind the previous wheel's spread.
+        for (phase, &x) in phases.iter_mut().zip(axle_x.iter()) {
+            *phase = self.line_at(x).phase(x);
+        }
         let low = grid.floor_index(axle_x[axle_x.len() - 1]) - *reach;
         dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
         static_buffer.iter_mut().for_each(|value| *value = 0.0);
-        for ((&x, &force), &reference) in axle_x
+        for (((&x, &force), &reference), &phase) in axle_x
             .iter()
             .zip(track_force.iter())
             .zip(&self.static_loads)
+            .zip(phases.iter())
         {
             let line = self.line_at(x);
-            let rows = line.rows(x);
+            let rows = line.rows_at(phase);
             let width = rows.low.len();
             // The slot of the line's first sleeper when its sleepers are consecutive ground
             // sleepers (always on one grid; on several, everywhere but near a change).
@@ -876,6 +884,8 @@ struct LumpedState {
     /// Ground sleepers on each side of a wheel that its influence line reaches
     /// ([`Along::reach`]).
     reach: i64,
+    /// Per wheel: its place on its influence line at this instant.
+    phases: Vec<Phase>,
     /// Dynamic and static sleeper forces around the vehicle.
     dynamic_buffer: Vec<f64>,
     static_buffer: Vec<f64>,

@@ -104,6 +104,14 @@ impl InfluenceLine {
     /// [`InfluenceLine::for_each`] visits, for callers that add whole rows at once).
     #[inline]
     pub fn rows(&self, x_m: f64) -> InfluenceRows<'_> {
+        self.rows_at(self.phase(x_m))
+    }
+
+    /// Where a unit force at `x_m` falls in the table (the arithmetic of
+    /// [`InfluenceLine::rows`]; a caller with several forces finds all their phases first, so
+    /// that their divisions overlap).
+    #[inline]
+    pub fn phase(&self, x_m: f64) -> Phase {
         let position = (x_m - self.offset_m) / self.spacing_m;
         // `position.floor()` without libm's call (crate::rounding; positions are far inside
         // the i64 range).
@@ -111,14 +119,34 @@ impl InfluenceLine {
         let fraction = (position - behind as f64) * self.phases as f64;
         // fraction >= 0, so truncation is its floor.
         let row = (fraction as usize).min(self.phases - 1);
-        let width = 2 * self.reach + 2;
-        InfluenceRows {
+        Phase {
             first: behind - self.reach as i64,
-            low: &self.weights[row * width..(row + 1) * width],
-            high: &self.weights[(row + 1) * width..(row + 2) * width],
+            row,
             t: fraction - row as f64,
         }
     }
+
+    /// The rows of a [`Phase`] of this line.
+    #[inline]
+    pub fn rows_at(&self, phase: Phase) -> InfluenceRows<'_> {
+        let width = 2 * self.reach + 2;
+        let row = phase.row;
+        InfluenceRows {
+            first: phase.first,
+            low: &self.weights[row * width..(row + 1) * width],
+            high: &self.weights[(row + 1) * width..(row + 2) * width],
+            t: phase.t,
+        }
+    }
+}
+
+/// A position on an [`InfluenceLine`]: its first sleeper, the table row below it and the
+/// fraction towards the next row.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Phase {
+    first: i64,
+    row: usize,
+    t: f64,
 }
 
 /// The weights of one position of the wheel ([`InfluenceLine::rows`]).
