@@ -32,7 +32,7 @@ use crate::maintenance::{
     retarget_section,
 };
 use crate::profile::Profile;
-use crate::profile::quality::QualityMeter;
+use crate::profile::quality::{Limits, QualityMeter, SectionQuality};
 use crate::settlement::SleeperState;
 use crate::solver::Solver;
 use crate::solver::lateral::LateralPass;
@@ -651,6 +651,19 @@ impl Care {
                 events.push(event);
             }
         }
+    }
+
+    /// The quality indices of the running surface `vertical` (from `x0_m`) over the sample
+    /// `ranges` of the sections with `limits`, through the recording car's kept filter (the
+    /// outputs' rows measure the route the inspections do).
+    pub fn sections(
+        &mut self,
+        vertical: &[f64],
+        x0_m: f64,
+        ranges: &[(usize, usize)],
+        limits: Limits,
+    ) -> Vec<SectionQuality> {
+        self.meter.sections_over(vertical, x0_m, ranges, limits)
     }
 
     /// At an inspection (which advances the clock), what the recording car measures; `None`

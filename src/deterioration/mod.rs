@@ -768,6 +768,11 @@ impl Cycles<'_> {
         let Route {
             profile, settings, ..
         } = self.route;
+        // The sections' indices through the recording car's kept filter (the same route).
+        let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
+        let indices =
+            self.care
+                .sections(&self.track.vertical, profile.x0_m, &ranges, settings.limits);
         let track = &self.track;
         // Under an emergency restriction from the start the line speed has no forces there.
         let line_speed = cycle == 0 && !track.maintenance.iter().any(|m| m.emergency);
@@ -784,11 +789,10 @@ impl Cycles<'_> {
             cycle,
             traffic_so_far,
             profile,
-            &track.vertical,
+            (&ranges, indices),
             &track.sleepers,
             (forces, track.lateral.as_ref().zip(lateral_forces)),
             tamped,
-            settings,
         )?;
         if cycle == 0 || settings.keep_profiles || cycle == settings.cycles {
             let snapshot = snapshot(
@@ -2176,22 +2180,13 @@ fn record(
     cycle: usize,
     traffic_so_far: [f64; 3],
     profile: &Profile,
-    vertical: &[f64],
+    (ranges, indices): (&[(usize, usize)], Vec<SectionQuality>),
     sleepers: &Sleepers,
     (forces, lateral): (&CycleForces, Option<(&LateralChannel, &LateralForces)>),
     tamped: &[bool],
-    settings: &Settings,
 ) -> Result<()> {
-    let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
-    let indices = quality::sections_over(
-        vertical,
-        profile.x0_m,
-        profile.dx_m,
-        &ranges,
-        settings.limits,
-    );
     let lateral_rows = match lateral {
-        Some((channel, forces)) => Some(channel.rows(profile, &ranges, &sleepers.spans, forces)?),
+        Some((channel, forces)) => Some(channel.rows(profile, ranges, &sleepers.spans, forces)?),
         None => None,
     };
     for (section, quality) in indices.into_iter().enumerate() {
