@@ -521,26 +521,31 @@ impl LumpedPass {
         summary: &mut Summary,
     ) {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
+        // Stage by stage over the wheels (each wheel's quantities depend on its own state
+        // only): the independent wheels' divisions and roots overlap.
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
             let track = self.lumped_at(x);
             state.tracks[j] = track;
             state.dampers[j].set_damping(track.damping_n_s_per_m);
-            let y = state.y[j];
-            let p = hertz_force_n(state.vehicle.current[wheel.dof] - y, g);
+            let p = hertz_force_n(state.vehicle.current[wheel.dof] - state.y[j], g);
             state.axle_x[j] = x;
             state.contact[j] = p;
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
             summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
             summary.contact_loss |= p == 0.0;
-            state.acceleration[j] = track_acceleration_between(
-                geometry,
-                &mut state.cursors[j],
-                x,
-                self.speed_m_s,
-                steps,
-            );
-            state.track_force[j] = track.stiffness_n_per_m * y
+        }
+        for ((acceleration, cursor), &x) in state
+            .acceleration
+            .iter_mut()
+            .zip(state.cursors.iter_mut())
+            .zip(state.axle_x.iter())
+        {
+            *acceleration = track_acceleration_between(geometry, cursor, x, self.speed_m_s, steps);
+        }
+        for j in 0..state.y.len() {
+            let y = state.y[j];
+            state.track_force[j] = state.tracks[j].stiffness_n_per_m * y
                 + state.dampers[j].force_uneven(y, steps.last_s, steps.before_s);
         }
     }
