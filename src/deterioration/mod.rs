@@ -642,12 +642,7 @@ impl Cycles<'_> {
     /// Stage: settle `fraction` of the cycle's passes with the cycle's loads, then the
     /// running surface (and alignment) they leave.
     fn settle_interval(&mut self, cycle: usize, fraction: f64) -> Result<()> {
-        let Route {
-            profile,
-            base,
-            settings,
-            ..
-        } = self.route;
+        let Route { base, settings, .. } = self.route;
         for (step, full) in self.step_traffic.iter_mut().zip(self.traffic) {
             step.vehicles_per_cycle = full.vehicles_per_cycle * fraction;
         }
@@ -669,11 +664,11 @@ impl Cycles<'_> {
                 &track.sleepers.x_m,
                 cycle,
             )?;
-            channel.update_alignment(profile, &track.sleepers.x_m);
+            channel.update_alignment();
         }
         self.cycles_done += fraction;
         surface(
-            profile,
+            &track.surface,
             base,
             &track.sleepers,
             &mut track.vertical,
@@ -854,6 +849,11 @@ impl Cycles<'_> {
         let Route {
             profile, settings, ..
         } = self.route;
+        // The sections' indices through the recording car's kept filter (the same route).
+        let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
+        let indices =
+            self.care
+                .sections(&self.track.vertical, profile.x0_m, &ranges, settings.limits);
         let track = &self.track;
         // Under an emergency restriction from the start the line speed has no forces there.
         let line_speed = cycle == 0 && !track.maintenance.iter().any(|m| m.emergency);
@@ -870,11 +870,10 @@ impl Cycles<'_> {
             cycle,
             traffic_so_far,
             profile,
-            &track.vertical,
+            (&ranges, indices),
             &track.sleepers,
             (forces, track.lateral.as_ref().zip(lateral_forces)),
             tamped,
-            settings,
         )?;
         if cycle == 0 || settings.keep_profiles || cycle == settings.cycles {
             let snapshot = snapshot(
@@ -2039,6 +2038,8 @@ struct Track {
     vertical: Vec<f64>,
     settlement: Vec<f64>,
     sleepers: Sleepers,
+    /// The loaded surface's weights of the sleepers on the profile's grid (they do not move).
+    surface: field::SurfaceWeights,
     maintenance: Vec<SectionMaintenance>,
     lateral: Option<LateralChannel>,
 }
@@ -2049,12 +2050,13 @@ impl Track {
         let mut track = Track {
             vertical: route.base.to_vec(),
             settlement: vec![0.0; route.base.len()],
+            surface: surface_weights(route.profile, &sleepers, route.base.len()),
             sleepers,
             maintenance: vec![SectionMaintenance::default(); route.ranges.len()],
             lateral,
         };
         surface(
-            route.profile,
+            &track.surface,
             route.base,
             &track.sleepers,
             &mut track.vertical,
@@ -2084,14 +2086,14 @@ impl Track {
     /// The running surface and the alignment after the sleepers changed.
     fn resurface(&mut self, route: Route) {
         surface(
-            route.profile,
+            &self.surface,
             route.base,
             &self.sleepers,
             &mut self.vertical,
             &mut self.settlement,
         );
         if let Some(channel) = self.lateral.as_mut() {
-            channel.update_alignment(route.profile, &self.sleepers.x_m);
+            channel.update_alignment();
         }
     }
     /// The line-speed forces on the current geometry. A pass that diverges at every step (see
@@ -2318,22 +2320,32 @@ enum Remedy {
     Restrict(usize),
 }
 
-/// The running surface: base profile plus the loaded-rail level of the sleeper level changes.
-fn surface(
+/// The weights of the loaded surface ([`field::loaded_surface`]) of `sleepers` on the
+/// `samples` samples of `profile`'s grid.
+fn surface_weights(
     profile: &Profile,
+    sleepers: &Sleepers,
+    samples: usize,
+) -> field::SurfaceWeights {
+    field::SurfaceWeights::new(
+        &sleepers.x_m,
+        sleepers.beta_per_m,
+        profile.x0_m,
+        profile.dx_m,
+        samples,
+    )
+}
+
+/// The running surface: base profile plus the loaded-rail level of the sleeper level changes
+/// (`weights`: [`surface_weights`] of the sleepers).
+fn surface(
+    weights: &field::SurfaceWeights,
     base: &[f64],
     sleepers: &Sleepers,
     vertical: &mut [f64],
     settlement: &mut [f64],
 ) {
-    field::loaded_surface(
-        &sleepers.x_m,
-        &sleepers.change_m,
-        sleepers.beta_per_m,
-        profile.x0_m,
-        profile.dx_m,
-        settlement,
-    );
+    weights.apply(&sleepers.change_m, settlement);
     for ((v, s), b) in vertical.iter_mut().zip(settlement.iter_mut()).zip(base) {
         *v = b + *s;
         *s = -*s;
@@ -2360,22 +2372,13 @@ fn record(
     cycle: usize,
     traffic_so_far: [f64; 3],
     profile: &Profile,
-    vertical: &[f64],
+    (ranges, indices): (&[(usize, usize)], Vec<SectionQuality>),
     sleepers: &Sleepers,
     (forces, lateral): (&CycleForces, Option<(&LateralChannel, &LateralForces)>),
     tamped: &[bool],
-    settings: &Settings,
 ) -> Result<()> {
-    let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
-    let indices = quality::sections_over(
-        vertical,
-        profile.x0_m,
-        profile.dx_m,
-        &ranges,
-        settings.limits,
-    );
     let lateral_rows = match lateral {
-        Some((channel, forces)) => Some(channel.rows(profile, &ranges, &sleepers.spans, forces)?),
+        Some((channel, forces)) => Some(channel.rows(profile, ranges, &sleepers.spans, forces)?),
         None => None,
     };
     for (section, quality) in indices.into_iter().enumerate() {

@@ -23,7 +23,7 @@ use super::{
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
-use crate::track::influence::InfluenceRows;
+use crate::track::influence::{InfluenceRows, Phase};
 use crate::track::lumped::JoinShare;
 use crate::track::{InfluenceLine, LumpedTrack, Track};
 use crate::vehicle::RailModel;
@@ -474,6 +474,7 @@ impl LumpedPass {
             tracks: vec![self.lumped; wheels],
             cursors: vec![Cursor::default(); wheels],
             reach,
+            phases: vec![Phase::default(); wheels],
             dynamic_buffer: vec![0.0; span],
             static_buffer: vec![0.0; span],
         }
@@ -490,26 +491,31 @@ impl LumpedPass {
         summary: &mut Summary,
     ) {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
+        // Stage by stage over the wheels (each wheel's quantities depend on its own state
+        // only): the independent wheels' divisions and roots overlap.
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
             let track = self.lumped_at(x);
             state.tracks[j] = track;
             state.dampers[j].set_damping(track.damping_n_s_per_m);
-            let y = state.y[j];
-            let p = hertz_force_n(state.vehicle.current[wheel.dof] - y, g);
+            let p = hertz_force_n(state.vehicle.current[wheel.dof] - state.y[j], g);
             state.axle_x[j] = x;
             state.contact[j] = p;
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
             summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
             summary.contact_loss |= p == 0.0;
-            state.acceleration[j] = track_acceleration_between(
-                geometry,
-                &mut state.cursors[j],
-                x,
-                self.speed_m_s,
-                steps,
-            );
-            state.track_force[j] = track.stiffness_n_per_m * y
+        }
+        for ((acceleration, cursor), &x) in state
+            .acceleration
+            .iter_mut()
+            .zip(state.cursors.iter_mut())
+            .zip(state.axle_x.iter())
+        {
+            *acceleration = track_acceleration_between(geometry, cursor, x, self.speed_m_s, steps);
+        }
+        for j in 0..state.y.len() {
+            let y = state.y[j];
+            state.track_force[j] = state.tracks[j].stiffness_n_per_m * y
                 + state.dampers[j].force_uneven(y, steps.last_s, steps.before_s);
         }
     }
@@ -522,21 +528,28 @@ impl LumpedPass {
             axle_x,
             contact,
             track_force,
+            phases,
             dynamic_buffer,
             static_buffer,
             reach,
             ..
         } = state;
+        // Every wheel's place on its line first: the divisions of independent wheels overlap
+        // instead of each waiting behind the previous wheel's spread.
+        for (phase, &x) in phases.iter_mut().zip(axle_x.iter()) {
+            *phase = self.line_at(x).phase(x);
+        }
         let low = grid.floor_index(axle_x[axle_x.len() - 1]) - *reach;
         dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
         static_buffer.iter_mut().for_each(|value| *value = 0.0);
-        for ((&x, &force), &reference) in axle_x
+        for (((&x, &force), &reference), &phase) in axle_x
             .iter()
             .zip(track_force.iter())
             .zip(&self.static_loads)
+            .zip(phases.iter())
         {
             let line = self.line_at(x);
-            let rows = line.rows(x);
+            let rows = line.rows_at(phase);
             let width = rows.low.len();
             // The slot of the line's first sleeper when its sleepers are consecutive ground
             // sleepers (always on one grid; on several, everywhere but near a change).
@@ -904,6 +917,8 @@ struct LumpedState {
     /// Ground sleepers on each side of a wheel that its influence line reaches
     /// ([`Along::reach`]).
     reach: i64,
+    /// Per wheel: its place on its influence line at this instant.
+    phases: Vec<Phase>,
     /// Dynamic and static sleeper forces around the vehicle.
     dynamic_buffer: Vec<f64>,
     static_buffer: Vec<f64>,

@@ -10,6 +10,8 @@
 
 use std::f64::consts::PI;
 
+use crate::rounding::floor_i64;
+
 /// Sleeper weights around a wheel as a function of the wheel's phase in its bay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InfluenceLine {
@@ -102,18 +104,49 @@ impl InfluenceLine {
     /// [`InfluenceLine::for_each`] visits, for callers that add whole rows at once).
     #[inline]
     pub fn rows(&self, x_m: f64) -> InfluenceRows<'_> {
+        self.rows_at(self.phase(x_m))
+    }
+
+    /// Where a unit force at `x_m` falls in the table (the arithmetic of
+    /// [`InfluenceLine::rows`]; a caller with several forces finds all their phases first, so
+    /// that their divisions overlap).
+    #[inline]
+    pub fn phase(&self, x_m: f64) -> Phase {
         let position = (x_m - self.offset_m) / self.spacing_m;
-        let behind = position.floor();
-        let fraction = (position - behind) * self.phases as f64;
-        let row = (fraction.floor() as usize).min(self.phases - 1);
-        let width = 2 * self.reach + 2;
-        InfluenceRows {
-            first: behind as i64 - self.reach as i64,
-            low: &self.weights[row * width..(row + 1) * width],
-            high: &self.weights[(row + 1) * width..(row + 2) * width],
+        // `position.floor()` without libm's call (crate::rounding; positions are far inside
+        // the i64 range).
+        let behind = floor_i64(position);
+        let fraction = (position - behind as f64) * self.phases as f64;
+        // fraction >= 0, so truncation is its floor.
+        let row = (fraction as usize).min(self.phases - 1);
+        Phase {
+            first: behind - self.reach as i64,
+            row,
             t: fraction - row as f64,
         }
     }
+
+    /// The rows of a [`Phase`] of this line.
+    #[inline]
+    pub fn rows_at(&self, phase: Phase) -> InfluenceRows<'_> {
+        let width = 2 * self.reach + 2;
+        let row = phase.row;
+        InfluenceRows {
+            first: phase.first,
+            low: &self.weights[row * width..(row + 1) * width],
+            high: &self.weights[(row + 1) * width..(row + 2) * width],
+            t: phase.t,
+        }
+    }
+}
+
+/// A position on an [`InfluenceLine`]: its first sleeper, the table row below it and the
+/// fraction towards the next row.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Phase {
+    first: i64,
+    row: usize,
+    t: f64,
 }
 
 /// The weights of one position of the wheel ([`InfluenceLine::rows`]).
