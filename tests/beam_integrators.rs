@@ -6,7 +6,7 @@
 use trackdet::profile::Amplitudes;
 use trackdet::profile::{DefectSpec, Geometry, ProfileSpec, generate};
 use trackdet::psd::{Band, builtin};
-use trackdet::solver::{Integrator, Options, PassResult, Solver, SolverKind};
+use trackdet::solver::{BeamTheory, Integrator, Options, PassResult, Solver, SolverKind};
 use trackdet::track::Track;
 use trackdet::vehicle::Vehicle;
 
@@ -221,14 +221,18 @@ fn fast_beam_matches_the_reference_on_random_profiles() {
 /// fraction of the fine grid's steps taken.
 fn check_variable(
     label: &str,
-    track: &str,
+    (track, theory): (&str, BeamTheory),
     vehicle: &str,
     speed: f64,
     geometry: &Geometry,
     most_steps: f64,
 ) -> f64 {
     let vehicle = Vehicle::load(vehicle).unwrap();
-    let variable = pass(track, &vehicle, speed, geometry, Options::default());
+    let options = Options {
+        beam_theory: theory,
+        ..Options::default()
+    };
+    let variable = pass(track, &vehicle, speed, geometry, options.clone());
     let fine = pass(
         track,
         &vehicle,
@@ -236,7 +240,7 @@ fn check_variable(
         geometry,
         Options {
             dt_s: Some(variable.summary.dt_s),
-            ..Options::default()
+            ..options
         },
     );
     let (wheel, ballast, sleepers) = worst_difference(&variable, &fine, geometry.end_m());
@@ -262,13 +266,22 @@ fn the_variable_step_of_the_fast_beam_matches_its_fine_grid() {
     for mph in [40.0, 100.0] {
         check_variable(
             &format!("hunt-standard weld at {mph} mph"),
-            "hunt-standard",
+            ("hunt-standard", BeamTheory::Timoshenko),
             "hunt-freight-25t",
             mph * MPH,
             &weld,
             0.5,
         );
     }
+    // The Euler rail (one coordinate per mode: its own uneven propagator).
+    check_variable(
+        "hunt-standard weld at 100 mph, Euler rail",
+        ("hunt-standard", BeamTheory::Euler),
+        "hunt-freight-25t",
+        100.0 * MPH,
+        &weld,
+        0.5,
+    );
     // Smooth and welded random profiles (Hunt's vertical PSD, the route of the solver bench).
     let spec = |defects: Vec<DefectSpec>| ProfileSpec {
         length_m: 120.0,
@@ -287,7 +300,7 @@ fn the_variable_step_of_the_fast_beam_matches_its_fine_grid() {
         let smooth = generate(&spec(Vec::new()), seed, &[]).unwrap().geometry();
         check_variable(
             &format!("smooth hunt-vertical profile, seed {seed}"),
-            "hunt-standard",
+            ("hunt-standard", BeamTheory::Timoshenko),
             "hunt-freight-25t",
             96.0 / 3.6,
             &smooth,
@@ -298,7 +311,7 @@ fn the_variable_step_of_the_fast_beam_matches_its_fine_grid() {
             .geometry();
         check_variable(
             &format!("welded hunt-vertical profile, seed {seed}"),
-            "hunt-standard",
+            ("hunt-standard", BeamTheory::Timoshenko),
             "hunt-freight-25t",
             96.0 / 3.6,
             &welded,

@@ -781,7 +781,14 @@ impl BeamPass {
             &mut w_previous[..],
         );
         let modal_force = &modal_force[..];
-        if !p.m11.is_empty() {
+        if !p.m11.is_empty() && self.rail.theory == BeamTheory::Euler {
+            // An uneven pair on the Euler rail: one coordinate per mode (no rotations).
+            for k in 0..self.rail.modes {
+                let qk = q[k];
+                q[k] = p.a11[k] * qk - p.m11[k] * q_previous[k] + p.b1[k] * modal_force[k];
+                q_previous[k] = qk;
+            }
+        } else if !p.m11.is_empty() {
             for k in 0..self.rail.modes {
                 let (qk, wk, f) = (q[k], w[k], modal_force[k]);
                 let (q_old, w_old) = (q_previous[k], w_previous[k]);
