@@ -4,7 +4,9 @@
 //! settlement, tamping, indices), the speed-up, and the extrapolated time of a network-scale
 //! forecast; and the fast integrator with the reference force updates after work (over the whole
 //! route, `route.force_updates = "full"`) and with a pass after every re-sizing of a tamped
-//! section (`"local-passes"`) against the local ones. A plain harness (no criterion):
+//! section (`"local-passes"`) against the local ones; and every reference at once (the
+//! reference integrator with whole-route updates), the fast path's total speed-up in the same
+//! run. A plain harness (no criterion):
 //! the figures are what is printed.
 //!
 //! CPU time is the thread's own (Linux `/proc/thread-self/schedstat`), so other processes on a
@@ -66,6 +68,7 @@ fn main() {
         "default scenario (scenarios/default.toml), {REALISATIONS} realisations of each policy, \
          one thread"
     );
+    let all_references = cost_per_unit(Integrator::Reference, ForceUpdates::Full);
     let reference = cost_per_unit(Integrator::Reference, ForceUpdates::Local);
     let fast = cost_per_unit(Integrator::Fast, ForceUpdates::Local);
     let full_updates = cost_per_unit(Integrator::Fast, ForceUpdates::Full);
@@ -86,9 +89,15 @@ fn main() {
         "  extrapolated last re-sizing's speed-up: {:.2}x",
         resizing_passes / fast
     );
+    println!("  every reference (reference integrator, full force updates): {all_references:.4} s");
+    println!(
+        "  the fast path's speed-up over every reference: {:.2}x",
+        all_references / fast
+    );
     println!(
         "network scale (10 km x 1000 realisations x 3 policies x 30 years in 2-year cycles, \
-         2 vehicle types, 2 cores): reference {:.1} h, fast {:.1} h",
+         2 vehicle types, 2 cores): every reference {:.1} h, reference integrator {:.1} h, fast {:.1} h",
+        hours(all_references),
         hours(reference),
         hours(fast)
     );
