@@ -39,4 +39,4 @@ for pol in ['today','worn-freight-bogies']:
     med=next((t for t,v in surv if v<=0.5),None)
     q=statistics.quantiles(fin,n=10,method='inclusive') if len(fin)>1 else []
     p=[round(q[0],2),round(q[4],2),round(q[8],2)] if q else []
-    print(pol, f"tampings {len(E)} within {within*100:.1f}% above-next {statistics.fmean(above)*100:.0f}% (n={len(above)}) finished {len(fin)} P10/50/90 {p} censored {len(cens)} KM 1y {S_at(1.0)*100:.0f}% 2y {S_at(2.0)*100:.0f}% median {med} other-events {urgent} inspections {len(I)}")
+    print(pol, f"tampings {len(E)} within {within*100:.1f}% above-next {(f'{statistics.fmean(above)*100:.0f}%' if above else 'n/a')} (n={len(above)}) finished {len(fin)} P10/50/90 {p} censored {len(cens)} KM 1y {S_at(1.0)*100:.0f}% 2y {S_at(2.0)*100:.0f}% median {med} other-events {urgent} inspections {len(I)}")
