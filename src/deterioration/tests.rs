@@ -1872,6 +1872,43 @@ struct LocalFixture {
     settings: Settings,
 }
 
+/// The wagon and the 8.5 t coach at 200 km/h, `vehicles` of each per cycle (the local-update
+/// tests' mix).
+fn mixed_traffic(vehicles: f64) -> Vec<Traffic> {
+    let mut traffic = wagon(vehicles);
+    traffic.push(Traffic {
+        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
+        speed_m_s: 200.0 / 3.6,
+        vehicles_per_cycle: vehicles,
+    });
+    traffic
+}
+
+/// A forecast over `fixture`'s profile on hunt-standard with `settings` and `updates`, its
+/// streams from `seed`.
+fn forecast_with(
+    fixture: &LocalFixture,
+    settings: &Settings,
+    traffic: &[Traffic],
+    updates: ForceUpdates,
+    seed: u64,
+) -> Outcome {
+    let settings = Settings {
+        force_updates: updates,
+        ..settings.clone()
+    };
+    let rng = crate::rng::stream(seed, &["forecast".into()]);
+    run(
+        &fixture.profile,
+        &solver("hunt-standard"),
+        traffic,
+        &settings,
+        &mut rng.clone(),
+        &mut rng.clone(),
+    )
+    .unwrap()
+}
+
 fn local_fixture() -> LocalFixture {
     local_fixture_on(solver("hunt-standard"), 480.0, true)
 }
@@ -1888,18 +1925,15 @@ fn local_fixture_on(solver: Solver, length_m: f64, coach: bool) -> LocalFixture 
     let profile = flat_profile(length_m, &welds);
     let mut settings = settings(1, true);
     settings.section_m = 40.0;
-    let mut traffic = wagon(1.0);
-    if coach {
+    let traffic = if coach {
         settings.stretches = vec![
             stretch(0.0, 300.0, 1.0, 0.0, None),
             stretch(300.0, length_m, 1.0, 0.0, Some(100.0 / 3.6)),
         ];
-        traffic.push(Traffic {
-            vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
-            speed_m_s: 200.0 / 3.6,
-            vehicles_per_cycle: 1.0,
-        });
-    }
+        mixed_traffic(1.0)
+    } else {
+        wagon(1.0)
+    };
     let base = profile.vertical_with_defects();
     let ranges = settings
         .section_ranges(profile.len(), profile.dx_m)
@@ -2150,28 +2184,9 @@ fn a_forecast_with_local_updates_keeps_the_full_updates_section_sds() {
     s.variability.cov = 0.3;
     s.variability.correlation_m = 2.0;
     s.maintenance = Some(sd_policy(0.6, 3.0, ""));
-    let mut traffic = wagon(15_000.0);
-    traffic.push(Traffic {
-        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
-        speed_m_s: 200.0 / 3.6,
-        vehicles_per_cycle: 15_000.0,
-    });
-    let run_with = |updates: ForceUpdates, seed: u64| {
-        let settings = Settings {
-            force_updates: updates,
-            ..s.clone()
-        };
-        let rng = crate::rng::stream(seed, &["forecast".into()]);
-        run(
-            &fixture.profile,
-            &solver("hunt-standard"),
-            &traffic,
-            &settings,
-            &mut rng.clone(),
-            &mut rng.clone(),
-        )
-        .unwrap()
-    };
+    let traffic = mixed_traffic(15_000.0);
+    let run_with =
+        |updates: ForceUpdates, seed: u64| forecast_with(&fixture, &s, &traffic, updates, seed);
     let horizon_sds_mm = |o: &Outcome| -> Vec<f64> {
         o.rows
             .iter()
@@ -2367,28 +2382,9 @@ fn a_forecast_with_extrapolated_resizing_forces_keeps_the_passes_section_sds() {
          scatter_sd_mm = 0.0, recorded_after_days = 60 }\n\
          memory_fraction = 0.3\ninspection_interval_months = 3\n",
     ));
-    let mut traffic = wagon(15_000.0);
-    traffic.push(Traffic {
-        vehicle: Vehicle::load("passenger-coach-8.5t").unwrap(),
-        speed_m_s: 200.0 / 3.6,
-        vehicles_per_cycle: 15_000.0,
-    });
-    let run_with = |updates: ForceUpdates, seed: u64| {
-        let settings = Settings {
-            force_updates: updates,
-            ..s.clone()
-        };
-        let rng = crate::rng::stream(seed, &["forecast".into()]);
-        run(
-            &fixture.profile,
-            &solver("hunt-standard"),
-            &traffic,
-            &settings,
-            &mut rng.clone(),
-            &mut rng.clone(),
-        )
-        .unwrap()
-    };
+    let traffic = mixed_traffic(15_000.0);
+    let run_with =
+        |updates: ForceUpdates, seed: u64| forecast_with(&fixture, &s, &traffic, updates, seed);
     let (mut largest, mut differ, mut tampings) = (0.0_f64, false, [0, 0]);
     let (mut extrapolated, mut passes) = (Vec::new(), Vec::new());
     for seed in 1..=4 {
