@@ -1884,6 +1884,17 @@ fn mixed_traffic(vehicles: f64) -> Vec<Traffic> {
     traffic
 }
 
+/// `fixture`'s settings for a 4-year forecast in 1-year cycles with a strongly varying,
+/// short-correlated ballast (the local-update forecasts).
+fn forecast_settings(fixture: &LocalFixture) -> Settings {
+    let mut s = fixture.settings.clone();
+    s.cycles = 4;
+    s.years_per_cycle = 1.0;
+    s.variability.cov = 0.3;
+    s.variability.correlation_m = 2.0;
+    s
+}
+
 /// A forecast over `fixture`'s profile on hunt-standard with `settings` and `updates`, its
 /// streams from `seed`.
 fn forecast_with(
@@ -2178,11 +2189,7 @@ fn a_forecast_with_local_updates_keeps_the_full_updates_section_sds() {
     // section-SD policy inspecting every 3 months: 4 realisations (ballast and tamping
     // streams of their own) with local and with full updates.
     let fixture = local_fixture();
-    let mut s = fixture.settings.clone();
-    s.cycles = 4;
-    s.years_per_cycle = 1.0;
-    s.variability.cov = 0.3;
-    s.variability.correlation_m = 2.0;
+    let mut s = forecast_settings(&fixture);
     s.maintenance = Some(sd_policy(0.6, 3.0, ""));
     let traffic = mixed_traffic(15_000.0);
     let run_with =
@@ -2370,11 +2377,7 @@ fn a_forecast_with_extrapolated_resizing_forces_keeps_the_passes_section_sds() {
     // The forecast of a_forecast_with_local_updates_keeps_the_full_updates_section_sds,
     // with each tamping's last re-sizing taking extrapolated forces against a pass.
     let fixture = local_fixture();
-    let mut s = fixture.settings.clone();
-    s.cycles = 4;
-    s.years_per_cycle = 1.0;
-    s.variability.cov = 0.3;
-    s.variability.correlation_m = 2.0;
+    let mut s = forecast_settings(&fixture);
     // The recovery read 60 days after the work, so every tamping is re-sized twice.
     s.maintenance = Some(policy(
         "trigger = { kind = \"section-sd\", limit_mm = 0.6 }\n\
