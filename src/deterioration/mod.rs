@@ -847,13 +847,15 @@ impl Cycles<'_> {
         tamped: &[bool],
     ) -> Result<()> {
         let Route {
-            profile, settings, ..
+            profile,
+            ranges,
+            settings,
+            ..
         } = self.route;
         // The sections' indices through the recording car's kept filter (the same route).
-        let ranges = settings.section_ranges(profile.len(), profile.dx_m)?;
         let indices =
             self.care
-                .sections(&self.track.vertical, profile.x0_m, &ranges, settings.limits);
+                .sections(&self.track.vertical, profile.x0_m, ranges, settings.limits);
         let track = &self.track;
         // Under an emergency restriction from the start the line speed has no forces there.
         let line_speed = cycle == 0 && !track.maintenance.iter().any(|m| m.emergency);
@@ -870,7 +872,7 @@ impl Cycles<'_> {
             cycle,
             traffic_so_far,
             profile,
-            (&ranges, indices),
+            (ranges, indices),
             &track.sleepers,
             (forces, track.lateral.as_ref().zip(lateral_forces)),
             tamped,
