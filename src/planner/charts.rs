@@ -350,6 +350,9 @@ pub fn calibration(run: &Run) -> Result<Option<Chart>> {
     };
     let mut chart = sd_fan(run, &forecast, TimeAxis::Years);
     chart.series.retain(|s| s.label.starts_with(&record.policy));
+    // The SD rises from about the built level and the axis starts at zero: the lower right is
+    // the part of the chart the fan and the record leave empty.
+    chart.legend = Corner::LowerRight;
     chart.title = format!(
         "{}: recorded SD D1 against the calibrated forecast ({})",
         run.scenario.name, record.policy
