@@ -40,6 +40,49 @@ pub(super) struct Spectrum {
     rotation: Vec<Complex64>,
 }
 
+/// The runs of modes that fall on consecutive DFT bins: (first mode index, first bin, length)
+/// for mode k + 1 on bin (k + 1) mod `m`, k = 0..`modes`, each run up to the end of the bins.
+/// The sums over a bin keep their order (k ascending) without a wrap test per mode.
+fn folds(modes: usize, m: usize) -> impl Iterator<Item = (usize, usize, usize)> {
+    let mut k = 0;
+    let mut bin = 1 % m;
+    std::iter::from_fn(move || {
+        if k >= modes {
+            return None;
+        }
+        let len = (m - bin).min(modes - k);
+        let run = (k, bin, len);
+        k += len;
+        bin = 0;
+        Some(run)
+    })
+}
+
+/// r_k = s^k, k = 1..=`out.len()`, for a unit `s` = e^{iθ₀}, on four independent chains
+/// r_{k+4} = r_k s⁴ so that the complex products do not wait on one another (one chain of K
+/// products was the transform's largest cost). Each r_k is a product of at most k/4 + 3
+/// factors (k before), so the rounding drifts less, not more.
+#[inline]
+fn rotations(s: Complex64, out: &mut [Complex64]) {
+    let (mut a, mut b) = (s, s * s);
+    let (mut c, mut d) = (b * s, b * b);
+    let stride = d;
+    let mut blocks = out.chunks_exact_mut(4);
+    for block in &mut blocks {
+        block[0] = a;
+        block[1] = b;
+        block[2] = c;
+        block[3] = d;
+        a *= stride;
+        b *= stride;
+        c *= stride;
+        d *= stride;
+    }
+    for (r, value) in blocks.into_remainder().iter_mut().zip([a, b, c]) {
+        *r = value;
+    }
+}
+
 impl SleeperTransform {
     pub(super) fn new(bays: usize, amplitude: f64) -> SleeperTransform {
         SleeperTransform {
@@ -68,15 +111,16 @@ impl SleeperTransform {
         rail: &mut [f64],
     ) {
         let m = spectrum.buffer.len();
-        let step = Complex64::new(cos0, sin0);
-        let mut r = step;
+        rotations(Complex64::new(cos0, sin0), &mut spectrum.rotation);
         spectrum.buffer.fill(Complex64::default());
-        let mut bin = 1 % m;
-        for (rotation, &qk) in spectrum.rotation.iter_mut().zip(q) {
-            *rotation = r;
-            spectrum.buffer[bin] += r * qk;
-            r *= step;
-            bin = if bin + 1 == m { 0 } else { bin + 1 };
+        for (k, bin, len) in folds(q.len().min(spectrum.rotation.len()), m) {
+            for ((c, r), &qk) in spectrum.buffer[bin..bin + len]
+                .iter_mut()
+                .zip(&spectrum.rotation[k..k + len])
+                .zip(&q[k..k + len])
+            {
+                *c += r * qk;
+            }
         }
         self.fft
             .process_with_scratch(&mut spectrum.buffer, &mut spectrum.scratch);
@@ -94,11 +138,14 @@ impl SleeperTransform {
         }
         self.fft
             .process_with_scratch(&mut spectrum.buffer, &mut spectrum.scratch);
-        let mut bin = 1 % m;
-        for (f, r) in force.iter_mut().zip(&spectrum.rotation) {
-            let d = spectrum.buffer[bin];
-            *f -= self.amplitude * (r.re * d.im + r.im * d.re);
-            bin = if bin + 1 == m { 0 } else { bin + 1 };
+        for (k, bin, len) in folds(force.len().min(spectrum.rotation.len()), m) {
+            for ((f, r), d) in force[k..k + len]
+                .iter_mut()
+                .zip(&spectrum.rotation[k..k + len])
+                .zip(&spectrum.buffer[bin..bin + len])
+            {
+                *f -= self.amplitude * (r.re * d.im + r.im * d.re);
+            }
         }
     }
 }
