@@ -66,9 +66,7 @@ pub(super) const LARGEST_PHASE_RAD: f64 = 2.8;
 /// results `z_explicit`, `y_explicit` (every force at T, which gives Q = M (q_e - q_T -
 /// (h/h')(q_T - q_{T-1}))/c, c = h(h + h')/2), on steps that are whole numbers of the fine step
 /// `fine_s`, with the contact law `contact_n` (force of a compression, whose tangent at T is
-/// the terms'). The dense output is evaluated only when a bound of the compression inside the
-/// step reaches outside `range_m` (least, largest compression so far; else the reported
-/// extremes are empty). `None` when the tangent is zero or a mode turns beyond
+/// the terms'). `None` when the tangent is zero or a mode turns beyond
 /// [`LARGEST_PHASE_RAD`] in a step.
 pub(super) fn exact_contact_step(
     system: ContactSubsystem,
@@ -78,7 +76,6 @@ pub(super) fn exact_contact_step(
     steps: StepSizes,
     fine_s: f64,
     contact_n: impl Fn(f64) -> f64,
-    range_m: (f64, f64),
 ) -> Option<ExactStep> {
     let (h, last) = (steps.next_s, steps.last_s);
     let k = terms.hertz_tangent_n_per_m;
@@ -94,10 +91,10 @@ pub(super) fn exact_contact_step(
         (k + system.track_stiffness_n_per_m) / mt,
         -k / (sm * st),
     );
-    let radius = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    let radius = (0.5 * (a - d)).hypot(b);
     let high = 0.5 * (a + d) + radius;
     let low = (a * d - b * b) / high;
-    let norm = (b * b + (high - a) * (high - a)).sqrt();
+    let norm = b.hypot(high - a);
     let e_high = [b / norm, (high - a) / norm];
     let e_low = [-e_high[1], e_high[0]];
     // Scaled increments: the last step's, the explicit one's without the kink, the impulse.
@@ -120,6 +117,7 @@ pub(super) fn exact_contact_step(
         (h / sample_s).round() as usize,
         (last / sample_s).round() as usize,
     );
+    let inside = next_k.saturating_sub(1).min(STEPS_INSIDE);
     let mut modes = [Mode::default(); 2];
     for (mode, (lambda, e)) in modes.iter_mut().zip([(low, e_low), (high, e_high)]) {
         let omega = lambda.sqrt();
@@ -147,54 +145,12 @@ pub(super) fn exact_contact_step(
     for mode in &mut modes {
         mode.residual = -mode.weight * ahead;
         let back = -mode.weight * behind;
-        mode.increment += mode.quadratic(mode.a_next, mode.v_next) * mode.residual
-            + mode.r * mode.quadratic(mode.a_last, mode.v_last) * back;
+        mode.increment += quadratic_response(mode.a_next, mode.lambda) * mode.residual
+            + mode.r * quadratic_response(mode.a_last, mode.lambda) * back;
     }
-    for mode in &mut modes {
-        mode.free = mode.increment
-            - mode.v_next / mode.lambda * mode.force
-            - mode.quadratic(mode.a_next, mode.v_next) * mode.residual;
-    }
-    // Dense output: per mode u(τ) - u_T = (sin ωτ/sin ωh) free + (1 - cos ωτ) Q/ω²
-    // + R_+ (x² - 2(1 - cos x))/(ωh)² ω², x = ωτ, the sines by the angle sums again.
-    let terms_of = |m: &Mode| {
-        [
-            m.weight * m.free / m.s_next,
-            m.weight * m.force / m.lambda,
-            m.weight * m.residual / (m.a_next * m.a_next * m.lambda),
-        ]
-    };
-    let coefficients = [terms_of(&modes[0]), terms_of(&modes[1])];
-    // |sin| <= 1, 0 <= 1 - cos ωτ <= 1 - cos ωh and 0 <= x² - 2(1 - cos x) <= x² for ωh < π.
-    let reach: f64 = modes
-        .iter()
-        .zip(coefficients)
-        .map(|(m, [free, held, quadratic])| {
-            free.abs() + held.abs() * m.v_next + quadratic.abs() * m.a_next * m.a_next
-        })
-        .sum();
-    let inside = if compression + reach > range_m.1 || compression - reach < range_m.0 {
-        next_k
-    } else {
-        0
-    };
-    if inside > 1 {
-        for mode in &mut modes {
-            (mode.sine, mode.cosine) = mode.turn.sin_cos();
-            mode.versine = mode.sine * mode.sine / (1.0 + mode.cosine);
-        }
-    }
-    let mut turning = [(0.0_f64, 0.0_f64); 2];
     let (mut largest, mut least) = (f64::NEG_INFINITY, f64::INFINITY);
-    for j in 1..inside {
-        let mut value = compression;
-        for ((mode, (s, versine)), [free, held, quadratic]) in
-            modes.iter().zip(turning.iter_mut()).zip(coefficients)
-        {
-            (*s, *versine) = mode.turned(*s, *versine);
-            let x = mode.turn * j as f64;
-            value += free * *s + held * *versine + quadratic * (x * x - 2.0 * *versine);
-        }
+    for j in 0..inside {
+        let value = compression + modes[0].inside(j) + modes[1].inside(j);
         largest = largest.max(value);
         least = least.min(value);
     }
@@ -209,9 +165,8 @@ pub(super) fn exact_contact_step(
     })
 }
 
-/// One mode of the subsystem over a step: its eigenpair, its turn per instant of the dense
-/// output (sine, cosine, versine 1 - cos), the sines and versines at the step's ends, and its
-/// terms.
+/// One mode of the subsystem over a step: its eigenpair, its turn per dense instant's sines and
+/// versines (1 - cos) at the instants inside the step and at its ends, and its terms.
 #[derive(Debug, Clone, Copy, Default)]
 struct Mode {
     lambda: f64,
@@ -219,23 +174,20 @@ struct Mode {
     e: [f64; 2],
     /// Compression per unit of this modal coordinate, e_0/√m_w - e_1/√M_t.
     weight: f64,
-    turn: f64,
-    sine: f64,
-    cosine: f64,
-    versine: f64,
     a_next: f64,
     a_last: f64,
     s_next: f64,
     v_next: f64,
     s_last: f64,
     v_last: f64,
-    /// Held modal force Q, r, the increment u_{T+1} - u_T, the forward residual R_+, and the
-    /// free part of the increment sin(ωh) u̇_T+/ω.
+    sines: [f64; STEPS_INSIDE],
+    versines: [f64; STEPS_INSIDE],
+    turn: f64,
+    /// Held modal force Q, r, the increment u_{T+1} - u_T, the forward residual R_+.
     force: f64,
     r: f64,
     increment: f64,
     residual: f64,
-    free: f64,
 }
 
 impl Mode {
@@ -243,67 +195,89 @@ impl Mode {
     /// `turn` per instant of the dense output, over steps of (next, last) such instants.
     fn new(lambda: f64, e: [f64; 2], scale: [f64; 2], turn: f64, steps: (usize, usize)) -> Mode {
         let (next_k, last_k) = steps;
-        let (a_next, a_last) = (turn * next_k as f64, turn * last_k as f64);
-        let versine = |(s, c): (f64, f64)| (s, s * s / (1.0 + c));
-        let (s_next, v_next) = versine(a_next.sin_cos());
-        let (s_last, v_last) = if last_k == next_k {
-            (s_next, v_next)
-        } else {
-            versine(a_last.sin_cos())
-        };
-        Mode {
+        let mut mode = Mode {
             lambda,
             omega: lambda.sqrt(),
             e,
             weight: e[0] / scale[0] - e[1] / scale[1],
+            a_next: turn * next_k as f64,
+            a_last: turn * last_k as f64,
             turn,
-            a_next,
-            a_last,
-            s_next,
-            v_next,
-            s_last,
-            v_last,
             ..Mode::default()
+        };
+        let (s1, c1) = turn.sin_cos();
+        let v1 = s1 * s1 / (1.0 + c1);
+        // sin and 1 - cos of ω j Δt for j = 1..=max(next, last) by the angle sums (the
+        // instants are whole numbers of fine steps), 1 - cos without cancellation.
+        let (mut s, mut versine) = (0.0_f64, 0.0_f64);
+        for j in 1..=next_k.max(last_k) {
+            let c = 1.0 - versine;
+            (s, versine) = (s * c1 + c * s1, versine + v1 - versine * v1 + s * s1);
+            if j < next_k && j <= STEPS_INSIDE {
+                mode.sines[j - 1] = s;
+                mode.versines[j - 1] = versine;
+            }
+            if j == next_k {
+                (mode.s_next, mode.v_next) = (s, versine);
+            }
+            if j == last_k {
+                (mode.s_last, mode.v_last) = (s, versine);
+            }
         }
+        mode
     }
 
-    /// sin and 1 - cos one instant on from `s`, `versine` (the angle sums, the versine without
-    /// cancellation).
-    #[inline]
-    fn turned(&self, s: f64, versine: f64) -> (f64, f64) {
-        let c = 1.0 - versine;
-        (
-            s * self.cosine + c * self.sine,
-            versine + self.versine - versine * self.versine + s * self.sine,
-        )
+    /// The part of the increment that is the free motion from T+, sin(ωh) u̇_T+/ω: the
+    /// increment less the held force's and the residual's forced responses at h.
+    fn free(&self) -> f64 {
+        self.increment
+            - self.v_next / self.lambda * self.force
+            - quadratic_response(self.a_next, self.lambda) * self.residual
     }
 
-    /// The response at the turn `x` (versine `versine`) of this mode at rest to a force rising
-    /// as (s/τ)² from zero over (0, τ), x = ωτ: (x² - 2(1 - cos x))/(x² ω²), the series
-    /// x²/12 (1 - x²/30)/ω² below 0.1 rad, where the difference cancels.
-    fn quadratic(&self, x: f64, versine: f64) -> f64 {
-        let x2 = x * x;
-        if x < 0.1 {
-            x2 / 12.0 * (1.0 - x2 / 30.0) / self.lambda
-        } else {
-            (x2 - 2.0 * versine) / (x2 * self.lambda)
-        }
+    /// The compression this mode adds at the j+1-th fine instant inside the step:
+    /// u(τ) - u_T = (sin ωτ/sin ωh) free + (1 - cos ωτ) Q/ω² + R_+ J(τ).
+    fn inside(&self, j: usize) -> f64 {
+        let x = self.turn * (j + 1) as f64;
+        let scale = (x / self.a_next) * (x / self.a_next);
+        self.weight
+            * (self.sines[j] / self.s_next * self.free()
+                + self.versines[j] / self.lambda * self.force
+                + scale * quadratic_response(x, self.lambda) * self.residual)
     }
 
     /// u̇ at T+1: ω cos ωh free/sin ωh + sin ωh Q/ω + R_+ J'(h),
     /// J'(h) = 2 (ωh - sin ωh)/(ω³ h²) per unit R_+.
     fn rate(&self) -> f64 {
         let (a, w) = (self.a_next, self.omega);
-        w * (1.0 - self.v_next) * self.free / self.s_next
+        w * (1.0 - self.v_next) * self.free() / self.s_next
             + self.s_next * self.force / w
             + 2.0 * (a - self.s_next) * w / (a * a * self.lambda) * self.residual
     }
+}
+
+/// The response at τ of a mode ω² = `lambda` at rest to a force rising as (s/τ)² from zero
+/// over (0, τ), `turn` = ωτ: (x² - 2(1 - cos x))/(x² ω²), x⁴/12 - x⁶/360 + ... over x² ω²
+/// (the series below 0.1 rad, where the difference cancels).
+fn quadratic_response(turn: f64, lambda: f64) -> f64 {
+    let x2 = turn * turn;
+    let numerator = if turn < 0.1 {
+        x2 * x2 / 12.0 * (1.0 - x2 / 30.0)
+    } else {
+        let half = (0.5 * turn).sin();
+        x2 - 4.0 * half * half
+    };
+    numerator / (x2 * lambda)
 }
 
 /// Instants of the dense output per fine step: the peak of the contact force between them is
 /// missed by up to 1 - cos(π/n) of the ringing for n instants per period, 1.2 % at the fine
 /// step's 20 per period of the contact mode, 0.3 % at twice that.
 pub(super) const SAMPLES_PER_FINE_STEP: usize = 2;
+
+/// Most instants inside one exact step whose compression is reported (the step's longest
+/// ratio times [`SAMPLES_PER_FINE_STEP`] is smaller).
+const STEPS_INSIDE: usize = 31;
 
 #[cfg(test)]
 mod tests {
@@ -316,9 +290,6 @@ mod tests {
         track_damping_n_s_per_m: 0.0,
     };
     const CONTACT_N_PER_M: f64 = 2.5e9;
-
-    /// A range of compressions so far that every step's dense output leaves.
-    const EVERY: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
 
     /// A linear contact spring (no residual: the subsystem is linear).
     fn linear(compression_m: f64) -> f64 {
@@ -400,8 +371,7 @@ mod tests {
                 hertz_tangent_n_per_m: k,
                 kink_force_n: kink,
             };
-            let step =
-                exact_contact_step(SYSTEM, &terms, ze, ye, here, fine, linear, EVERY).unwrap();
+            let step = exact_contact_step(SYSTEM, &terms, ze, ye, here, fine, linear).unwrap();
             (zp, yp, z, y) = (z, y, step.z_m, step.y_m);
             t += here.next_s;
             out.push((t, z, y));
@@ -447,8 +417,7 @@ mod tests {
                 hertz_tangent_n_per_m: k,
                 kink_force_n: 0.0,
             };
-            let step =
-                exact_contact_step(SYSTEM, &terms, ze, ye, here, fine, linear, EVERY).unwrap();
+            let step = exact_contact_step(SYSTEM, &terms, ze, ye, here, fine, linear).unwrap();
             // The dense compression at the fine instants inside the step lies within the
             // exact one's range there.
             let (mut high, mut low) = (f64::NEG_INFINITY, f64::INFINITY);
@@ -508,13 +477,13 @@ mod tests {
         };
         let fine = 8.5e-5;
         let long = StepSizes::uniform(12.0 * fine);
-        assert!(exact_contact_step(SYSTEM, &terms, 0.0, 0.0, long, fine, linear, EVERY).is_none());
+        assert!(exact_contact_step(SYSTEM, &terms, 0.0, 0.0, long, fine, linear).is_none());
         let open = ExactTerms {
             hertz_tangent_n_per_m: 0.0,
             ..terms
         };
         let short = StepSizes::uniform(2.0 * fine);
-        assert!(exact_contact_step(SYSTEM, &open, 0.0, 0.0, short, fine, linear, EVERY).is_none());
-        assert!(exact_contact_step(SYSTEM, &terms, 0.0, 0.0, short, fine, linear, EVERY).is_some());
+        assert!(exact_contact_step(SYSTEM, &open, 0.0, 0.0, short, fine, linear).is_none());
+        assert!(exact_contact_step(SYSTEM, &terms, 0.0, 0.0, short, fine, linear).is_some());
     }
 }

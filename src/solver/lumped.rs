@@ -384,7 +384,7 @@ impl LumpedPass {
             }
             self.sleeper_forces(&mut state, &mut peaks);
             let exact = place.window && ratio > 1;
-            let coarse = ratio > plan.explicit_ratio && !exact;
+            let coarse = ratio > plan.explicit_ratio || exact;
             if coarse {
                 self.keep_implicit_terms(&mut state);
             }
@@ -502,7 +502,6 @@ impl LumpedPass {
             acceleration: vec![0.0; wheels],
             kinks: vec![0.0; wheels],
             track_velocity: vec![None; wheels],
-            compression_range: vec![(f64::INFINITY, f64::NEG_INFINITY); wheels],
             track_force: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
             implicit: vec![ImplicitTerms::default(); wheels],
@@ -534,10 +533,7 @@ impl LumpedPass {
             let track = self.lumped_at(x);
             state.tracks[j] = track;
             state.dampers[j].set_damping(track.damping_n_s_per_m);
-            let compression = state.vehicle.current[wheel.dof] - state.y[j];
-            let p = hertz_force_n(compression, g);
-            let range = &mut state.compression_range[j];
-            (range.0, range.1) = (range.0.min(compression), range.1.max(compression));
+            let p = hertz_force_n(state.vehicle.current[wheel.dof] - state.y[j], g);
             state.axle_x[j] = x;
             state.contact[j] = p;
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
@@ -647,13 +643,16 @@ impl LumpedPass {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
         let vehicle = &state.vehicle;
         for (j, wheel) in self.model.wheels.iter().enumerate() {
-            let (z, y) = (vehicle.current[wheel.dof], state.y[j]);
-            state.implicit[j] = ImplicitTerms::at(
-                hertz_tangent_n_per_m(z - y, g),
-                [z, y],
-                [vehicle.previous[wheel.dof], state.y_previous[j]],
-                state.track_force[j] - state.tracks[j].stiffness_n_per_m * y,
-            );
+            let (y, y_previous) = (state.y[j], state.y_previous[j]);
+            let compression = vehicle.current[wheel.dof] - y;
+            let compression_previous = vehicle.previous[wheel.dof] - y_previous;
+            state.implicit[j] = ImplicitTerms {
+                hertz_tangent_n_per_m: hertz_tangent_n_per_m(compression, g),
+                compression_difference_m: compression_previous - 2.0 * compression,
+                track_difference_m: y_previous - 2.0 * y,
+                track_previous_m: y_previous,
+                damper_force_n: state.track_force[j] - state.tracks[j].stiffness_n_per_m * y,
+            };
         }
     }
 
@@ -683,7 +682,6 @@ impl LumpedPass {
     /// Before a window step: what [`LumpedPass::exact_contact`] needs of the instants T and
     /// T-1 under each wheel, and the force of the kinks on each wheel (the forcing -m Z̈_t of
     /// its DOF, kinks' part).
-    #[inline(never)]
     fn keep_exact_terms(&self, state: &mut LumpedState) {
         let g = self.model.hertz_coefficient_m_per_n_2_3;
         let wheels = self.model.wheels.len();
@@ -707,7 +705,6 @@ impl LumpedPass {
     /// central differences have run; [`exact_contact_step`]), and the wheel forces at the fine
     /// instants inside the step into the peaks; a wheel whose step the exact propagator
     /// declines takes the implicit coarse step's correction.
-    #[inline(never)]
     fn exact_contact(
         &self,
         state: &mut LumpedState,
@@ -733,13 +730,9 @@ impl LumpedPass {
                 steps,
                 fine_s,
                 |compression| hertz_force_n(compression, g),
-                state.compression_range[j],
             );
             let (z, y) = match step {
                 Some(step) => {
-                    let range = &mut state.compression_range[j];
-                    range.0 = range.0.min(step.least_compression_m);
-                    range.1 = range.1.max(step.largest_compression_m);
                     let high = hertz_force_n(step.largest_compression_m, g);
                     let low = hertz_force_n(step.least_compression_m, g);
                     summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(high);
@@ -749,14 +742,7 @@ impl LumpedPass {
                     (step.z_m, step.y_m)
                 }
                 None => {
-                    let kept = &state.exact[j];
-                    let terms = ImplicitTerms::at(
-                        kept.hertz_tangent_n_per_m,
-                        [kept.z_m, kept.y_m],
-                        [kept.z_previous_m, kept.y_previous_m],
-                        state.track_force[j] - track.stiffness_n_per_m * kept.y_m,
-                    );
-                    implicit_contact_step(system, &terms, z_explicit, y_explicit, steps)
+                    implicit_contact_step(system, &state.implicit[j], z_explicit, y_explicit, steps)
                 }
             };
             state.vehicle.current[wheel.dof] = z;
@@ -1061,20 +1047,6 @@ struct ImplicitTerms {
     damper_force_n: f64,
 }
 
-impl ImplicitTerms {
-    /// The terms from the Hertz tangent at T, (z, y) at T and T-1 and the damper's force.
-    fn at(tangent: f64, now: [f64; 2], previous: [f64; 2], damper_force_n: f64) -> ImplicitTerms {
-        let ([z, y], [z_previous, y_previous]) = (now, previous);
-        ImplicitTerms {
-            hertz_tangent_n_per_m: tangent,
-            compression_difference_m: (z_previous - y_previous) - 2.0 * (z - y),
-            track_difference_m: y_previous - 2.0 * y,
-            track_previous_m: y_previous,
-            damper_force_n,
-        }
-    }
-}
-
 /// The implicit coarse step of one wheel (DOF z, unsprung mass m_w) on its lumped track mass
 /// (y; M_t, K_t, C_t), from the explicit central-difference results `z_explicit`,
 /// `y_explicit` (every force at T). The Hertz force, the track spring and the track damper
@@ -1133,9 +1105,6 @@ struct LumpedState {
     kinks: Vec<f64>,
     /// Per wheel: the track mass's velocity from the last step if it was exact.
     track_velocity: Vec<Option<f64>>,
-    /// Per wheel: the least and largest compression so far (the wheel-force extremes: the
-    /// dense output of an exact step is needed only beyond them).
-    compression_range: Vec<(f64, f64)>,
     track_force: Vec<f64>,
     axle_x: Vec<f64>,
     /// Per wheel: the instants T and T-1 kept for a coarse step's implicit correction and for

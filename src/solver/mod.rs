@@ -535,7 +535,7 @@ pub(crate) fn track_acceleration_between(
 
 /// [`track_acceleration_between`] in its two parts: the curvature's -v²κ and the kinks'
 /// impulse spread over the step (zero without a kink), whose sum is that function's value.
-#[inline(always)]
+#[inline]
 pub(crate) fn track_forcing_between(
     geometry: &Geometry,
     cursor: &mut Cursor,
