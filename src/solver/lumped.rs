@@ -463,9 +463,7 @@ impl LumpedPass {
         }
         let ratio = ratio as usize;
         let explicit_ratio = ((self.explicit_limit_s / dt).floor() as usize).clamp(1, ratio);
-        let exact_ratio = ((self.window_limit_s / dt).floor() as usize).clamp(1, ratio);
-        let window_ratio = exact_ratio.min(self.window_steps).max(1);
-        let exact_ratio = if window_ratio > 1 { exact_ratio } else { 1 };
+        let window_ratio = ((self.window_limit_s / dt).floor() as usize).min(self.window_steps);
         StepPlan::around_events(
             &self.model,
             &self.static_loads,
@@ -473,9 +471,9 @@ impl LumpedPass {
             start_m,
             (v, dt),
             (ratio, explicit_ratio),
-            exact_graded_distances_m((ratio, window_ratio, exact_ratio), v, self.ring_down_s),
+            graded_distances_m(ratio, v, self.ring_down_s),
         )
-        .with_window_ratio(window_ratio, exact_ratio, v * self.ring_down_s)
+        .with_window_ratio(window_ratio)
     }
 
     /// The static state with every buffer of the time loop allocated.
@@ -805,10 +803,6 @@ pub(super) struct StepPlan {
     /// step is shorter: the lumped path's exact contact step ([`StepPlan::with_window_ratio`]);
     /// 1 keeps the fine step there.
     window_ratio: usize,
-    /// Steps of at most this many fine steps within `exact_until_m` after an end are window
-    /// steps too (the exact step's graded part; 1: none).
-    exact_ratio: usize,
-    exact_until_m: f64,
     /// Where a wheel leaves an event, and the start of the pass (sorted).
     ends: Vec<f64>,
     /// `grown_m[k]`: distance after an end from which a step of k fine steps may be taken
@@ -888,28 +882,17 @@ impl StepPlan {
             fine_m: v * dt,
             fine: merged,
             window_ratio: 1,
-            exact_ratio: 1,
-            exact_until_m: 0.0,
             ends,
             grown_m,
         }
     }
 
     /// The plan with steps of `window_ratio` fine steps (at most the longest step) in and
-    /// after the point events' intervals wherever the graded step is shorter, and every step
-    /// of at most `exact_ratio` fine steps within `exact_until_m` after an end taken as a
-    /// window step: the lumped fast path, whose exact contact step takes them
-    /// (`docs/numerics.md` §11 item 5).
-    pub(super) fn with_window_ratio(
-        self,
-        window_ratio: usize,
-        exact_ratio: usize,
-        exact_until_m: f64,
-    ) -> StepPlan {
+    /// after the point events' intervals wherever the graded step is shorter: the lumped fast
+    /// path, whose exact contact step takes them (`docs/numerics.md` §11 item 5).
+    pub(super) fn with_window_ratio(self, window_ratio: usize) -> StepPlan {
         StepPlan {
             window_ratio: window_ratio.clamp(1, self.ratio),
-            exact_ratio: exact_ratio.clamp(1, self.ratio),
-            exact_until_m,
             ..self
         }
     }
@@ -921,8 +904,6 @@ impl StepPlan {
             fine_m: 0.0,
             fine: Vec::new(),
             window_ratio: 1,
-            exact_ratio: 1,
-            exact_until_m: 0.0,
             ends: Vec::new(),
             grown_m: Vec::new(),
         }
@@ -979,7 +960,6 @@ impl StepPlan {
             }
         }
         if ratio > 1 && contact_n.iter().all(|&p| p > 0.0) {
-            place.window |= ratio <= self.exact_ratio && since < self.exact_until_m;
             ratio
         } else {
             place.window = false;
@@ -1008,31 +988,6 @@ pub(super) fn graded_distances_m(ratio: usize, speed_m_s: f64, ring_down_s: f64)
             speed_m_s * (decades * per_decade_s).min(ring_down_s)
         })
         .collect()
-}
-
-/// [`graded_distances_m`] for the lumped fast path with its exact window steps (`ratios` =
-/// (longest, window, exact) in fine steps): a step of up to the window ratio from the event
-/// on; one of k up to the exact ratio, whose error is the dense output's sampling of the
-/// ringing (about k² times the fine step's, as the period error), once the ringing is down by
-/// [`GRADED_FINE_DECADES`] + 2 log10(k/window) decades; longer steps as
-/// [`graded_distances_m`] (never later than it).
-fn exact_graded_distances_m(
-    ratios: (usize, usize, usize),
-    speed_m_s: f64,
-    ring_down_s: f64,
-) -> Vec<f64> {
-    let (ratio, window, exact) = ratios;
-    let per_decade_s = ring_down_s / RING_DOWN_DECADES;
-    let mut grown = graded_distances_m(ratio, speed_m_s, ring_down_s);
-    for (k, distance) in grown.iter_mut().enumerate() {
-        if k <= window {
-            *distance = 0.0;
-        } else if k <= exact {
-            let decades = GRADED_FINE_DECADES + 2.0 * (k as f64 / window as f64).log10();
-            *distance = distance.min(speed_m_s * decades * per_decade_s);
-        }
-    }
-    grown
 }
 
 /// One wheel's terms from the instants T and T-1 for the implicit coarse step: the Hertz
@@ -1378,8 +1333,6 @@ mod tests {
             fine_m,
             fine: vec![(9.9, 10.0, true), (12.0, 12.1, true)],
             window_ratio: 1,
-            exact_ratio: 1,
-            exact_until_m: 0.0,
             ends: vec![0.0, 10.0, 12.1],
             grown_m: graded_distances_m(8, v, ring_down),
         };
@@ -1430,71 +1383,6 @@ mod tests {
         assert_eq!(
             plan.ratio_at(&mut PlanCursor::default(), 9.0, 100, &lost),
             1
-        );
-    }
-
-    #[test]
-    fn the_window_steps_are_taken_at_point_events_and_after_them_but_not_on_short_defects() {
-        let (v, dt, ring_down) = (26.7, 8.5e-5, 0.039);
-        let fine_m = v * dt;
-        let (ratio, window, exact) = (8, 2, 5);
-        let plan = StepPlan {
-            ratio,
-            explicit_ratio: 4,
-            fine_m,
-            // A kink's interval at 10 m, a short defect's whole support at 14 m.
-            fine: vec![(9.8, 10.0, true), (14.0, 14.2, false)],
-            window_ratio: 1,
-            exact_ratio: 1,
-            exact_until_m: 0.0,
-            ends: vec![0.0, 10.0, 14.2],
-            grown_m: exact_graded_distances_m((ratio, window, exact), v, ring_down),
-        }
-        .with_window_ratio(window, exact, v * ring_down);
-        let contact = [1e5; 4];
-        let mut place = PlanCursor::default();
-        let mut x = 9.0;
-        let mut steps = Vec::new();
-        while x < 15.0 {
-            let k = plan.ratio_at(&mut place, x, 1_000_000, &contact);
-            steps.push((x, k, place.window));
-            x += k as f64 * fine_m;
-        }
-        for &(x, k, window_step) in &steps {
-            // On the kink's interval: window steps; on the short defect's: fine steps.
-            if (9.8..=10.0).contains(&x) {
-                assert!(k == 2 && window_step, "{x} {k}");
-            }
-            if (14.0..=14.2).contains(&x) {
-                assert!(k == 1 && !window_step, "{x} {k}");
-            }
-            // Never a step into the short defect's interval from before it.
-            assert!(
-                x >= 14.0 || x + k as f64 * fine_m < 14.0 || k == 1,
-                "{x} {k}"
-            );
-            // Window steps: at most the exact ratio, only within the ring-down.
-            if window_step {
-                assert!(k <= exact, "{x} {k}");
-            }
-            if k > exact {
-                assert!(!window_step, "{x} {k}");
-            }
-        }
-        // After the kink the step grows from the window ratio to the exact one within the
-        // ring-down (exact steps) and on to the coarse step.
-        let after: Vec<(usize, bool)> = steps
-            .iter()
-            .filter(|s| s.0 > 10.0 && s.0 < 14.0 - 8.0 * fine_m)
-            .map(|s| (s.1, s.2))
-            .collect();
-        assert_eq!(after[0], (2, true));
-        assert!(after.contains(&(exact, true)), "{after:?}");
-        assert!(after.contains(&(ratio, false)), "{after:?}");
-        // A window ratio of 1 is the plan without window steps.
-        assert_eq!(
-            exact_graded_distances_m((ratio, 1, 1), v, ring_down),
-            graded_distances_m(ratio, v, ring_down)
         );
     }
 
