@@ -90,40 +90,34 @@ fn defects(text: &str, length_m: f64) -> Vec<trackdet::profile::Defect> {
     DefectSpec::parse(text).unwrap().realise(length_m, &mut rng)
 }
 
-/// One standard case: a label, the track, the vehicle, its speed and the geometry.
-struct Case {
-    label: String,
-    track: &'static str,
-    vehicle: &'static str,
-    speed_kmh: f64,
-    geometry: Geometry,
-}
-
-/// Hunt's 10 mrad dipped weld under the 25 t wagon at 40, 60 and 100 mph on every shipped
-/// track.
-fn hunt_weld_cases() -> Vec<Case> {
+#[test]
+fn hunt_dipped_weld_at_40_60_100_mph_on_every_shipped_track_within_one_percent() {
     let geometry = Geometry::flat(
         60.0,
         0.1,
         &defects("dipped-weld:angle_mrad=10,length_m=4.5,at_m=30", 60.0),
     );
-    let mut cases = Vec::new();
+    let mut failures = Vec::new();
     for track in trackdet::track::builtin_names() {
         for mph in [40.0, 60.0, 100.0] {
-            cases.push(Case {
-                label: format!("{track} {mph} mph"),
+            let label = format!("{track} {mph} mph");
+            let d = check(
+                &label,
                 track,
-                vehicle: "hunt-freight-25t",
-                speed_kmh: mph * 1.609_344,
-                geometry: geometry.clone(),
-            });
+                "hunt-freight-25t",
+                mph * 1.609_344,
+                &geometry,
+            );
+            if d.iter().any(|e| *e > TOLERANCE) {
+                failures.push(format!("{label}: {d:?}"));
+            }
         }
     }
-    cases
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// Random profiles (Hunt's vertical PSD, 18.3 m welds) under the default traffic, two seeds.
-fn random_profile_cases() -> Vec<Case> {
+#[test]
+fn random_profiles_with_welds_for_the_default_traffic_within_one_percent() {
     let spec = ProfileSpec {
         length_m: 150.0,
         dx_m: 0.1,
@@ -138,7 +132,7 @@ fn random_profile_cases() -> Vec<Case> {
         ],
         amplitudes: Amplitudes::Fixed,
     };
-    let mut cases = Vec::new();
+    let mut failures = Vec::new();
     for seed in [1, 2] {
         let geometry = generate(&spec, seed, &[]).unwrap().geometry();
         for (vehicle, speed_kmh) in [
@@ -146,23 +140,22 @@ fn random_profile_cases() -> Vec<Case> {
             ("hunt-freight-25t-worn", 96.0),
             ("passenger-coach-8.5t", 200.0),
         ] {
-            cases.push(Case {
-                label: format!("seed {seed} {vehicle} {speed_kmh} km/h"),
-                track: "hunt-standard",
-                vehicle,
-                speed_kmh,
-                geometry: geometry.clone(),
-            });
+            let label = format!("seed {seed} {vehicle} {speed_kmh} km/h");
+            let d = check(&label, "hunt-standard", vehicle, speed_kmh, &geometry);
+            if d.iter().any(|e| *e > TOLERANCE) {
+                failures.push(format!("{label}: {d:?}"));
+            }
         }
     }
-    cases
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// A cusp joint after 100 m of smooth track and a dipped weld 50 m further on (milder for the
-/// coach, whose wheels leave the rail there already): the fast path runs coarse steps over
-/// the smooth track and must be back at its fine step before each defect.
-fn smooth_then_defect_cases() -> Vec<Case> {
-    let mut cases = Vec::new();
+#[test]
+fn defects_after_long_smooth_stretches_within_one_percent() {
+    // The fast path runs coarse steps over the smooth track and must be back at its fine
+    // step before each defect: a cusp joint 100 m and a dipped weld 50 m further on (milder
+    // for the coach, whose wheels leave the rail there already).
+    let mut failures = Vec::new();
     for (track, vehicle, speed_kmh, cusp_mm, weld_mrad) in [
         ("hunt-standard", "hunt-freight-25t", 96.0, 1.0, 10.0),
         ("hunt-no-pads", "hunt-freight-25t-worn", 120.0, 1.0, 10.0),
@@ -176,134 +169,14 @@ fn smooth_then_defect_cases() -> Vec<Case> {
             &format!("dipped-weld:angle_mrad={weld_mrad},length_m=1,at_m=170"),
             220.0,
         ));
-        cases.push(Case {
-            label: format!("{track} {vehicle} {speed_kmh} km/h"),
-            track,
-            vehicle,
-            speed_kmh,
-            geometry: Geometry::flat(220.0, 0.1, &shapes),
-        });
-    }
-    cases
-}
-
-/// Every case of `cases` within [`TOLERANCE`] of the fine reference.
-fn all_within_tolerance(cases: &[Case]) {
-    let mut failures = Vec::new();
-    for case in cases {
-        let d = check(
-            &case.label,
-            case.track,
-            case.vehicle,
-            case.speed_kmh,
-            &case.geometry,
-        );
+        let geometry = Geometry::flat(220.0, 0.1, &shapes);
+        let label = format!("{track} {vehicle} {speed_kmh} km/h");
+        let d = check(&label, track, vehicle, speed_kmh, &geometry);
         if d.iter().any(|e| *e > TOLERANCE) {
-            failures.push(format!("{}: {d:?}", case.label));
+            failures.push(format!("{label}: {d:?}"));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
-}
-
-#[test]
-fn hunt_dipped_weld_at_40_60_100_mph_on_every_shipped_track_within_one_percent() {
-    all_within_tolerance(&hunt_weld_cases());
-}
-
-#[test]
-fn random_profiles_with_welds_for_the_default_traffic_within_one_percent() {
-    all_within_tolerance(&random_profile_cases());
-}
-
-#[test]
-fn defects_after_long_smooth_stretches_within_one_percent() {
-    all_within_tolerance(&smooth_then_defect_cases());
-}
-
-/// 400 m of 18.3 m welds (2 ± 1 mrad) for the step counts.
-fn welded_400_m() -> Geometry {
-    Geometry::flat(
-        400.0,
-        0.1,
-        &defects(
-            "periodic-welds:every_m=18.3,angle_mrad_mean=2,angle_mrad_sd=1,length_m=1",
-            400.0,
-        ),
-    )
-}
-
-/// Steps of a wagon pass at 96 km/h over the 400 m `geometry` over its fine grid's.
-fn steps_over_fine_grid(result: &PassResult) -> f64 {
-    let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
-    let travel = 400.0 - vehicle.rail_model().length_m();
-    result.summary.steps as f64 / (travel / (96.0 / 3.6 * result.summary.dt_s))
-}
-
-/// The step study of the window step (`docs/numerics.md` §11 item 5): for each number of
-/// fine steps per window step, the largest errors over each family of cases against the fine
-/// reference and the wagon's steps over its fine grid's on welded track. A study, not a
-/// check (run with `--ignored --nocapture`).
-#[test]
-#[ignore]
-fn window_step_study() {
-    let families = [
-        ("Hunt's welds", hunt_weld_cases()),
-        ("random profiles", random_profile_cases()),
-        ("defects after smooth track", smooth_then_defect_cases()),
-    ];
-    let references: Vec<Vec<PassResult>> = families
-        .iter()
-        .map(|(_, cases)| {
-            cases
-                .iter()
-                .map(|c| {
-                    pass(
-                        c.track,
-                        c.vehicle,
-                        c.speed_kmh,
-                        &c.geometry,
-                        fine_reference(),
-                    )
-                })
-                .collect()
-        })
-        .collect();
-    let welded = welded_400_m();
-    for window in [1, 2, 3, 4, 5, 6] {
-        let options = Options {
-            window_steps: Some(window),
-            ..fast()
-        };
-        let mut row = format!("window {window}:");
-        for ((name, cases), fine) in families.iter().zip(&references) {
-            let mut worst = [0.0_f64; 3];
-            let mut label = String::new();
-            for (case, reference) in cases.iter().zip(fine) {
-                let a = pass(
-                    case.track,
-                    case.vehicle,
-                    case.speed_kmh,
-                    &case.geometry,
-                    options.clone(),
-                );
-                let d = differences(&a, reference);
-                if d[0] > worst[0] {
-                    label = case.label.clone();
-                }
-                for (w, e) in worst.iter_mut().zip(d) {
-                    *w = w.max(e);
-                }
-            }
-            row += &format!(
-                " {name} {:.2} / {:.2} / {:.2} ({label});",
-                100.0 * worst[0],
-                100.0 * worst[1],
-                100.0 * worst[2]
-            );
-        }
-        let steps = pass("hunt-standard", "hunt-freight-25t", 96.0, &welded, options);
-        eprintln!("{row} welded {:.3}", steps_over_fine_grid(&steps));
-    }
 }
 
 #[test]
@@ -311,10 +184,25 @@ fn the_fast_path_takes_coarse_steps_on_smooth_track_and_is_deterministic() {
     // Over smooth track every step after the start transient is a coarse one: far fewer
     // steps than the fine step's uniform grid; with a defect, more, but still fewer.
     let smooth = Geometry::flat(400.0, 0.1, &[]);
-    let welded = welded_400_m();
+    let welded = Geometry::flat(
+        400.0,
+        0.1,
+        &defects(
+            "periodic-welds:every_m=18.3,angle_mrad_mean=2,angle_mrad_sd=1,length_m=1",
+            400.0,
+        ),
+    );
+    let vehicle = Vehicle::load("hunt-freight-25t").unwrap();
+    let uniform = |result: &PassResult| -> f64 {
+        let travel = 400.0 - vehicle.rail_model().length_m();
+        travel / (96.0 / 3.6 * result.summary.dt_s)
+    };
     let a = pass("hunt-standard", "hunt-freight-25t", 96.0, &smooth, fast());
     let b = pass("hunt-standard", "hunt-freight-25t", 96.0, &welded, fast());
-    let (ra, rb) = (steps_over_fine_grid(&a), steps_over_fine_grid(&b));
+    let (ra, rb) = (
+        a.summary.steps as f64 / uniform(&a),
+        b.summary.steps as f64 / uniform(&b),
+    );
     eprintln!("steps over the fine grid's: smooth {ra:.3}, welded {rb:.3}");
     // The implicit contact takes the coarse step to the profile's bound, 8 fine steps here;
     // inside the windows after the welds the graded step grows (0.343 with the fine step

@@ -13,14 +13,13 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::elements::{ViscousState, hertz_approach_m, hertz_force_n, hertz_tangent_n_per_m};
-use super::exact_step::{ContactSubsystem, ExactTerms, exact_contact_step};
 use super::seat_peaks::SeatPeaks;
 use super::statics::{ContactMap, equilibrium};
 use super::vehicle_state::VehicleState;
 use super::{
     Histories, Integrator, Options, PassResult, StepSizes, Summary, TrackLayout, check_contacts,
     check_vehicle, damped_stability_limit, largest_mass_normalised_eigenvalue, pass_extent,
-    profile_step_bound, sleeper_grid, step_count, step_size, track_forcing_between,
+    profile_step_bound, sleeper_grid, step_count, step_size, track_acceleration_between,
 };
 use crate::error::Result;
 use crate::profile::{Cursor, Geometry};
@@ -72,17 +71,6 @@ pub const GRADED_FINE_DECADES: f64 = 0.5;
 /// ringing's amplitude, its frequency a few per cent off; `docs/numerics.md` §11).
 pub const EVENT_FORCE_FRACTION: f64 = 0.01;
 
-/// Fine steps per step of the fast integrator in and after the event windows (at kinks and
-/// curvature jumps, while the graded step is shorter), where each wheel's wheel-Hertz-track
-/// subsystem is propagated exactly ([`super::exact_step`]); capped by [`WINDOW_PHASE_RAD`]
-/// and the coarse step. Chosen by the step study of `docs/numerics.md` §11 item 5.
-pub const WINDOW_STEPS: usize = 2;
-
-/// Largest turn ω_max h of the highest contact mode (ω_max at three times the static load,
-/// §9) over a window step: the exact step's recurrence divides by sin ωh', singular at π, and
-/// the Hertz tangent grows with the load (at ten times the static load ω is about 1.3 ω_max).
-pub const WINDOW_PHASE_RAD: f64 = 2.1;
-
 /// A prepared lumped pass for one (vehicle, track, speed).
 #[derive(Debug, Clone)]
 pub struct LumpedPass {
@@ -107,10 +95,6 @@ pub struct LumpedPass {
     explicit_limit_s: f64,
     /// Time for the contact modes to ring down by [`RING_DOWN_DECADES`] (s).
     ring_down_s: f64,
-    /// Longest window step (s): [`WINDOW_PHASE_RAD`] over ω_max.
-    window_limit_s: f64,
-    /// Fine steps per window step asked for (`Options::window_steps`, else [`WINDOW_STEPS`]).
-    window_steps: usize,
     static_vehicle: Vec<f64>,
     static_track: Vec<f64>,
     static_loads: Vec<f64>,
@@ -239,7 +223,6 @@ impl LumpedPass {
             pass.coarse_limit_s = pass.coarse_limit_s.min(other.coarse_limit_s);
             pass.explicit_limit_s = pass.explicit_limit_s.min(other.explicit_limit_s);
             pass.ring_down_s = pass.ring_down_s.max(other.ring_down_s);
-            pass.window_limit_s = pass.window_limit_s.min(other.window_limit_s);
         }
         pass.along = Along::new(layout);
         Ok(pass)
@@ -313,8 +296,6 @@ impl LumpedPass {
             coarse_limit_s,
             explicit_limit_s: COARSE_STABILITY_FRACTION * stability_limit_s,
             ring_down_s,
-            window_limit_s: WINDOW_PHASE_RAD / omega_max,
-            window_steps: options.window_steps.unwrap_or(WINDOW_STEPS),
             record_histories: options.record_histories,
         })
     }
@@ -325,7 +306,6 @@ impl LumpedPass {
             dt_s,
             coarse_limit_s: self.coarse_limit_s * dt_s / self.dt_s,
             explicit_limit_s: self.explicit_limit_s * dt_s / self.dt_s,
-            window_limit_s: self.window_limit_s * dt_s / self.dt_s,
             ..self.clone()
         }
     }
@@ -349,7 +329,7 @@ impl LumpedPass {
     /// and track forces, sleeper forces, vehicle and track advance - and the one divergence
     /// guard. Instants lie on the grid of the fine step `dt`; the fast integrator takes a
     /// step of `ratio` fine steps where its [`StepPlan`] allows, with the contact implicit
-    /// when that step is beyond the explicit limit, and exact on a window step.
+    /// when that step is beyond the explicit limit.
     pub fn run(&self, geometry: &Geometry) -> Result<PassResult> {
         let model = &self.model;
         let wheels = model.wheels.len();
@@ -383,21 +363,15 @@ impl LumpedPass {
                 h.push_step(t, x_front, &state.contact);
             }
             self.sleeper_forces(&mut state, &mut peaks);
-            let exact = place.window && ratio > 1;
-            let coarse = ratio > plan.explicit_ratio || exact;
+            let coarse = ratio > plan.explicit_ratio;
             if coarse {
                 self.keep_implicit_terms(&mut state);
-            }
-            if exact {
-                self.keep_exact_terms(&mut state);
             }
             state
                 .vehicle
                 .step_between(model, &state.contact, &state.acceleration, here);
             self.advance_track(&mut state, here);
-            if exact {
-                self.exact_contact(&mut state, here, dt, &mut summary);
-            } else if coarse {
+            if coarse {
                 self.implicit_contact(&mut state, here);
             }
             check_contacts(model, v, &state.axle_x, &state.contact, limit)?;
@@ -445,10 +419,8 @@ impl LumpedPass {
     /// (`Geometry::vertical_events`: kinks, curvature jumps above [`EVENT_FORCE_FRACTION`], a
     /// short defect's whole support) until it leaves it, and from the start; after each such
     /// end a step that grows with the ring-down ([`GRADED_FINE_DECADES`]) up to the coarse step,
-    /// reached at the latest [`RING_DOWN_DECADES`] after it; in and after the point events'
-    /// intervals at least the window step ([`WINDOW_STEPS`], [`WINDOW_PHASE_RAD`]). The
-    /// reference integrator, a user step or a coarse step under two fine ones give the uniform
-    /// grid.
+    /// reached at the latest [`RING_DOWN_DECADES`] after it. The reference integrator, a user
+    /// step or a coarse step under two fine ones give the uniform grid.
     fn step_plan(&self, geometry: &Geometry, start_m: f64, dt: f64) -> StepPlan {
         let v = self.speed_m_s;
         let coarse = self
@@ -463,7 +435,6 @@ impl LumpedPass {
         }
         let ratio = ratio as usize;
         let explicit_ratio = ((self.explicit_limit_s / dt).floor() as usize).clamp(1, ratio);
-        let window_ratio = ((self.window_limit_s / dt).floor() as usize).min(self.window_steps);
         StepPlan::around_events(
             &self.model,
             &self.static_loads,
@@ -473,7 +444,6 @@ impl LumpedPass {
             (ratio, explicit_ratio),
             graded_distances_m(ratio, v, self.ring_down_s),
         )
-        .with_window_ratio(window_ratio)
     }
 
     /// The static state with every buffer of the time loop allocated.
@@ -498,12 +468,9 @@ impl LumpedPass {
                 .collect(),
             contact: vec![0.0; wheels],
             acceleration: vec![0.0; wheels],
-            kinks: vec![0.0; wheels],
-            track_velocity: vec![None; wheels],
             track_force: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
             implicit: vec![ImplicitTerms::default(); wheels],
-            exact: vec![ExactTerms::default(); wheels],
             tracks: vec![self.lumped; wheels],
             cursors: vec![Cursor::default(); wheels],
             reach,
@@ -513,8 +480,8 @@ impl LumpedPass {
         }
     }
 
-    /// Hertz contact force, track acceleration (and its kinks' part) and track force
-    /// F = K_t y + C_t ẏ under each wheel, and the wheel-force peaks.
+    /// Hertz contact force, track acceleration and track force F = K_t y + C_t ẏ under each
+    /// wheel, and the wheel-force peaks.
     fn contact_forces(
         &self,
         state: &mut LumpedState,
@@ -538,26 +505,18 @@ impl LumpedPass {
             summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(p);
             summary.contact_loss |= p == 0.0;
         }
-        for (((acceleration, kink), cursor), &x) in state
+        for ((acceleration, cursor), &x) in state
             .acceleration
             .iter_mut()
-            .zip(state.kinks.iter_mut())
             .zip(state.cursors.iter_mut())
             .zip(state.axle_x.iter())
         {
-            let (smooth, impulse) =
-                track_forcing_between(geometry, cursor, x, self.speed_m_s, steps);
-            (*acceleration, *kink) = (smooth + impulse, impulse);
+            *acceleration = track_acceleration_between(geometry, cursor, x, self.speed_m_s, steps);
         }
         for j in 0..state.y.len() {
             let y = state.y[j];
-            let mut damper = state.dampers[j].force_uneven(y, steps.last_s, steps.before_s);
-            // After an exact step its own velocity (the backward difference over a window
-            // step misses the contact mode's, and the damper dominates the track force there).
-            if let Some(rate) = state.track_velocity[j].take() {
-                damper = state.tracks[j].damping_n_s_per_m * rate;
-            }
-            state.track_force[j] = state.tracks[j].stiffness_n_per_m * y + damper;
+            state.track_force[j] = state.tracks[j].stiffness_n_per_m * y
+                + state.dampers[j].force_uneven(y, steps.last_s, steps.before_s);
         }
     }
 
@@ -677,77 +636,6 @@ impl LumpedPass {
         }
     }
 
-    /// Before a window step: what [`LumpedPass::exact_contact`] needs of the instants T and
-    /// T-1 under each wheel, and the force of the kinks on each wheel (the forcing -m Z̈_t of
-    /// its DOF, kinks' part).
-    fn keep_exact_terms(&self, state: &mut LumpedState) {
-        let g = self.model.hertz_coefficient_m_per_n_2_3;
-        let wheels = self.model.wheels.len();
-        let vehicle = &state.vehicle;
-        for (j, wheel) in self.model.wheels.iter().enumerate() {
-            let (z, y) = (vehicle.current[wheel.dof], state.y[j]);
-            let row = &self.model.track_map[wheel.dof * wheels..(wheel.dof + 1) * wheels];
-            let kinks: f64 = row.iter().zip(&state.kinks).map(|(c, a)| c * a).sum();
-            state.exact[j] = ExactTerms {
-                z_m: z,
-                y_m: y,
-                z_previous_m: vehicle.previous[wheel.dof],
-                y_previous_m: state.y_previous[j],
-                hertz_tangent_n_per_m: hertz_tangent_n_per_m(z - y, g),
-                kink_force_n: -self.model.dofs[wheel.dof].inertia * kinks,
-            };
-        }
-    }
-
-    /// The window step's exact propagation of each wheel and its track mass (the explicit
-    /// central differences have run; [`exact_contact_step`]), and the wheel forces at the fine
-    /// instants inside the step into the peaks; a wheel whose step the exact propagator
-    /// declines takes the implicit coarse step's correction.
-    fn exact_contact(
-        &self,
-        state: &mut LumpedState,
-        steps: StepSizes,
-        fine_s: f64,
-        summary: &mut Summary,
-    ) {
-        let g = self.model.hertz_coefficient_m_per_n_2_3;
-        for (j, wheel) in self.model.wheels.iter().enumerate() {
-            let track = state.tracks[j];
-            let system = ContactSubsystem {
-                wheel_mass_kg: self.model.dofs[wheel.dof].inertia,
-                track_mass_kg: track.mass_kg,
-                track_stiffness_n_per_m: track.stiffness_n_per_m,
-                track_damping_n_s_per_m: track.damping_n_s_per_m,
-            };
-            let (z_explicit, y_explicit) = (state.vehicle.current[wheel.dof], state.y[j]);
-            let step = exact_contact_step(
-                system,
-                &state.exact[j],
-                z_explicit,
-                y_explicit,
-                steps,
-                fine_s,
-                |compression| hertz_force_n(compression, g),
-            );
-            let (z, y) = match step {
-                Some(step) => {
-                    let high = hertz_force_n(step.largest_compression_m, g);
-                    let low = hertz_force_n(step.least_compression_m, g);
-                    summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(high);
-                    summary.min_wheel_force_n[j] = summary.min_wheel_force_n[j].min(low);
-                    summary.contact_loss |= low == 0.0;
-                    state.track_velocity[j] = Some(step.track_velocity_m_s);
-                    (step.z_m, step.y_m)
-                }
-                None => {
-                    implicit_contact_step(system, &state.implicit[j], z_explicit, y_explicit, steps)
-                }
-            };
-            state.vehicle.current[wheel.dof] = z;
-            state.y[j] = y;
-        }
-    }
-
     /// Central difference of the lumped track masses: M_t ÿ = P - F (M_t of the track under
     /// each wheel).
     fn advance_track(&self, state: &mut LumpedState, steps: StepSizes) {
@@ -796,13 +684,8 @@ pub(super) struct StepPlan {
     explicit_ratio: usize,
     /// Distance the front axle travels in one fine step (m).
     fine_m: f64,
-    /// From one coarse step before a wheel reaches an event to its leaving it, and whether
-    /// the event is a point (a kink or a curvature jump, not a short defect's support).
-    fine: Vec<(f64, f64, bool)>,
-    /// Steps (in fine steps) taken in and after a point event's interval while the graded
-    /// step is shorter: the lumped path's exact contact step ([`StepPlan::with_window_ratio`]);
-    /// 1 keeps the fine step there.
-    window_ratio: usize,
+    /// From one coarse step before a wheel reaches an event to its leaving it.
+    fine: Vec<(f64, f64)>,
     /// Where a wheel leaves an event, and the start of the pass (sorted).
     ends: Vec<f64>,
     /// `grown_m[k]`: distance after an end from which a step of k fine steps may be taken
@@ -816,9 +699,6 @@ pub(super) struct StepPlan {
 pub(super) struct PlanCursor {
     fine: usize,
     end: usize,
-    /// The last step [`StepPlan::ratio_at`] gave is a window step (longer than the graded
-    /// step there, at most the window ratio).
-    pub(super) window: bool,
 }
 
 impl StepPlan {
@@ -856,24 +736,17 @@ impl StepPlan {
         ends.push(start_m);
         for (from, to) in events {
             for wheel in &model.wheels {
-                fine.push((
-                    from + wheel.offset_m - reach,
-                    to + wheel.offset_m,
-                    from == to,
-                ));
+                fine.push((from + wheel.offset_m - reach, to + wheel.offset_m));
                 ends.push(to + wheel.offset_m);
             }
         }
         fine.sort_by(|a, b| a.0.total_cmp(&b.0));
         ends.sort_by(f64::total_cmp);
-        let mut merged: Vec<(f64, f64, bool)> = Vec::with_capacity(fine.len());
-        for (from, to, point) in fine {
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(fine.len());
+        for (from, to) in fine {
             match merged.last_mut() {
-                Some(last) if from <= last.1 => {
-                    last.1 = last.1.max(to);
-                    last.2 &= point;
-                }
-                _ => merged.push((from, to, point)),
+                Some(last) if from <= last.1 => last.1 = last.1.max(to),
+                _ => merged.push((from, to)),
             }
         }
         StepPlan {
@@ -881,19 +754,8 @@ impl StepPlan {
             explicit_ratio,
             fine_m: v * dt,
             fine: merged,
-            window_ratio: 1,
             ends,
             grown_m,
-        }
-    }
-
-    /// The plan with steps of `window_ratio` fine steps (at most the longest step) in and
-    /// after the point events' intervals wherever the graded step is shorter: the lumped fast
-    /// path, whose exact contact step takes them (`docs/numerics.md` §11 item 5).
-    pub(super) fn with_window_ratio(self, window_ratio: usize) -> StepPlan {
-        StepPlan {
-            window_ratio: window_ratio.clamp(1, self.ratio),
-            ..self
         }
     }
 
@@ -903,7 +765,6 @@ impl StepPlan {
             explicit_ratio: 1,
             fine_m: 0.0,
             fine: Vec::new(),
-            window_ratio: 1,
             ends: Vec::new(),
             grown_m: Vec::new(),
         }
@@ -912,9 +773,7 @@ impl StepPlan {
     /// Fine steps in the step from the front axle at `x_front_m` with `left` fine steps of
     /// the pass to go: the longest the ring-down since the last end allows, ending before the
     /// next fine interval and within the pass; 1 inside a fine interval or when a wheel was
-    /// out of contact at the last instant (`contact_n`). With a window ratio above 1, that
-    /// many inside and up to a point event's interval and where the graded step is shorter
-    /// (`place.window` then says so).
+    /// out of contact at the last instant (`contact_n`).
     #[inline]
     pub(super) fn ratio_at(
         &self,
@@ -923,7 +782,6 @@ impl StepPlan {
         left: usize,
         contact_n: &[f64],
     ) -> usize {
-        place.window = false;
         if self.ratio == 1 || left < 2 {
             return 1;
         }
@@ -934,35 +792,18 @@ impl StepPlan {
             place.end += 1;
         }
         let since = x_front_m - self.ends[place.end];
-        let window = self.window_ratio.min(left);
         let mut ratio = self.ratio.min(left);
         while ratio > 1 && self.grown_m[ratio] > since {
             ratio -= 1;
         }
-        if ratio < window {
-            (ratio, place.window) = (window, true);
-        }
-        let mut next = place.fine;
-        if let Some(&(from, _, point)) = self.fine.get(next) {
-            if x_front_m >= from {
-                // Inside: the window step on a point event, else the fine step.
-                (ratio, place.window) = if point { (window, true) } else { (1, false) };
-                next += 1;
-            }
-        }
-        if let Some(&(from, _, point)) = self.fine.get(next) {
+        if let Some(&(from, _)) = self.fine.get(place.fine) {
             while ratio > 1 && x_front_m + ratio as f64 * self.fine_m >= from {
-                if point && ratio <= window {
-                    place.window = true;
-                    break;
-                }
                 ratio -= 1;
             }
         }
         if ratio > 1 && contact_n.iter().all(|&p| p > 0.0) {
             ratio
         } else {
-            place.window = false;
             1
         }
     }
@@ -988,6 +829,15 @@ pub(super) fn graded_distances_m(ratio: usize, speed_m_s: f64, ring_down_s: f64)
             speed_m_s * (decades * per_decade_s).min(ring_down_s)
         })
         .collect()
+}
+
+/// Masses and track constants of one wheel's wheel-Hertz-track subsystem.
+#[derive(Debug, Clone, Copy)]
+struct ContactSubsystem {
+    wheel_mass_kg: f64,
+    track_mass_kg: f64,
+    track_stiffness_n_per_m: f64,
+    track_damping_n_s_per_m: f64,
 }
 
 /// One wheel's terms from the instants T and T-1 for the implicit coarse step: the Hertz
@@ -1053,19 +903,13 @@ struct LumpedState {
     y: Vec<f64>,
     y_previous: Vec<f64>,
     dampers: Vec<ViscousState>,
-    /// Per wheel: contact force (N), track acceleration and its kinks' part, track force (N),
-    /// position (m).
+    /// Per wheel: contact force (N), track acceleration, track force (N), position (m).
     contact: Vec<f64>,
     acceleration: Vec<f64>,
-    kinks: Vec<f64>,
-    /// Per wheel: the track mass's velocity from the last step if it was exact.
-    track_velocity: Vec<Option<f64>>,
     track_force: Vec<f64>,
     axle_x: Vec<f64>,
-    /// Per wheel: the instants T and T-1 kept for a coarse step's implicit correction and for
-    /// a window step's exact one.
+    /// Per wheel: the instants T and T-1 kept for a coarse step's implicit correction.
     implicit: Vec<ImplicitTerms>,
-    exact: Vec<ExactTerms>,
     /// Per wheel: the lumped track under it at this instant ([`LumpedPass::lumped_at`]).
     tracks: Vec<LumpedTrack>,
     /// Each wheel's place in the geometry (it only moves forward).
@@ -1331,8 +1175,7 @@ mod tests {
             ratio: 8,
             explicit_ratio: 4,
             fine_m,
-            fine: vec![(9.9, 10.0, true), (12.0, 12.1, true)],
-            window_ratio: 1,
+            fine: vec![(9.9, 10.0), (12.0, 12.1)],
             ends: vec![0.0, 10.0, 12.1],
             grown_m: graded_distances_m(8, v, ring_down),
         };
@@ -1343,11 +1186,11 @@ mod tests {
         while x < 12.5 {
             let ratio = plan.ratio_at(&mut place, x, 1_000_000, &contact);
             // Fine on the events' intervals; no step runs into one.
-            let inside = plan.fine.iter().any(|&(a, b, _)| a <= x && x <= b);
+            let inside = plan.fine.iter().any(|&(a, b)| a <= x && x <= b);
             assert!(!inside || ratio == 1, "{x}");
             let end = x + ratio as f64 * fine_m;
             assert!(
-                ratio == 1 || plan.fine.iter().all(|&(a, _, _)| end < a || x > a),
+                ratio == 1 || plan.fine.iter().all(|&(a, _)| end < a || x > a),
                 "{x} {ratio}"
             );
             ratios.push((x, ratio));

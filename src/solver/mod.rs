@@ -17,7 +17,6 @@ pub mod beam;
 pub mod contact;
 pub mod curve_loads;
 pub mod elements;
-mod exact_step;
 pub mod grid;
 pub mod lateral;
 pub mod lateral_modes;
@@ -84,11 +83,6 @@ pub struct Options {
     pub stability_safety: f64,
     /// The time integrator (fast path or the reference scheme).
     pub integrator: Integrator,
-    /// Fine steps per step of the lumped fast integrator inside its event windows (its exact
-    /// contact step, `docs/numerics.md` §11 item 5); `None` takes
-    /// `lumped::WINDOW_STEPS`, 1 the fine step there. For step studies.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub window_steps: Option<usize>,
 }
 
 impl Default for Options {
@@ -101,7 +95,6 @@ impl Default for Options {
             steps_per_period: 20.0,
             stability_safety: 0.7,
             integrator: Integrator::default(),
-            window_steps: None,
         }
     }
 }
@@ -529,27 +522,10 @@ pub(crate) fn track_acceleration_between(
     speed: f64,
     steps: StepSizes,
 ) -> f64 {
-    let (smooth, impulse) = track_forcing_between(geometry, cursor, x_m, speed, steps);
-    smooth + impulse
-}
-
-/// [`track_acceleration_between`] in its two parts: the curvature's -v²κ and the kinks'
-/// impulse spread over the step (zero without a kink), whose sum is that function's value.
-#[inline]
-pub(crate) fn track_forcing_between(
-    geometry: &Geometry,
-    cursor: &mut Cursor,
-    x_m: f64,
-    speed: f64,
-    steps: StepSizes,
-) -> (f64, f64) {
     let (back, ahead) = (0.5 * speed * steps.last_s, 0.5 * speed * steps.next_s);
     let (curvature, kinks) = geometry.vertical_forcing(cursor, x_m, x_m - back, x_m + ahead);
     let kinks: f64 = kinks.iter().map(|k| k.angle_rad).sum();
-    (
-        -speed * speed * curvature,
-        -(speed * kinks / (0.5 * (steps.last_s + steps.next_s))),
-    )
+    -speed * speed * curvature - speed * kinks / (0.5 * (steps.last_s + steps.next_s))
 }
 
 /// The step sizes around t_T of a variable-step pass: `next_s` = t_{T+1} - t_T, `last_s` =
