@@ -240,6 +240,39 @@ impl LumpedPass {
         &self.along.lines[self.along.layout.index_at(x_m)]
     }
 
+    /// The ground index of the first sleeper of `line` (track `track` of the layout) at
+    /// `rows` when the line's sleepers are consecutive ground sleepers of its spacing, else
+    /// `None`. On a grid of several spacings the answer takes two searches of the grid's
+    /// runs; a wheel keeps it in `known` until its line or its first sleeper changes (every
+    /// sleeper bay or so), so the searches run once per bay instead of once per step.
+    #[inline]
+    fn first_ground(
+        &self,
+        known: &mut FirstGround,
+        track: usize,
+        line: &InfluenceLine,
+        rows: &InfluenceRows,
+    ) -> Option<i64> {
+        let grid = self.along.layout.grid();
+        if grid.is_uniform() {
+            return Some(rows.first);
+        }
+        let width = rows.low.len();
+        if (known.track, known.first, known.width) != (track, rows.first, width) {
+            let x0 = line.sleeper_x_m(rows.first);
+            let g0 = grid.nearest_index(x0);
+            let last = g0 + width as i64 - 1;
+            let consecutive = grid.x_m(g0) == x0 && grid.one_run_of(g0, last, line.spacing_m());
+            *known = FirstGround {
+                track,
+                first: rows.first,
+                width,
+                ground: consecutive.then_some(g0),
+            };
+        }
+        known.ground
+    }
+
     /// Static state, influence line and step for `model` on `track` at `speed_m_s`.
     pub fn new(
         model: RailModel,
@@ -475,6 +508,7 @@ impl LumpedPass {
             cursors: vec![Cursor::default(); wheels],
             reach,
             phases: vec![Phase::default(); wheels],
+            first_grounds: vec![FirstGround::UNKNOWN; wheels],
             dynamic_buffer: vec![0.0; span],
             static_buffer: vec![0.0; span],
         }
@@ -529,6 +563,7 @@ impl LumpedPass {
             contact,
             track_force,
             phases,
+            first_grounds,
             dynamic_buffer,
             static_buffer,
             reach,
@@ -542,25 +577,20 @@ impl LumpedPass {
         let low = grid.floor_index(axle_x[axle_x.len() - 1]) - *reach;
         dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
         static_buffer.iter_mut().for_each(|value| *value = 0.0);
-        for (((&x, &force), &reference), &phase) in axle_x
+        for ((((&x, &force), &reference), &phase), known) in axle_x
             .iter()
             .zip(track_force.iter())
             .zip(&self.static_loads)
             .zip(phases.iter())
+            .zip(first_grounds.iter_mut())
         {
-            let line = self.line_at(x);
+            let track = self.along.layout.index_at(x);
+            let line = &self.along.lines[track];
             let rows = line.rows_at(phase);
             let width = rows.low.len();
             // The slot of the line's first sleeper when its sleepers are consecutive ground
             // sleepers (always on one grid; on several, everywhere but near a change).
-            let first = if grid.is_uniform() {
-                Some(rows.first)
-            } else {
-                let x0 = line.sleeper_x_m(rows.first);
-                let g0 = grid.nearest_index(x0);
-                let last = g0 + width as i64 - 1;
-                (grid.x_m(g0) == x0 && grid.one_run_of(g0, last, line.spacing_m())).then_some(g0)
-            };
+            let first = self.first_ground(known, track, line, &rows);
             let start = first
                 .and_then(|g| usize::try_from(g - low).ok())
                 .filter(|&start| start + width <= dynamic_buffer.len());
@@ -897,6 +927,26 @@ fn implicit_contact_step(
 }
 
 /// The state of one lumped pass, allocated before the time loop.
+/// A wheel's line's first ground sleeper for one (track, first line sleeper, width):
+/// [`LumpedPass::first_ground`]'s answer, kept.
+#[derive(Debug, Clone, Copy)]
+struct FirstGround {
+    track: usize,
+    first: i64,
+    width: usize,
+    ground: Option<i64>,
+}
+
+impl FirstGround {
+    /// Matches no line: the first call computes.
+    const UNKNOWN: FirstGround = FirstGround {
+        track: usize::MAX,
+        first: i64::MIN,
+        width: 0,
+        ground: None,
+    };
+}
+
 struct LumpedState {
     vehicle: VehicleState,
     /// Lumped track displacement under each wheel, current and previous, and its dampers.
@@ -919,6 +969,8 @@ struct LumpedState {
     reach: i64,
     /// Per wheel: its place on its influence line at this instant.
     phases: Vec<Phase>,
+    /// Per wheel: its line's first ground sleeper, kept ([`LumpedPass::first_ground`]).
+    first_grounds: Vec<FirstGround>,
     /// Dynamic and static sleeper forces around the vehicle.
     dynamic_buffer: Vec<f64>,
     static_buffer: Vec<f64>,
