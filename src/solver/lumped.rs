@@ -1296,4 +1296,52 @@ mod tests {
             omega * pass.coarse_limit_s
         );
     }
+
+    /// On a grid of two spacings (a 0.6 m deck between Hunt's standard track), a wheel's kept
+    /// first ground sleeper is at every position of a sweep across both changes the one
+    /// computed afresh: consecutive sleepers inside each piece, `None` where the line's
+    /// sleepers straddle a change.
+    #[test]
+    fn a_wheels_kept_first_ground_sleeper_is_the_one_computed_afresh() {
+        use crate::solver::layout::Piece;
+        let plain = Track::load("hunt-standard").unwrap();
+        let mut data = plain.data.clone();
+        data.sleepers.spacing_m = 0.6;
+        data.sleepers.offset_m = 0.13;
+        let mut deck = Track::from_data(data, "deck").unwrap();
+        deck.seat = plain.seat;
+        let piece = |start_m: f64, track: &Track| Piece {
+            start_m,
+            track: track.clone(),
+            label: "piece".into(),
+        };
+        let layout = TrackLayout::new(vec![
+            piece(0.0, &plain),
+            piece(40.0, &deck),
+            piece(61.0, &plain),
+        ])
+        .unwrap();
+        let model = crate::vehicle::Vehicle::load("hunt-freight-25t")
+            .unwrap()
+            .rail_model();
+        let pass =
+            LumpedPass::on_layout(model, &layout, 96.0 / 3.6, 0.1, &Options::default()).unwrap();
+        let mut known = FirstGround::UNKNOWN;
+        let (mut inside, mut straddling) = (0, 0);
+        for i in 0..100_000 {
+            let x = 20.0 + i as f64 * 0.0006;
+            let track = layout.index_at(x);
+            let line = &pass.along.lines[track];
+            let rows = line.rows_at(line.phase(x));
+            let kept = pass.first_ground(&mut known, track, line, &rows);
+            let mut fresh = FirstGround::UNKNOWN;
+            let afresh = pass.first_ground(&mut fresh, track, line, &rows);
+            assert_eq!(kept, afresh, "x = {x} m");
+            match kept {
+                Some(_) => inside += 1,
+                None => straddling += 1,
+            }
+        }
+        assert!(inside > 0 && straddling > 0, "{inside} {straddling}");
+    }
 }
