@@ -233,21 +233,22 @@ impl SleeperGrid {
     }
 }
 
+/// Hunt's standard track with its sleepers (and the same rail seats) at `spacing_m` from
+/// `offset_m`: a second grid for the tests of the solvers on grids of several spacings.
+#[cfg(test)]
+pub(crate) fn spaced(spacing_m: f64, offset_m: f64) -> Track {
+    let standard = Track::load("hunt-standard").unwrap();
+    let mut data = standard.data.clone();
+    data.sleepers.spacing_m = spacing_m;
+    data.sleepers.offset_m = offset_m;
+    let mut track = Track::from_data(data, "test track").unwrap();
+    track.seat = standard.seat;
+    track
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Hunt's standard track with its sleepers (and the same rail seats) at `spacing_m` from
-    /// `offset_m`.
-    fn spaced(spacing_m: f64, offset_m: f64) -> Track {
-        let standard = Track::load("hunt-standard").unwrap();
-        let mut data = standard.data.clone();
-        data.sleepers.spacing_m = spacing_m;
-        data.sleepers.offset_m = offset_m;
-        let mut track = Track::from_data(data, "test track").unwrap();
-        track.seat = standard.seat;
-        track
-    }
 
     #[test]
     fn one_grid_is_the_uniform_grid_and_a_change_of_spacing_starts_a_run() {

@@ -234,12 +234,6 @@ impl LumpedPass {
         self.along.lumped_at(x_m)
     }
 
-    /// The sleeper influence line of the track under a wheel at `x_m`.
-    #[inline]
-    fn line_at(&self, x_m: f64) -> &InfluenceLine {
-        &self.along.lines[self.along.layout.index_at(x_m)]
-    }
-
     /// The ground index of the first sleeper of `line` (track `track` of the layout) at
     /// `rows` when the line's sleepers are consecutive ground sleepers of its spacing, else
     /// `None`. On a grid of several spacings the answer takes two searches of the grid's
@@ -257,16 +251,14 @@ impl LumpedPass {
         if grid.is_uniform() {
             return Some(rows.first);
         }
-        let width = rows.low.len();
-        if (known.track, known.first, known.width) != (track, rows.first, width) {
+        if (known.track, known.first) != (track, rows.first) {
             let x0 = line.sleeper_x_m(rows.first);
             let g0 = grid.nearest_index(x0);
-            let last = g0 + width as i64 - 1;
+            let last = g0 + rows.low.len() as i64 - 1;
             let consecutive = grid.x_m(g0) == x0 && grid.one_run_of(g0, last, line.spacing_m());
             *known = FirstGround {
                 track,
                 first: rows.first,
-                width,
                 ground: consecutive.then_some(g0),
             };
         }
@@ -507,7 +499,7 @@ impl LumpedPass {
             tracks: vec![self.lumped; wheels],
             cursors: vec![Cursor::default(); wheels],
             reach,
-            phases: vec![Phase::default(); wheels],
+            phases: vec![(0, Phase::default()); wheels],
             first_grounds: vec![FirstGround::UNKNOWN; wheels],
             dynamic_buffer: vec![0.0; span],
             static_buffer: vec![0.0; span],
@@ -569,22 +561,21 @@ impl LumpedPass {
             reach,
             ..
         } = state;
-        // Every wheel's place on its line first: the divisions of independent wheels overlap
-        // instead of each waiting behind the previous wheel's spread.
-        for (phase, &x) in phases.iter_mut().zip(axle_x.iter()) {
-            *phase = self.line_at(x).phase(x);
+        // Every wheel's line and place on it first: the divisions of independent wheels
+        // overlap instead of each waiting behind the previous wheel's spread.
+        for (place, &x) in phases.iter_mut().zip(axle_x.iter()) {
+            let track = self.along.layout.index_at(x);
+            *place = (track, self.along.lines[track].phase(x));
         }
         let low = grid.floor_index(axle_x[axle_x.len() - 1]) - *reach;
         dynamic_buffer.iter_mut().for_each(|value| *value = 0.0);
         static_buffer.iter_mut().for_each(|value| *value = 0.0);
-        for ((((&x, &force), &reference), &phase), known) in axle_x
+        for (((&force, &reference), &(track, phase)), known) in track_force
             .iter()
-            .zip(track_force.iter())
             .zip(&self.static_loads)
             .zip(phases.iter())
             .zip(first_grounds.iter_mut())
         {
-            let track = self.along.layout.index_at(x);
             let line = &self.along.lines[track];
             let rows = line.rows_at(phase);
             let width = rows.low.len();
@@ -926,14 +917,12 @@ fn implicit_contact_step(
     )
 }
 
-/// The state of one lumped pass, allocated before the time loop.
-/// A wheel's line's first ground sleeper for one (track, first line sleeper, width):
+/// A wheel's line's first ground sleeper for one (track, first line sleeper):
 /// [`LumpedPass::first_ground`]'s answer, kept.
 #[derive(Debug, Clone, Copy)]
 struct FirstGround {
     track: usize,
     first: i64,
-    width: usize,
     ground: Option<i64>,
 }
 
@@ -942,11 +931,11 @@ impl FirstGround {
     const UNKNOWN: FirstGround = FirstGround {
         track: usize::MAX,
         first: i64::MIN,
-        width: 0,
         ground: None,
     };
 }
 
+/// The state of one lumped pass, allocated before the time loop.
 struct LumpedState {
     vehicle: VehicleState,
     /// Lumped track displacement under each wheel, current and previous, and its dampers.
@@ -967,8 +956,9 @@ struct LumpedState {
     /// Ground sleepers on each side of a wheel that its influence line reaches
     /// ([`Along::reach`]).
     reach: i64,
-    /// Per wheel: its place on its influence line at this instant.
-    phases: Vec<Phase>,
+    /// Per wheel: the index of its track in the layout (its influence line) and its place on
+    /// that line at this instant.
+    phases: Vec<(usize, Phase)>,
     /// Per wheel: its line's first ground sleeper, kept ([`LumpedPass::first_ground`]).
     first_grounds: Vec<FirstGround>,
     /// Dynamic and static sleeper forces around the vehicle.
@@ -1303,13 +1293,9 @@ mod tests {
     /// sleepers straddle a change.
     #[test]
     fn a_wheels_kept_first_ground_sleeper_is_the_one_computed_afresh() {
+        use crate::solver::grid::spaced;
         use crate::solver::layout::Piece;
-        let plain = Track::load("hunt-standard").unwrap();
-        let mut data = plain.data.clone();
-        data.sleepers.spacing_m = 0.6;
-        data.sleepers.offset_m = 0.13;
-        let mut deck = Track::from_data(data, "deck").unwrap();
-        deck.seat = plain.seat;
+        let (plain, deck) = (Track::load("hunt-standard").unwrap(), spaced(0.6, 0.13));
         let piece = |start_m: f64, track: &Track| Piece {
             start_m,
             track: track.clone(),
