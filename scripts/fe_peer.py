@@ -573,9 +573,9 @@ def main():
     parser.add_argument("--weld-length-m", type=float, default=4.5)
     parser.add_argument("--weld-at-m", type=float, default=25.0,
                         help="weld position in trackdet's geometry coordinate")
-    parser.add_argument("--start-x-m", type=float, default=9.55,
+    parser.add_argument("--start-x-m", type=float, default=9.9,
                         help="front axle's start in trackdet's geometry coordinate")
-    parser.add_argument("--travel-m", type=float, default=35.45)
+    parser.add_argument("--travel-m", type=float, default=35.1)
     parser.add_argument("--bays", type=int, default=108, help="rail length in sleeper bays")
     parser.add_argument("--per-bay", type=int, default=5, help="elements per sleeper bay")
     parser.add_argument("--beam-theory", choices=["timoshenko", "euler"], default="timoshenko",
