@@ -601,8 +601,9 @@ impl SleeperLoads {
     }
 
     /// Records forces at sleeper `index` (track grid) attributed to `axle`, with that axle's
-    /// wheel/rail force `wheel`.
-    #[inline]
+    /// wheel/rail force `wheel`: the definition the runs of sleepers by axle (`seat_peaks`)
+    /// are checked against.
+    #[cfg(test)]
     pub(crate) fn record(
         &mut self,
         index: i64,
@@ -655,7 +656,7 @@ impl SleeperLoads {
 /// `*peak = peak.max(value)` as one comparison: the same result for the values recorded here
 /// (never NaN in the running peak, which starts at -inf; a NaN value is skipped by both, and
 /// the forces never produce -0.0), without `f64::max`'s NaN handling in the per-slot loop.
-#[inline]
+#[cfg(test)]
 fn raise(peak: &mut f64, value: f64) {
     if value > *peak {
         *peak = value;

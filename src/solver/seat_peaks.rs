@@ -1,7 +1,7 @@
-//! The per-sleeper peaks of a solver whose rail-seat and ballast forces are equal (the lumped
-//! track, no sleeper mass), kept while the pass runs: each instant's sleeper forces around the
+//! The per-sleeper peaks of a pass, kept while it runs: each instant's sleeper forces around the
 //! vehicle, a run of consecutive ground sleepers ("slots"), raise the running peaks of the axle
-//! nearest each sleeper.
+//! nearest each sleeper. On the lumped track (no sleeper mass) the rail-seat and ballast forces
+//! are equal ([`SeatPeaks::record`]); the beam's sleepers carry both ([`SeatPeaks::record_seats`]).
 //!
 //! The same values as [`SleeperLoads::record`] called per slot (the test below pins it), at a
 //! fraction of the cost per step: the slots nearest each axle are one run, found from the
@@ -23,7 +23,10 @@ pub(crate) struct SeatPeaks {
     ballast: Vec<f64>,
     statics: Vec<f64>,
     wheel: Vec<f64>,
-    /// Per sleeper, whatever the axle.
+    /// Rail-seat peaks where they differ from the ballast ones ([`SeatPeaks::with_rail_seats`]),
+    /// axle-major; empty otherwise.
+    rail_seat: Vec<f64>,
+    /// Per sleeper, whatever the axle: of the rail-seat forces.
     minimum: Vec<f64>,
     /// Largest slot force (N), from 0 (the summary's start).
     largest: f64,
@@ -68,6 +71,35 @@ fn raise_run(
     }
 }
 
+/// [`raise_run`] for sleepers whose rail-seat forces `seats` differ from their ballast forces
+/// `forces`: the rail-seat peaks `rail_seat` raised and the minima lowered by `seats`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn raise_seat_run(
+    ballast: &mut [f64],
+    rail_seat: &mut [f64],
+    fixed: &mut [f64],
+    wheels: &mut [f64],
+    minimum: &mut [f64],
+    forces: &[f64],
+    seats: &[f64],
+    statics: &[f64],
+    wheel: f64,
+) {
+    let n = forces.len();
+    let (ballast, rail_seat) = (&mut ballast[..n], &mut rail_seat[..n]);
+    let (fixed, wheels, minimum) = (&mut fixed[..n], &mut wheels[..n], &mut minimum[..n]);
+    let (seats, statics) = (&seats[..n], &statics[..n]);
+    for k in 0..n {
+        let seat = seats[k];
+        raise(&mut ballast[k], forces[k]);
+        raise(&mut rail_seat[k], seat);
+        raise(&mut fixed[k], statics[k]);
+        raise(&mut wheels[k], wheel);
+        minimum[k] = if seat < minimum[k] { seat } else { minimum[k] };
+    }
+}
+
 /// The first of `slots` slots from ground sleeper `low` at or beyond `x_m`, searched from
 /// `guess` (the rare case of a guess off by rounding).
 #[cold]
@@ -95,10 +127,19 @@ impl SeatPeaks {
             ballast: vec![f64::NEG_INFINITY; sleepers * axles],
             statics: vec![f64::NEG_INFINITY; sleepers * axles],
             wheel: vec![f64::NEG_INFINITY; sleepers * axles],
+            rail_seat: Vec::new(),
             minimum: vec![f64::INFINITY; sleepers],
             largest: 0.0,
             bounds: vec![0; axles + 1],
         }
+    }
+
+    /// Empty peaks for the sleepers of `loads` whose rail-seat forces differ from their ballast
+    /// forces (recorded by [`SeatPeaks::record_seats`]).
+    pub(crate) fn with_rail_seats(loads: &SleeperLoads) -> SeatPeaks {
+        let mut peaks = SeatPeaks::new(loads);
+        peaks.rail_seat = vec![f64::NEG_INFINITY; peaks.sleepers * peaks.axles];
+        peaks
     }
 
     /// One instant: slot k is ground sleeper `low + k` of `grid`, carrying `forces[k]` and the
@@ -111,6 +152,48 @@ impl SeatPeaks {
         grid: &SleeperGrid,
         low: i64,
         forces: &[f64],
+        statics: &[f64],
+        wheel_n: &[f64],
+        axle_x: &[f64],
+    ) {
+        self.record_runs(grid, low, forces, None, statics, wheel_n, axle_x);
+    }
+
+    /// [`SeatPeaks::record`] for peaks made by [`SeatPeaks::with_rail_seats`]: slot k carries
+    /// the ballast force `ballast[k]` and the rail-seat force `rail_seat[k]`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn record_seats(
+        &mut self,
+        grid: &SleeperGrid,
+        low: i64,
+        rail_seat: &[f64],
+        ballast: &[f64],
+        statics: &[f64],
+        wheel_n: &[f64],
+        axle_x: &[f64],
+    ) {
+        debug_assert!(!self.rail_seat.is_empty() && rail_seat.len() == ballast.len());
+        self.record_runs(
+            grid,
+            low,
+            ballast,
+            Some(rail_seat),
+            statics,
+            wheel_n,
+            axle_x,
+        );
+    }
+
+    /// Both records: `seats` the rail-seat forces, `None` where they are `forces`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn record_runs(
+        &mut self,
+        grid: &SleeperGrid,
+        low: i64,
+        forces: &[f64],
+        seats: Option<&[f64]>,
         statics: &[f64],
         wheel_n: &[f64],
         axle_x: &[f64],
@@ -134,15 +217,28 @@ impl SeatPeaks {
             }
             let local = (low + start as i64 - self.first_index) as usize;
             let (n, row) = (end - start, axle * self.sleepers + local);
-            raise_run(
-                &mut self.ballast[row..row + n],
-                &mut self.statics[row..row + n],
-                &mut self.wheel[row..row + n],
-                &mut self.minimum[local..local + n],
-                &forces[start..end],
-                &statics[start..end],
-                wheel,
-            );
+            match seats {
+                None => raise_run(
+                    &mut self.ballast[row..row + n],
+                    &mut self.statics[row..row + n],
+                    &mut self.wheel[row..row + n],
+                    &mut self.minimum[local..local + n],
+                    &forces[start..end],
+                    &statics[start..end],
+                    wheel,
+                ),
+                Some(seats) => raise_seat_run(
+                    &mut self.ballast[row..row + n],
+                    &mut self.rail_seat[row..row + n],
+                    &mut self.statics[row..row + n],
+                    &mut self.wheel[row..row + n],
+                    &mut self.minimum[local..local + n],
+                    &forces[start..end],
+                    &seats[start..end],
+                    &statics[start..end],
+                    wheel,
+                ),
+            }
         }
     }
 
@@ -182,20 +278,26 @@ impl SeatPeaks {
     }
 
     /// The peaks into the sleeper-major arrays of `loads` (the loads these peaks were made
-    /// for), the rail-seat peaks equal to the ballast ones; `loads.finish()` is left to the
-    /// caller.
+    /// for), the rail-seat peaks equal to the ballast ones unless recorded apart;
+    /// `loads.finish()` is left to the caller.
     pub(crate) fn write_into(&self, loads: &mut SleeperLoads) {
         let (sleepers, axles) = (self.sleepers, self.axles);
+        let rail_seat = if self.rail_seat.is_empty() {
+            &self.ballast
+        } else {
+            &self.rail_seat
+        };
         for axle in 0..axles {
             let row = axle * sleepers..(axle + 1) * sleepers;
-            for (((s, &ballast), &fixed), &wheel) in (0..sleepers)
+            for ((((s, &ballast), &seat), &fixed), &wheel) in (0..sleepers)
                 .zip(&self.ballast[row.clone()])
+                .zip(&rail_seat[row.clone()])
                 .zip(&self.statics[row.clone()])
                 .zip(&self.wheel[row])
             {
                 let k = s * axles + axle;
                 loads.peak_ballast_n[k] = ballast;
-                loads.peak_rail_seat_n[k] = ballast;
+                loads.peak_rail_seat_n[k] = seat;
                 loads.static_n[k] = fixed;
                 loads.peak_wheel_n[k] = wheel;
             }
@@ -212,12 +314,15 @@ mod tests {
 
     /// A pass of bogie-wagon axles over `grid` sampled at many instants: the peaks equal
     /// those of `SleeperLoads::record` per slot with the axle of `nearest_axle`, and the
-    /// largest force that of a fold over every slot.
+    /// largest force that of a fold over every slot; with rail-seat forces of their own
+    /// (`record_seats`) as well.
     fn check_against_record(grid: &SleeperGrid) {
         let offsets = [0.0, 1.8, 10.0, 11.8];
         let (first, count) = (grid.ceil_index(5.0), 60);
         let mut plain = SleeperLoads::empty(grid, first, count, offsets.len());
         let mut peaks = SeatPeaks::new(&plain);
+        let mut plain_seats = plain.clone();
+        let mut seat_peaks = SeatPeaks::with_rail_seats(&plain);
         let mut fold: f64 = 0.0;
         let width = 30;
         for instant in 0..400 {
@@ -229,11 +334,17 @@ mod tests {
                 .collect();
             let statics: Vec<f64> = (0..width).map(|k| (k % 5) as f64).collect();
             let wheel: Vec<f64> = (0..4).map(|j| 100.0 + ((instant + j) % 7) as f64).collect();
+            // Rail-seat forces apart from the ballast's, their peaks and minima elsewhere.
+            let seats: Vec<f64> = (0..width)
+                .map(|k| ((k * 5 + 2 * instant) % 13) as f64 - 4.0)
+                .collect();
             peaks.record(grid, low, &forces, &statics, &wheel, &axle_x);
+            seat_peaks.record_seats(grid, low, &seats, &forces, &statics, &wheel, &axle_x);
             for (k, (&force, &reference)) in forces.iter().zip(&statics).enumerate() {
                 let index = low + k as i64;
                 let j = nearest_axle(grid.x_m(index), &axle_x);
                 plain.record(index, j, force, force, reference, wheel[j]);
+                plain_seats.record(index, j, seats[k], force, reference, wheel[j]);
                 fold = if force > fold { force } else { fold };
             }
         }
@@ -241,6 +352,12 @@ mod tests {
         peaks.write_into(&mut written);
         assert_eq!(written, plain);
         assert_eq!(peaks.largest_n(), fold);
+        let mut written = SleeperLoads::empty(grid, first, count, offsets.len());
+        seat_peaks.write_into(&mut written);
+        assert_eq!(written, plain_seats);
+        assert_ne!(plain_seats.peak_rail_seat_n, plain_seats.peak_ballast_n);
+        assert_ne!(plain_seats.min_rail_seat_n, plain.min_rail_seat_n);
+        assert_eq!(seat_peaks.largest_n(), fold);
         // The instants reached both ends of the sleepers and beyond.
         assert!(
             plain.peak_ballast_n[0].is_finite() && plain.min_rail_seat_n[count - 1].is_finite()

@@ -114,6 +114,57 @@ impl ImplicitContact {
     // Rows of A, J, δ̃ and P are walked together by wheel index.
     #[allow(clippy::needless_range_loop)]
     pub(super) fn solve(&self, g: f64, scratch: &mut ContactScratch, p: &mut [f64]) -> bool {
+        match self.wheels {
+            4 => self.solve_fixed::<4>(g, &scratch.delta, p),
+            2 => self.solve_fixed::<2>(g, &scratch.delta, p),
+            _ => self.solve_any(g, scratch, p),
+        }
+    }
+
+    /// [`ImplicitContact::solve`] for `N` wheels in arrays (no bounds checks or loops of
+    /// unknown length): the same operations in the same order, so the same bits.
+    #[allow(clippy::needless_range_loop)]
+    fn solve_fixed<const N: usize>(&self, g: f64, delta: &[f64], p: &mut [f64]) -> bool {
+        let a: [[f64; N]; N] =
+            std::array::from_fn(|j| std::array::from_fn(|l| self.compliance[j * N + l]));
+        let delta: [f64; N] = std::array::from_fn(|j| delta[j]);
+        let mut x: [f64; N] = std::array::from_fn(|j| p[j]);
+        let mut result = false;
+        for _ in 0..MAX_ITERATIONS {
+            let mut jacobian = [[0.0; N]; N];
+            let mut residual = [0.0; N];
+            for j in 0..N {
+                let row = &a[j];
+                let d = delta[j] - row.iter().zip(&x).map(|(u, v)| u * v).sum::<f64>();
+                let (force, tangent) = hertz(d, g);
+                residual[j] = force - x[j];
+                for (entry, a) in jacobian[j].iter_mut().zip(row) {
+                    *entry = tangent * a;
+                }
+                jacobian[j][j] += 1.0;
+            }
+            if !solve_fixed_in_place(&mut jacobian, &mut residual) {
+                break;
+            }
+            let mut change: f64 = 0.0;
+            for (xj, dp) in x.iter_mut().zip(&residual) {
+                *xj += dp;
+                change = change.max(dp.abs());
+            }
+            if !change.is_finite() {
+                break;
+            }
+            if change <= self.tolerance_n {
+                result = true;
+                break;
+            }
+        }
+        p[..N].copy_from_slice(&x);
+        result
+    }
+
+    #[allow(clippy::needless_range_loop)]
+    fn solve_any(&self, g: f64, scratch: &mut ContactScratch, p: &mut [f64]) -> bool {
         let w = self.wheels;
         let a = &self.compliance;
         for _ in 0..MAX_ITERATIONS {
@@ -159,6 +210,44 @@ fn hertz(d: f64, g: f64) -> (f64, f64) {
     }
 }
 
+/// [`solve_in_place`] on arrays: the same pivots and operations in the same order.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+fn solve_fixed_in_place<const N: usize>(j: &mut [[f64; N]; N], b: &mut [f64; N]) -> bool {
+    for col in 0..N {
+        let pivot = (col..N)
+            .max_by(|&r, &s| j[r][col].abs().total_cmp(&j[s][col].abs()))
+            .unwrap_or(col);
+        if j[pivot][col] == 0.0 {
+            return false;
+        }
+        if pivot != col {
+            j.swap(pivot, col);
+            b.swap(pivot, col);
+        }
+        let d = j[col][col];
+        for r in col + 1..N {
+            let factor = j[r][col] / d;
+            if factor != 0.0 {
+                for c in col..N {
+                    j[r][c] -= factor * j[col][c];
+                }
+                b[r] -= factor * b[col];
+            }
+        }
+    }
+    for col in (0..N).rev() {
+        let row = &j[col];
+        let tail: f64 = row[col + 1..]
+            .iter()
+            .zip(&b[col + 1..])
+            .map(|(a, x)| a * x)
+            .sum();
+        b[col] = (b[col] - tail) / row[col];
+    }
+    true
+}
+
 /// Solves J x = b in place (b becomes x) by Gaussian elimination with partial pivoting; false if
 /// J is singular.
 #[allow(clippy::needless_range_loop)]
@@ -197,4 +286,47 @@ fn solve_in_place(j: &mut [f64], b: &mut [f64], n: usize) -> bool {
         b[col] = (b[col] - tail) / row[col];
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fixed_size_newton_gives_the_bits_of_the_general_one() {
+        // A symmetric positive definite compliance coupling two bogies of two wheels, one
+        // wheel out of contact at the start of some cases.
+        for wheels in [2, 4] {
+            let mut compliance = vec![0.0; wheels * wheels];
+            for j in 0..wheels {
+                for l in 0..wheels {
+                    let gap = (j as f64 - l as f64).abs();
+                    compliance[j * wheels + l] = 3e-10 * (-0.9 * gap).exp() * (1.0 + 0.1 * gap);
+                }
+                compliance[j * wheels + j] += 2e-10;
+            }
+            let contact = ImplicitContact {
+                wheels,
+                compliance,
+                wheel_gain: vec![1e-10; wheels],
+                tolerance_n: TOLERANCE * 1.2e5,
+            };
+            let g = 4.3e-8;
+            for case in 0..6 {
+                let mut scratch = contact.scratch();
+                for (j, d) in scratch.delta.iter_mut().enumerate() {
+                    *d = 1e-4 * (1.0 + 0.3 * ((case * 5 + j * 3) % 7) as f64) - 2e-5 * case as f64;
+                }
+                let start: Vec<f64> = (0..wheels).map(|j| 1e5 + 3e3 * (j + case) as f64).collect();
+                let (mut fixed, mut general) = (start.clone(), start);
+                let delta = scratch.delta.clone();
+                assert!(contact.solve(g, &mut scratch, &mut fixed));
+                assert!(contact.solve_any(g, &mut scratch, &mut general));
+                assert_eq!(scratch.delta, delta);
+                let bits = |v: &[f64]| v.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fixed), bits(&general), "{wheels} wheels, case {case}");
+                assert!(fixed.iter().any(|&p| p > 0.0));
+            }
+        }
+    }
 }

@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 
 use super::BeamPass;
 use super::implicit::{ContactScratch, ImplicitContact, explicit_weights};
-use super::kernels::{LANES, axpy, backward, dot, forward};
+use super::kernels::{LANES, backward, combine, dots, forward};
 use super::modal::Propagator;
 use super::spectral::Spectrum;
 use super::statics::mean;
@@ -20,11 +20,12 @@ use crate::error::{Error, Result};
 use crate::profile::{Cursor, Geometry};
 use crate::solver::elements::hertz_force_n;
 use crate::solver::lumped::{PlanCursor, StepPlan, graded_distances_m};
+use crate::solver::seat_peaks::SeatPeaks;
 use crate::solver::vehicle_state::VehicleState;
 use crate::solver::{
-    BeamTheory, Histories, Integrator, PassResult, SleeperLoads, StepSizes, Summary,
-    check_contacts, check_vehicle, divergence, profile_step_bound, sleeper_grid, step_count,
-    track_acceleration, track_acceleration_between,
+    BeamTheory, Histories, Integrator, PassResult, StepSizes, Summary, check_contacts,
+    check_vehicle, divergence, profile_step_bound, sleeper_grid, step_count, track_acceleration,
+    track_acceleration_between,
 };
 use crate::track::Seat;
 
@@ -64,8 +65,12 @@ struct BeamState {
     contact_previous: Vec<f64>,
     contact_mean: Vec<f64>,
     contact_next: Vec<f64>,
+    /// Fast path: β P_{n+1}, the implicit share the correction adds.
+    contact_share: Vec<f64>,
     contact_scratch: ContactScratch,
     acceleration: Vec<f64>,
+    /// Per wheel: Σ_k Z_k(s_j) q_k, the rail under it.
+    rail_at_wheels: Vec<f64>,
     axle_x: Vec<f64>,
     /// Fast path: each wheel's place in the geometry (it only moves forward).
     cursors: Vec<Cursor>,
@@ -226,6 +231,7 @@ impl BeamPass {
         let plan = self.step_plan(geometry, course.start);
         let mut state = self.initial_state(&course);
         let mut sleepers = sleeper_grid(geometry, self.layout.grid(), wheels);
+        let mut peaks = SeatPeaks::with_rail_seats(&sleepers);
         let mut summary = Summary::start(&self.static_loads, dt, steps);
         let mut histories = self
             .record_histories
@@ -264,7 +270,7 @@ impl BeamPass {
             let differences = Differences::new(sizes, dt);
             self.seat_forces(&mut state, &window, differences, &mut summary);
             self.pads_on_modes(&mut state, &window);
-            self.record_sleepers(&mut state, &window, &mut sleepers);
+            self.record_sleepers(&mut state, &window, &mut peaks);
             let (propagator, implicit) = self
                 .tables
                 .get(ratios.1, ratios.0)
@@ -288,6 +294,7 @@ impl BeamPass {
             ratios = (0, ratios.0, ratios.1);
         }
         summary.steps = taken - 1;
+        peaks.write_into(&mut sleepers);
         sleepers.finish();
         Ok(PassResult {
             summary,
@@ -395,8 +402,10 @@ impl BeamPass {
             contact_previous: vec![0.0; wheels],
             contact_mean: vec![0.0; wheels],
             contact_next: vec![0.0; wheels],
+            contact_share: vec![0.0; wheels],
             contact_scratch: self.implicit.scratch(),
             acceleration: vec![0.0; wheels],
+            rail_at_wheels: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
             cursors: vec![Cursor::default(); wheels],
             q: static_q.to_vec(),
@@ -462,13 +471,15 @@ impl BeamPass {
         sizes: StepSizes,
         summary: &mut Summary,
     ) {
-        let modes = self.rail.modes;
         let g = self.model.hertz_coefficient_m_per_n_2_3;
         let v = self.speed_m_s;
+        dots(&self.wheel_shapes, &state.q, &mut state.rail_at_wheels);
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
-            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
-            let p = hertz_force_n(state.vehicle.current[wheel.dof] - dot(shape, &state.q), g);
+            let p = hertz_force_n(
+                state.vehicle.current[wheel.dof] - state.rail_at_wheels[j],
+                g,
+            );
             state.axle_x[j] = x;
             state.contact[j] = p;
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
@@ -485,8 +496,6 @@ impl BeamPass {
     /// F_k = Σ_j P_j Z_k(s_j); on the fast path P_j is the explicit share of the contact mean,
     /// β P_{n-1} + (1 - 2β) P_n ([`super::implicit`]).
     fn wheel_loads_on_modes(&self, state: &mut BeamState) {
-        let modes = self.rail.modes;
-        state.modal_force.iter_mut().for_each(|f| *f = 0.0);
         let loads = if self.integrator == Integrator::Fast {
             let (older, now) = explicit_weights();
             for ((mean, &p), &p_old) in state
@@ -501,10 +510,7 @@ impl BeamPass {
         } else {
             &state.contact
         };
-        for (j, &p) in loads.iter().enumerate() {
-            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
-            axpy(p, shape, &mut state.modal_force);
-        }
+        combine(loads, &self.wheel_shapes, &mut state.modal_force);
     }
 
     /// The ground sleepers in the window whose origin is at `window_origin`; on a grid of
@@ -716,17 +722,35 @@ impl BeamPass {
 
     /// Per-axle peaks of the window sleepers against their static reference: the influence
     /// line of each axle's static load (the line of the track under the axle), each sleeper
-    /// assigned to its nearest axle.
-    fn record_sleepers(&self, state: &mut BeamState, window: &Window, sleepers: &mut SleeperLoads) {
+    /// assigned to its nearest axle (by runs of sleepers, [`SeatPeaks`]).
+    fn record_sleepers(&self, state: &mut BeamState, window: &Window, peaks: &mut SeatPeaks) {
         let grid = self.layout.grid();
-        let reach = self.static_reach() as i64;
-        let buffer_low = window.low - reach - 1;
+        let reach = self.static_reach();
+        // Slot 0 of the buffer is ground sleeper `buffer_low`; the window's sleepers start at
+        // slot reach + 1.
+        let buffer_low = window.low - reach as i64 - 1;
         let slots = state.static_buffer.len();
         let buffer = &mut state.static_buffer;
         buffer.iter_mut().for_each(|value| *value = 0.0);
         for (&x, &reference) in state.axle_x.iter().zip(&self.static_loads) {
             let line = &self.static_lines[self.layout.index_at(x)];
-            line.for_each(x, |index, weight| {
+            let rows = line.rows(x);
+            let start = usize::try_from(rows.first - buffer_low)
+                .ok()
+                .filter(|&start| start + rows.low.len() <= slots);
+            if let (true, Some(start)) = (grid.is_uniform(), start) {
+                // One grid: the line's sleepers are consecutive ground sleepers.
+                for ((value, &low), &high) in buffer[start..start + rows.low.len()]
+                    .iter_mut()
+                    .zip(rows.low)
+                    .zip(rows.high)
+                {
+                    *value += rows.weight(low, high) * reference;
+                }
+                continue;
+            }
+            for (k, (&low, &high)) in rows.low.iter().zip(rows.high).enumerate() {
+                let index = rows.first + k as i64;
                 // On a grid of several spacings a line's sleeper (its track's grid) is the
                 // ground sleeper nearest it: near a join the reference is approximate, its sum
                 // the axle's load.
@@ -737,30 +761,20 @@ impl BeamPass {
                 };
                 let slot = ground - buffer_low;
                 if slot >= 0 && (slot as usize) < slots {
-                    buffer[slot as usize] += weight * reference;
+                    buffer[slot as usize] += rows.weight(low, high) * reference;
                 }
-            });
-        }
-        let axle_x = &state.axle_x;
-        let mut axle = 0;
-        for n in (0..window.count).rev() {
-            // From the front of the window backwards the nearest axle index only grows.
-            let index = window.low + n as i64;
-            let x = grid.x_m(index);
-            while axle + 1 < axle_x.len() && x < 0.5 * (axle_x[axle] + axle_x[axle + 1]) {
-                axle += 1;
             }
-            let slot = (index - buffer_low) as usize;
-            let reference = buffer.get(slot).copied().unwrap_or(0.0);
-            sleepers.record(
-                index,
-                axle,
-                state.pad_force[n],
-                state.ballast_force[n],
-                reference,
-                state.contact[axle],
-            );
         }
+        let count = window.count;
+        peaks.record_seats(
+            grid,
+            window.low,
+            &state.pad_force[..count],
+            &state.ballast_force[..count],
+            &state.static_buffer[reach + 1..reach + 1 + count],
+            &state.contact,
+            &state.axle_x,
+        );
     }
 
     /// Advances the rail modes with the exact two-step propagator `p` (on uneven steps its
@@ -774,45 +788,47 @@ impl BeamPass {
             modal_force,
             ..
         } = state;
-        let (q, q_previous, w, w_previous) = (
-            &mut q[..],
-            &mut q_previous[..],
-            &mut w[..],
-            &mut w_previous[..],
-        );
-        let modal_force = &modal_force[..];
-        if !p.m11.is_empty() && self.rail.theory == BeamTheory::Euler {
+        // Every slice cut to the modes, so that the loops run without bounds checks.
+        let n = self.rail.modes;
+        let (q, q_previous, modal_force) = (&mut q[..n], &mut q_previous[..n], &modal_force[..n]);
+        let (a11, b1) = (&p.a11[..n], &p.b1[..n]);
+        let timoshenko = self.rail.theory == BeamTheory::Timoshenko;
+        if !p.m11.is_empty() && !timoshenko {
             // An uneven pair on the Euler rail: one coordinate per mode (no rotations).
-            for k in 0..self.rail.modes {
+            let m11 = &p.m11[..n];
+            for k in 0..n {
                 let qk = q[k];
-                q[k] = p.a11[k] * qk - p.m11[k] * q_previous[k] + p.b1[k] * modal_force[k];
+                q[k] = a11[k] * qk - m11[k] * q_previous[k] + b1[k] * modal_force[k];
                 q_previous[k] = qk;
             }
         } else if !p.m11.is_empty() {
-            for k in 0..self.rail.modes {
+            let (w, w_previous) = (&mut w[..n], &mut w_previous[..n]);
+            let (a12, a22, b2) = (&p.a12[..n], &p.a22[..n], &p.b2[..n]);
+            let (m11, m12, m22) = (&p.m11[..n], &p.m12[..n], &p.m22[..n]);
+            for k in 0..n {
                 let (qk, wk, f) = (q[k], w[k], modal_force[k]);
                 let (q_old, w_old) = (q_previous[k], w_previous[k]);
-                q[k] = p.a11[k] * qk + p.a12[k] * wk - p.m11[k] * q_old - p.m12[k] * w_old
-                    + p.b1[k] * f;
-                w[k] = p.a12[k] * qk + p.a22[k] * wk - p.m12[k] * q_old - p.m22[k] * w_old
-                    + p.b2[k] * f;
+                q[k] = a11[k] * qk + a12[k] * wk - m11[k] * q_old - m12[k] * w_old + b1[k] * f;
+                w[k] = a12[k] * qk + a22[k] * wk - m12[k] * q_old - m22[k] * w_old + b2[k] * f;
                 q_previous[k] = qk;
                 w_previous[k] = wk;
             }
-        } else if self.rail.theory == BeamTheory::Timoshenko {
-            for k in 0..self.rail.modes {
+        } else if timoshenko {
+            let (w, w_previous) = (&mut w[..n], &mut w_previous[..n]);
+            let (a12, a22, b2) = (&p.a12[..n], &p.a22[..n], &p.b2[..n]);
+            for k in 0..n {
                 let (qk, wk, f) = (q[k], w[k], modal_force[k]);
-                let q_next = p.a11[k] * qk + p.a12[k] * wk - q_previous[k] + p.b1[k] * f;
-                let w_next = p.a12[k] * qk + p.a22[k] * wk - w_previous[k] + p.b2[k] * f;
+                let q_next = a11[k] * qk + a12[k] * wk - q_previous[k] + b1[k] * f;
+                let w_next = a12[k] * qk + a22[k] * wk - w_previous[k] + b2[k] * f;
                 q_previous[k] = qk;
                 w_previous[k] = wk;
                 q[k] = q_next;
                 w[k] = w_next;
             }
         } else {
-            for k in 0..self.rail.modes {
+            for k in 0..n {
                 let qk = q[k];
-                q[k] = p.a11[k] * qk - q_previous[k] + p.b1[k] * modal_force[k];
+                q[k] = a11[k] * qk - q_previous[k] + b1[k] * modal_force[k];
                 q_previous[k] = qk;
             }
         }
@@ -831,12 +847,11 @@ impl BeamPass {
         propagator: &Propagator,
         implicit: &ImplicitContact,
     ) -> Result<()> {
-        let modes = self.rail.modes;
         let model = &self.model;
+        dots(&self.wheel_shapes, &state.q, &mut state.rail_at_wheels);
         for (j, wheel) in model.wheels.iter().enumerate() {
-            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
             state.contact_scratch.delta[j] =
-                state.vehicle.current[wheel.dof] - dot(shape, &state.q);
+                state.vehicle.current[wheel.dof] - state.rail_at_wheels[j];
             let (now, last) = (state.contact[j], state.contact_previous[j]);
             let guess = if ratio == 1.0 {
                 2.0 * now - last
@@ -856,22 +871,23 @@ impl BeamPass {
             ));
         }
         let beta = implicit.beta();
-        state.modal_force.iter_mut().for_each(|f| *f = 0.0);
         for (j, wheel) in model.wheels.iter().enumerate() {
             let p = state.contact_next[j];
-            axpy(
-                beta * p,
-                &self.wheel_shapes[j * modes..(j + 1) * modes],
-                &mut state.modal_force,
-            );
+            state.contact_share[j] = beta * p;
             state.vehicle.current[wheel.dof] -= implicit.wheel_gain(j) * p;
         }
-        for (k, &f) in state.modal_force.iter().enumerate() {
-            state.q[k] += propagator.b1[k] * f;
+        combine(
+            &state.contact_share,
+            &self.wheel_shapes,
+            &mut state.modal_force,
+        );
+        let force = &state.modal_force[..];
+        for ((q, &f), &b) in state.q.iter_mut().zip(force).zip(&propagator.b1) {
+            *q += b * f;
         }
         if self.rail.theory == BeamTheory::Timoshenko {
-            for (k, &f) in state.modal_force.iter().enumerate() {
-                state.w[k] += propagator.b2[k] * f;
+            for ((w, &f), &b) in state.w.iter_mut().zip(force).zip(&propagator.b2) {
+                *w += b * f;
             }
         }
         state.contact_previous.copy_from_slice(&state.contact);
