@@ -170,76 +170,23 @@ pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// `out[j] = dot(row j of shapes, x)` for the `out.len()` rows of `x.len()` entries of
-/// `shapes`: one pass over `x` for two or four rows, each row's sum with [`dot`]'s partial sums
-/// and order (the same bits).
-#[inline]
-pub(super) fn dots(shapes: &[f64], x: &[f64], out: &mut [f64]) {
-    match out.len() {
-        4 => dots_fixed::<4>(shapes, x, out),
-        2 => dots_fixed::<2>(shapes, x, out),
-        _ => {
-            let n = x.len();
-            for (j, value) in out.iter_mut().enumerate() {
-                *value = dot(&shapes[j * n..(j + 1) * n], x);
-            }
-        }
-    }
-}
-
-#[inline(always)]
-fn dots_fixed<const W: usize>(shapes: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    let rows: [&[f64]; W] = std::array::from_fn(|j| &shapes[j * n..(j + 1) * n]);
-    let mut sums = [[0.0; 8]; W];
-    let whole = n / 8 * 8;
-    for (c, xs) in x[..whole].chunks_exact(8).enumerate() {
-        for (sum, row) in sums.iter_mut().zip(&rows) {
-            let r = &row[c * 8..c * 8 + 8];
-            for l in 0..8 {
-                sum[l] += r[l] * xs[l];
-            }
-        }
-    }
-    for ((value, sum), row) in out[..W].iter_mut().zip(&sums).zip(&rows) {
-        let tail: f64 = row[whole..]
-            .iter()
-            .zip(&x[whole..])
-            .map(|(a, b)| a * b)
-            .sum();
-        *value =
-            (sum[0] + sum[4]) + (sum[1] + sum[5]) + (sum[2] + sum[6]) + (sum[3] + sum[7]) + tail;
-    }
-}
-
 /// `y = Σ_j a[j] (row j of shapes)`, rows of `y.len()` entries: the bits of zeroing `y` and one
-/// [`axpy`] per row in order, in one pass over `y` for two or four rows.
+/// [`axpy`] per row in order, in one pass over `y` for four rows (the wagons' wheels).
 #[inline]
 pub(super) fn combine(a: &[f64], shapes: &[f64], y: &mut [f64]) {
-    match a.len() {
-        4 => combine_fixed::<4>(a, shapes, y),
-        2 => combine_fixed::<2>(a, shapes, y),
-        _ => {
-            let n = y.len();
-            y.iter_mut().for_each(|value| *value = 0.0);
-            for (j, &aj) in a.iter().enumerate() {
-                axpy(aj, &shapes[j * n..(j + 1) * n], y);
-            }
-        }
-    }
-}
-
-#[inline(always)]
-fn combine_fixed<const W: usize>(a: &[f64], shapes: &[f64], y: &mut [f64]) {
     let n = y.len();
-    let rows: [&[f64]; W] = std::array::from_fn(|j| &shapes[j * n..(j + 1) * n]);
-    let a: [f64; W] = std::array::from_fn(|j| a[j]);
-    for (k, value) in y.iter_mut().enumerate() {
-        let mut sum = 0.0;
-        for j in 0..W {
-            sum += a[j] * rows[j][k];
+    let row = |j: usize| &shapes[j * n..(j + 1) * n];
+    if let [a0, a1, a2, a3] = *a {
+        for ((((value, &s0), &s1), &s2), &s3) in
+            y.iter_mut().zip(row(0)).zip(row(1)).zip(row(2)).zip(row(3))
+        {
+            *value = 0.0 + a0 * s0 + a1 * s1 + a2 * s2 + a3 * s3;
         }
-        *value = sum;
+        return;
+    }
+    y.iter_mut().for_each(|value| *value = 0.0);
+    for (j, &aj) in a.iter().enumerate() {
+        axpy(aj, row(j), y);
     }
 }
 
@@ -248,22 +195,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_wheel_kernels_give_the_bits_of_one_dot_or_axpy_per_row() {
+    fn the_wheel_loads_in_one_pass_give_the_bits_of_one_axpy_per_row() {
         for rows in 1..=5 {
             for n in [5, 13, 192] {
                 let shapes: Vec<f64> = (0..rows * n)
                     .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
                     .collect();
-                let x: Vec<f64> = (0..n).map(|k| (k as f64 * 0.37).sin() * 1e-3).collect();
                 let a: Vec<f64> = (0..rows).map(|j| 1e5 * (1.0 + j as f64 / 3.0)).collect();
-                let mut fused = vec![0.0; rows];
-                dots(&shapes, &x, &mut fused);
                 let mut combined = vec![1.0; n];
                 combine(&a, &shapes, &mut combined);
                 let mut plain = vec![0.0; n];
                 for j in 0..rows {
                     let row = &shapes[j * n..(j + 1) * n];
-                    assert_eq!(fused[j].to_bits(), dot(row, &x).to_bits(), "{rows} x {n}");
                     axpy(a[j], row, &mut plain);
                 }
                 let bits = |v: &[f64]| v.iter().map(|z| z.to_bits()).collect::<Vec<_>>();

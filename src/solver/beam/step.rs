@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 
 use super::BeamPass;
 use super::implicit::{ContactScratch, ImplicitContact, explicit_weights};
-use super::kernels::{LANES, backward, combine, dots, forward};
+use super::kernels::{LANES, backward, combine, dot, forward};
 use super::modal::Propagator;
 use super::spectral::Spectrum;
 use super::statics::mean;
@@ -69,8 +69,6 @@ struct BeamState {
     contact_share: Vec<f64>,
     contact_scratch: ContactScratch,
     acceleration: Vec<f64>,
-    /// Per wheel: Σ_k Z_k(s_j) q_k, the rail under it.
-    rail_at_wheels: Vec<f64>,
     axle_x: Vec<f64>,
     /// Fast path: each wheel's place in the geometry (it only moves forward).
     cursors: Vec<Cursor>,
@@ -405,7 +403,6 @@ impl BeamPass {
             contact_share: vec![0.0; wheels],
             contact_scratch: self.implicit.scratch(),
             acceleration: vec![0.0; wheels],
-            rail_at_wheels: vec![0.0; wheels],
             axle_x: vec![0.0; wheels],
             cursors: vec![Cursor::default(); wheels],
             q: static_q.to_vec(),
@@ -471,15 +468,13 @@ impl BeamPass {
         sizes: StepSizes,
         summary: &mut Summary,
     ) {
+        let modes = self.rail.modes;
         let g = self.model.hertz_coefficient_m_per_n_2_3;
         let v = self.speed_m_s;
-        dots(&self.wheel_shapes, &state.q, &mut state.rail_at_wheels);
         for (j, wheel) in self.model.wheels.iter().enumerate() {
             let x = x_front - wheel.offset_m;
-            let p = hertz_force_n(
-                state.vehicle.current[wheel.dof] - state.rail_at_wheels[j],
-                g,
-            );
+            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
+            let p = hertz_force_n(state.vehicle.current[wheel.dof] - dot(shape, &state.q), g);
             state.axle_x[j] = x;
             state.contact[j] = p;
             summary.peak_wheel_force_n[j] = summary.peak_wheel_force_n[j].max(p);
@@ -847,11 +842,12 @@ impl BeamPass {
         propagator: &Propagator,
         implicit: &ImplicitContact,
     ) -> Result<()> {
+        let modes = self.rail.modes;
         let model = &self.model;
-        dots(&self.wheel_shapes, &state.q, &mut state.rail_at_wheels);
         for (j, wheel) in model.wheels.iter().enumerate() {
+            let shape = &self.wheel_shapes[j * modes..(j + 1) * modes];
             state.contact_scratch.delta[j] =
-                state.vehicle.current[wheel.dof] - state.rail_at_wheels[j];
+                state.vehicle.current[wheel.dof] - dot(shape, &state.q);
             let (now, last) = (state.contact[j], state.contact_previous[j]);
             let guess = if ratio == 1.0 {
                 2.0 * now - last
