@@ -169,3 +169,49 @@ pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
         *y += a * x;
     }
 }
+
+/// `y = Σ_j a[j] (row j of shapes)`, rows of `y.len()` entries: the bits of zeroing `y` and one
+/// [`axpy`] per row in order, in one pass over `y` for four rows (the wagons' wheels).
+#[inline]
+pub(super) fn combine(a: &[f64], shapes: &[f64], y: &mut [f64]) {
+    let n = y.len();
+    let row = |j: usize| &shapes[j * n..(j + 1) * n];
+    if let [a0, a1, a2, a3] = *a {
+        for ((((value, &s0), &s1), &s2), &s3) in
+            y.iter_mut().zip(row(0)).zip(row(1)).zip(row(2)).zip(row(3))
+        {
+            *value = 0.0 + a0 * s0 + a1 * s1 + a2 * s2 + a3 * s3;
+        }
+        return;
+    }
+    y.iter_mut().for_each(|value| *value = 0.0);
+    for (j, &aj) in a.iter().enumerate() {
+        axpy(aj, row(j), y);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_wheel_loads_in_one_pass_give_the_bits_of_one_axpy_per_row() {
+        for rows in 1..=5 {
+            for n in [5, 13, 192] {
+                let shapes: Vec<f64> = (0..rows * n)
+                    .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
+                    .collect();
+                let a: Vec<f64> = (0..rows).map(|j| 1e5 * (1.0 + j as f64 / 3.0)).collect();
+                let mut combined = vec![1.0; n];
+                combine(&a, &shapes, &mut combined);
+                let mut plain = vec![0.0; n];
+                for j in 0..rows {
+                    let row = &shapes[j * n..(j + 1) * n];
+                    axpy(a[j], row, &mut plain);
+                }
+                let bits = |v: &[f64]| v.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&combined), bits(&plain), "{rows} x {n}");
+            }
+        }
+    }
+}
