@@ -462,6 +462,84 @@ pub(crate) fn largest_mass_normalised_eigenvalue(a: &nalgebra::DMatrix<f64>, mas
         .fold(0.0, f64::max)
 }
 
+/// [`largest_mass_normalised_eigenvalue`] by Lanczos iteration with full reorthogonalisation
+/// (Lanczos 1950; Parlett, The Symmetric Eigenvalue Problem, ch. 13), rounded up: for the
+/// beam's fast path, whose ~400-DOF dense eigenvalue problems were most of a pass's cost.
+///
+/// S = M^-1/2 A M^-1/2 is tridiagonalised on the Krylov space of a fixed start vector
+/// (v_i = 1 + frac(i φ), φ the golden ratio: deterministic and without the window's mirror
+/// symmetry, so not orthogonal to an antisymmetric top mode); each new vector is orthogonalised
+/// twice against all earlier ones (classical Gram-Schmidt, which keeps the basis orthonormal to
+/// rounding and so the Ritz values free of ghosts). The top Ritz value θ of T_k never exceeds
+/// λ_max, and some eigenvalue lies within β_k |s_k1| of it (s_k1 the last component of θ's
+/// eigenvector of T_k; Paige 1971, Golub & Van Loan §10.1). It stops when that bound is below
+/// 1e-10 θ, on an invariant Krylov space (β_k ≈ 0) or at k = n (exact), and returns θ plus the
+/// bound: the step is a stability bound, so an underestimate of ω_max would be unsafe.
+/// Cost O(k n²) for k iterations instead of the dense O(n³); after 64 iterations it falls
+/// back to the dense solve.
+pub(crate) fn largest_mass_normalised_eigenvalue_lanczos(
+    a: &nalgebra::DMatrix<f64>,
+    mass: &[f64],
+) -> f64 {
+    use nalgebra::{DMatrix, DVector};
+    const TOLERANCE: f64 = 1e-10;
+    const MOST_ITERATIONS: usize = 64;
+    let n = mass.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let scaled = DMatrix::from_fn(n, n, |r, c| a[(r, c)] / (mass[r] * mass[c]).sqrt());
+    // An exhausted Krylov space leaves a residual at rounding level of ‖S‖.
+    let breakdown = n as f64 * f64::EPSILON * scaled.norm();
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let mut q = DVector::from_fn(n, |i, _| 1.0 + ((i + 1) as f64 * golden).fract());
+    q /= q.norm();
+    let mut basis: Vec<DVector<f64>> = Vec::with_capacity(n);
+    let mut alpha = Vec::with_capacity(n);
+    let mut beta: Vec<f64> = Vec::with_capacity(n);
+    let mut w = DVector::zeros(n);
+    loop {
+        w.gemv(1.0, &scaled, &q, 0.0);
+        alpha.push(q.dot(&w));
+        basis.push(q);
+        for _ in 0..2 {
+            for v in &basis {
+                let h = v.dot(&w);
+                w.axpy(-h, v, 1.0);
+            }
+        }
+        let b = w.norm();
+        let k = alpha.len();
+        let t = DMatrix::from_fn(k, k, |r, c| {
+            if r == c {
+                alpha[r]
+            } else if r == c + 1 {
+                beta[c]
+            } else if c == r + 1 {
+                beta[r]
+            } else {
+                0.0
+            }
+        });
+        let eigen = t.symmetric_eigen();
+        let (top, theta) = eigen.eigenvalues.iter().copied().enumerate().fold(
+            (0, f64::NEG_INFINITY),
+            |best, e| if e.1 > best.1 { e } else { best },
+        );
+        let bound = b * eigen.eigenvectors[(k - 1, top)].abs();
+        if k == n || b <= breakdown || bound <= TOLERANCE * theta.abs() {
+            return (theta + bound).max(0.0);
+        }
+        if k == MOST_ITERATIONS {
+            // A clustered top (not seen on the shipped tracks, which need 2-15): the dense
+            // solve costs less than more checks of O(k³) each.
+            return largest_mass_normalised_eigenvalue(a, mass);
+        }
+        beta.push(b);
+        q = &w / b;
+    }
+}
+
 /// Most time steps one pass may take (about an hour of computing).
 pub const MAX_STEPS: f64 = 1e9;
 

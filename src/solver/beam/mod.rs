@@ -327,15 +327,17 @@ impl BeamPass {
         let (explicit, _, _) = pass.coupled_system(&layout, &explicit);
         // ω_e with the Hertz spring sets the accuracy bound of both integrators; the fast path
         // takes the contact implicitly, so its stability bound is that of the rest (ω_e').
-        let omega_contact = pass.highest_frequency(&layout, &explicit, &mass, &contacts, &loads);
+        let largest = statics::largest_for(pass.integrator);
+        let omega_contact =
+            pass.highest_frequency(largest, &layout, &explicit, &mass, &contacts, &loads);
         let (omega_stability, accuracy_xi) = match pass.integrator {
             Integrator::Reference => (omega_contact, ACCURACY_XI),
             Integrator::Fast => (
-                pass.highest_frequency(&layout, &explicit, &mass, &[], &loads),
+                pass.highest_frequency(largest, &layout, &explicit, &mass, &[], &loads),
                 FAST_ACCURACY_XI,
             ),
         };
-        let gamma = pass.highest_damping_rate(&layout, &mass);
+        let gamma = pass.highest_damping_rate(largest, &layout, &mass);
         pass.static_loads = loads;
         let limit = damped_stability_limit(omega_stability, gamma, stability_bound());
         pass.dt_s = step_size(

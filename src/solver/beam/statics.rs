@@ -8,10 +8,12 @@ use nalgebra::{DMatrix, DVector};
 use super::BeamPass;
 use super::kernels::dot;
 use crate::error::{Error, Result};
-use crate::solver::BeamTheory;
 use crate::solver::elements::{hertz_approach_m, hertz_tangent_n_per_m};
-use crate::solver::largest_mass_normalised_eigenvalue;
 use crate::solver::statics::ContactMap;
+use crate::solver::{BeamTheory, Integrator};
+use crate::solver::{
+    largest_mass_normalised_eigenvalue, largest_mass_normalised_eigenvalue_lanczos,
+};
 use crate::track::{InfluenceLine, Seat};
 
 /// The coupling of two neighbouring seats' ballast shear springs: their mean (two equal values
@@ -19,6 +21,18 @@ use crate::track::{InfluenceLine, Seat};
 #[inline]
 pub(super) fn mean(a: f64, b: f64) -> f64 {
     0.5 * (a + b)
+}
+
+/// A largest mass-normalised eigenvalue solver (`crate::solver`'s dense or Lanczos one).
+pub(super) type Largest = fn(&DMatrix<f64>, &[f64]) -> f64;
+
+/// The step-choice eigenvalue solver of `integrator`: the dense one for the reference (its
+/// bits are the yardstick), Lanczos rounded up for the fast path.
+pub(super) fn largest_for(integrator: Integrator) -> Largest {
+    match integrator {
+        Integrator::Reference => largest_mass_normalised_eigenvalue,
+        Integrator::Fast => largest_mass_normalised_eigenvalue_lanczos,
+    }
 }
 
 /// Which coefficients [`BeamPass::track_system`] assembles.
@@ -234,15 +248,31 @@ impl BeamPass {
         (k, force, contacts)
     }
 
-    /// ω_max of the linearised system: friction locked, Hertz tangent at 3× static load.
+    /// ω_max of the linearised system: friction locked, Hertz tangent at 3× static load;
+    /// `largest` is the eigenvalue solver (dense or Lanczos, see [`largest_for`]).
     pub(super) fn highest_frequency(
         &self,
+        largest: Largest,
         layout: &Layout,
         system: &DMatrix<f64>,
         track_mass: &DVector<f64>,
         contacts: &[ContactMap],
         loads: &[f64],
     ) -> f64 {
+        let (k, mass) = self.frequency_system(layout, system, track_mass, contacts, loads);
+        largest(&k, &mass).sqrt()
+    }
+
+    /// The stiffness and masses whose largest eigenvalue is [`BeamPass::highest_frequency`]'s
+    /// ω²_max.
+    fn frequency_system(
+        &self,
+        layout: &Layout,
+        system: &DMatrix<f64>,
+        track_mass: &DVector<f64>,
+        contacts: &[ContactMap],
+        loads: &[f64],
+    ) -> (DMatrix<f64>, Vec<f64>) {
         let nv = self.model.len();
         let mut k = system.clone();
         let locked = self.model.stiffness_matrix(true);
@@ -261,7 +291,13 @@ impl BeamPass {
                 }
             }
         }
-        let mass: Vec<f64> = (0..layout.total())
+        (k, self.explicit_mass(layout, track_mass))
+    }
+
+    /// The vehicle's inertias followed by the track's masses.
+    fn explicit_mass(&self, layout: &Layout, track_mass: &DVector<f64>) -> Vec<f64> {
+        let nv = self.model.len();
+        (0..layout.total())
             .map(|i| {
                 if i < nv {
                     self.model.dofs[i].inertia
@@ -269,13 +305,27 @@ impl BeamPass {
                     track_mass[i]
                 }
             })
-            .collect();
-        largest_mass_normalised_eigenvalue(&k, &mass).sqrt()
+            .collect()
     }
 
     /// γ_max of the dampers (vehicle, pads, ballast, subgrade, shear) on the masses of the
-    /// explicit part, for the damped stability limit.
-    pub(super) fn highest_damping_rate(&self, layout: &Layout, track_mass: &DVector<f64>) -> f64 {
+    /// explicit part, for the damped stability limit, by `largest`.
+    pub(super) fn highest_damping_rate(
+        &self,
+        largest: Largest,
+        layout: &Layout,
+        track_mass: &DVector<f64>,
+    ) -> f64 {
+        let (c, mass) = self.damping_system(layout, track_mass);
+        largest(&c, &mass)
+    }
+
+    /// The damping matrix and masses of [`BeamPass::highest_damping_rate`].
+    fn damping_system(
+        &self,
+        layout: &Layout,
+        track_mass: &DVector<f64>,
+    ) -> (DMatrix<f64>, Vec<f64>) {
         let nv = self.model.len();
         let (_, mut c, _) = self.track_system(true, Coefficients::Damping);
         let vehicle = self.model.damping_matrix();
@@ -284,16 +334,7 @@ impl BeamPass {
                 c[(r, col)] += vehicle[r * nv + col];
             }
         }
-        let mass: Vec<f64> = (0..layout.total())
-            .map(|i| {
-                if i < nv {
-                    self.model.dofs[i].inertia
-                } else {
-                    track_mass[i]
-                }
-            })
-            .collect();
-        largest_mass_normalised_eigenvalue(&c, &mass)
+        (c, self.explicit_mass(layout, track_mass))
     }
 
     /// Static rail-seat forces of this model for a unit load at phases across the bay nearest
@@ -345,5 +386,92 @@ impl BeamPass {
             )));
         }
         Ok(line)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Options;
+    use crate::track::Track;
+    use crate::vehicle::Vehicle;
+
+    /// The Lanczos value against the dense one: at most 1e-9 above, never more than 1e-12
+    /// below (it is rounded up).
+    fn assert_close(a: &DMatrix<f64>, mass: &[f64], what: &str) {
+        let dense = largest_mass_normalised_eigenvalue(a, mass);
+        let lanczos = largest_mass_normalised_eigenvalue_lanczos(a, mass);
+        let relative = (lanczos - dense) / dense;
+        assert!(
+            relative.abs() < 1e-9 && relative > -1e-12,
+            "{what}: Lanczos {lanczos:e} against dense {dense:e} ({relative:e})"
+        );
+    }
+
+    #[test]
+    fn lanczos_matches_the_dense_eigenvalues_on_every_shipped_track() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/data/tracks");
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| {
+                let path = e.unwrap().path();
+                (path.extension()? == "toml")
+                    .then(|| path.file_stem()?.to_str().map(String::from))?
+            })
+            .collect();
+        names.sort();
+        assert!(names.len() >= 5, "{names:?}");
+        let model = Vehicle::load("hunt-freight-25t").unwrap().rail_model();
+        for name in &names {
+            let track = Track::load(name).unwrap();
+            for theory in [BeamTheory::Timoshenko, BeamTheory::Euler] {
+                let options = Options {
+                    beam_theory: theory,
+                    ..Options::default()
+                };
+                let pass = BeamPass::new(model.clone(), &track, 30.0, 0.1, &options).unwrap();
+                let (layout, explicit, mass) = pass.track_system(true, Coefficients::Explicit);
+                let (explicit, _, contacts) = pass.coupled_system(&layout, &explicit);
+                let what = format!("{name} {theory:?}");
+                for (springs, label) in [(&contacts[..], "with contact"), (&[][..], "without")] {
+                    let (k, m) = pass.frequency_system(
+                        &layout,
+                        &explicit,
+                        &mass,
+                        springs,
+                        &pass.static_loads,
+                    );
+                    assert_close(&k, &m, &format!("{what} stiffness {label}"));
+                }
+                let (c, m) = pass.damping_system(&layout, &mass);
+                assert_close(&c, &m, &format!("{what} damping"));
+            }
+        }
+    }
+
+    /// A chain of n masses m joined by n + 1 springs k between fixed ends: K = k tridiag(-1,
+    /// 2, -1), whose eigenvectors sin(i j π/(n+1)) give k(2 - 2cos(jπ/(n+1))), so
+    /// λ_max = (4k/m) sin²(nπ/(2(n+1))). Its clustered top takes k = n iterations (exact);
+    /// n = 150 takes the dense fallback after 64.
+    #[test]
+    fn lanczos_finds_the_top_of_a_spring_chain() {
+        for n in [1, 2, 7, 60, 150] {
+            let (k, m) = (3.5e7, 250.0);
+            let a = DMatrix::from_fn(n, n, |r, c| match r.abs_diff(c) {
+                0 => 2.0 * k,
+                1 => -k,
+                _ => 0.0,
+            });
+            let exact = 4.0 * k / m
+                * (n as f64 * std::f64::consts::PI / (2.0 * (n + 1) as f64))
+                    .sin()
+                    .powi(2);
+            let lanczos = largest_mass_normalised_eigenvalue_lanczos(&a, &vec![m; n]);
+            let relative = (lanczos - exact) / exact;
+            assert!(
+                relative.abs() < 1e-9 && relative > -1e-12,
+                "n = {n}: {lanczos:e} against {exact:e} ({relative:e})"
+            );
+        }
     }
 }
