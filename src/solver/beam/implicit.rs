@@ -210,46 +210,16 @@ fn hertz(d: f64, g: f64) -> (f64, f64) {
     }
 }
 
-/// [`solve_in_place`] on arrays: the same pivots and operations in the same order.
+/// [`solve_in_place`] on arrays: the same routine on the rows laid end to end, inlined with
+/// `N` known so that its loops are unrolled and unchecked.
 #[inline(always)]
-#[allow(clippy::needless_range_loop)]
 fn solve_fixed_in_place<const N: usize>(j: &mut [[f64; N]; N], b: &mut [f64; N]) -> bool {
-    for col in 0..N {
-        let pivot = (col..N)
-            .max_by(|&r, &s| j[r][col].abs().total_cmp(&j[s][col].abs()))
-            .unwrap_or(col);
-        if j[pivot][col] == 0.0 {
-            return false;
-        }
-        if pivot != col {
-            j.swap(pivot, col);
-            b.swap(pivot, col);
-        }
-        let d = j[col][col];
-        for r in col + 1..N {
-            let factor = j[r][col] / d;
-            if factor != 0.0 {
-                for c in col..N {
-                    j[r][c] -= factor * j[col][c];
-                }
-                b[r] -= factor * b[col];
-            }
-        }
-    }
-    for col in (0..N).rev() {
-        let row = &j[col];
-        let tail: f64 = row[col + 1..]
-            .iter()
-            .zip(&b[col + 1..])
-            .map(|(a, x)| a * x)
-            .sum();
-        b[col] = (b[col] - tail) / row[col];
-    }
-    true
+    solve_in_place(j.as_flattened_mut(), b, N)
 }
 
 /// Solves J x = b in place (b becomes x) by Gaussian elimination with partial pivoting; false if
 /// J is singular.
+#[inline(always)]
 #[allow(clippy::needless_range_loop)]
 fn solve_in_place(j: &mut [f64], b: &mut [f64], n: usize) -> bool {
     for col in 0..n {
