@@ -46,8 +46,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def load_toml(kind, name):
     path = name if name.endswith(".toml") else os.path.join(ROOT, "data", kind, name + ".toml")
-    with open(path, "rb") as f:
-        return tomllib.load(f)
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        shipped = sorted(n[:-5] for n in os.listdir(os.path.join(ROOT, "data", kind)) if n.endswith(".toml"))
+        sys.exit(f"fe_peer: {path}: no such {kind[:-1]} file (shipped: {', '.join(shipped)})")
+    except tomllib.TOMLDecodeError as e:
+        sys.exit(f"fe_peer: {path}: not valid TOML: {e}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -618,4 +624,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyError as e:
+        # A track or vehicle file without a key the model needs.
+        sys.exit(f"fe_peer: a track or vehicle file lacks the key {e} (see data/tracks, data/vehicles)")
